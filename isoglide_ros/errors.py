@@ -1,0 +1,35 @@
+"""Exceptions of the isoglide_ros model library.
+
+Every error is a ``ValueError`` so that callers that only know the standard library
+can still catch bad input; the subclasses say what was wrong.
+"""
+
+
+class IsoglideError(ValueError):
+    """Base class of every error raised by isoglide_ros."""
+
+
+class ParameterError(IsoglideError):
+    """A robot parameter is invalid; the message names the parameter and the reason."""
+
+
+class StateError(IsoglideError):
+    """A state (q, qd, qdd or a force) has the wrong shape or is not finite."""
+
+
+class WorkspaceError(IsoglideError):
+    """A state the robot cannot be in, or must not be driven to."""
+
+
+class OutOfReachError(WorkspaceError):
+    """An arm cannot reach its platform joint: |cos phi2| > 1."""
+
+
+class SingularityError(WorkspaceError):
+    """An arm is stretched or folded: |sin phi2| below the singularity margin."""
+
+
+__all__ = [
+    'IsoglideError', 'ParameterError', 'StateError', 'WorkspaceError',
+    'OutOfReachError', 'SingularityError',
+]
