@@ -1,0 +1,30 @@
+# Isoglide T3 robot, shared by every node of isoglide_ros (the `/**` section reaches all).
+# Defaults: Table 1 of Cretescu & Neagoe and the branches of docs (MODEL.md).
+# SI units. Node-specific parameters go in sections named after the node.
+/**:
+  ros__parameters:
+    gravity: [0.0, 0.0, -9.81]          # m/s^2, base frame
+    joint_names: [q_a, q_b, q_c]        # sliders along X0, Y0, Z0
+    singularity_margin: 0.1             # smallest |sin phi2| accepted
+    platform: {mass: 5.66, offsets: [0.2, 0.2, 0.2]}   # kg; l4 [m], E = q - l4
+    arm_a:
+      slider_mass: 0.98                 # kg
+      link2: {length: 0.63, mass: 6.17, com: 0.315, inertia: 0.204}   # m, kg, m, kg*m^2
+      link3: {length: 0.63, mass: 6.17, com: 0.315, inertia: 0.204}
+      rail_offset: [0.0, 0.0]           # B_j in the arm's (u, w) plane [m]
+      joint_offset: [0.0, 0.0]          # D_j minus E in the arm's (u, w) plane [m]
+      elbow: -1                         # sign of phi2
+    arm_b:
+      slider_mass: 0.98
+      link2: {length: 0.63, mass: 6.17, com: 0.315, inertia: 0.204}
+      link3: {length: 0.63, mass: 6.17, com: 0.315, inertia: 0.204}
+      rail_offset: [0.0, 0.0]
+      joint_offset: [0.0, 0.0]
+      elbow: 1
+    arm_c:
+      slider_mass: 0.98
+      link2: {length: 0.63, mass: 6.17, com: 0.315, inertia: 0.204}
+      link3: {length: 0.63, mass: 6.17, com: 0.315, inertia: 0.204}
+      rail_offset: [0.0, 0.0]
+      joint_offset: [0.0, 0.0]
+      elbow: 1

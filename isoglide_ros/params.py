@@ -1,0 +1,299 @@
+"""Robot parameters: one schema for the YAML file, the ROS parameters and validation.
+
+The dataclasses below are the schema. Each field carries its unit, description and the
+rule it must satisfy in its metadata; :func:`parameter_specs` flattens them into the
+dotted names that ROS 2 uses for nested YAML (``arm_a.link2.mass``), and the nodes
+declare their parameters from that list. Constructing a dataclass validates it, so a
+``RobotParams`` is never partly valid.
+"""
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import yaml
+
+from isoglide_ros.errors import ParameterError
+
+ARM_NAMES = ('a', 'b', 'c')
+
+
+def _spec(default, unit, description, rule, size=None, limits=None):
+    """A schema field: `rule` is one of 'positive', 'nonnegative', 'finite', 'elbow',
+    'names', 'fraction'; `size` is the length of an array field; `limits` the range shown
+    in the ROS parameter descriptor (advisory: validation is done by `rule`)."""
+    meta = {'unit': unit, 'description': description, 'rule': rule,
+            'size': size, 'limits': limits}
+    if isinstance(default, (tuple, list)):
+        return field(default=tuple(default), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class LinkParams:
+    """A passive link (links 2 and 3 of an arm)."""
+
+    length: float = _spec(0.63, 'm', 'distance between the joint axes', 'positive',
+                          limits=(0.0, 10.0))
+    mass: float = _spec(6.17, 'kg', 'mass', 'positive', limits=(0.0, 1000.0))
+    com: float = _spec(0.315, 'm', 'centre of mass from the proximal joint, along the link',
+                       'com', limits=(0.0, 10.0))
+    inertia: float = _spec(0.204, 'kg*m^2', 'moment of inertia about the joint axis direction '
+                           'through the centre of mass', 'nonnegative', limits=(0.0, 1000.0))
+
+    def __post_init__(self):
+        _validate(self)
+
+
+@dataclass(frozen=True)
+class PlatformParams:
+    """The end-effector platform 4 (pure translation)."""
+
+    mass: float = _spec(5.66, 'kg', 'platform mass', 'positive', limits=(0.0, 1000.0))
+    offsets: tuple = _spec((0.2, 0.2, 0.2), 'm', 'l4 = (l4a, l4b, l4c): E = q - l4 (eq. 1)',
+                           'finite', size=3)
+
+    def __post_init__(self):
+        _validate(self)
+
+
+@dataclass(frozen=True)
+class ArmParams:
+    """One P-R-R arm: slider (link 1), link 2 and link 3."""
+
+    slider_mass: float = _spec(0.98, 'kg', 'slider (link 1) mass', 'positive',
+                               limits=(0.0, 1000.0))
+    link2: LinkParams = field(default_factory=LinkParams)
+    link3: LinkParams = field(default_factory=LinkParams)
+    rail_offset: tuple = _spec((0.0, 0.0), 'm', 'joint B_j in the arm plane (u, w)', 'finite',
+                               size=2)
+    joint_offset: tuple = _spec((0.0, 0.0), 'm', 'joint D_j minus E in the arm plane (u, w)',
+                                'finite', size=2)
+    elbow: int = _spec(1, '-', 'elbow branch: sign of phi2 (-1 or 1)', 'elbow',
+                       limits=(-1, 1))
+
+    def __post_init__(self):
+        _validate(self)
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """The whole robot. ``RobotParams()`` is the default robot of MODEL.md."""
+
+    gravity: tuple = _spec((0.0, 0.0, -9.81), 'm/s^2', 'gravity vector in the base frame',
+                           'finite', size=3)
+    joint_names: tuple = _spec(('q_a', 'q_b', 'q_c'), '-',
+                               'names of the active joints along X0, Y0, Z0', 'names', size=3)
+    platform: PlatformParams = field(default_factory=PlatformParams)
+    arm_a: ArmParams = field(default_factory=lambda: ArmParams(elbow=-1))
+    arm_b: ArmParams = field(default_factory=lambda: ArmParams(elbow=1))
+    arm_c: ArmParams = field(default_factory=lambda: ArmParams(elbow=1))
+    singularity_margin: float = _spec(
+        0.1, '-', 'smallest |sin phi2| accepted; closer to a stretched or folded arm a state '
+        'is refused', 'fraction', limits=(0.0, 1.0))
+
+    def __post_init__(self):
+        _validate(self)
+
+    @property
+    def arms(self):
+        """The arms in the order a, b, c."""
+        return (self.arm_a, self.arm_b, self.arm_c)
+
+    @classmethod
+    def from_dict(cls, values, prefix=''):
+        """Build from a nested dict shaped like the YAML's ``ros__parameters``.
+
+        Keys outside the schema at the top level are ignored (they are other nodes'
+        parameters); unknown keys inside ``platform``, ``arm_*`` or a link are refused.
+        """
+        return _build(cls, values, prefix)
+
+    @classmethod
+    def from_flat(cls, values):
+        """Build from dotted names (``{'arm_a.link2.mass': 6.17, ...}``), as ROS stores them;
+        names missing from `values` keep their defaults."""
+        nested = {}
+        for name, value in values.items():
+            node = nested
+            *path, leaf = name.split('.')
+            for key in path:
+                node = node.setdefault(key, {})
+            node[leaf] = value
+        return cls.from_dict(nested)
+
+    @classmethod
+    def from_yaml(cls, path, node=None):
+        """Read a ROS 2 params file: the ``/**`` section, overlaid by `node`'s section.
+
+        Args:
+            path: the YAML file.
+            node: a node name ('dynamics_node' or '/ns/dynamics_node'), or None.
+        """
+        try:
+            with open(path, encoding='utf-8') as stream:
+                document = yaml.safe_load(stream) or {}
+        except (OSError, yaml.YAMLError) as error:
+            raise ParameterError(f'{path}: cannot read the parameter file: {error}') from None
+        if not isinstance(document, dict):
+            raise ParameterError(f'{path}: expected a mapping of node names')
+        sections = ['/**']
+        if node:
+            sections += [node.lstrip('/'), '/' + node.lstrip('/')]
+        values = {}
+        for section in sections:
+            if section in document:
+                body = document[section]
+                if not isinstance(body, dict) or 'ros__parameters' not in body:
+                    raise ParameterError(f'{path}: section {section!r} has no ros__parameters')
+                values = _merge(values, body['ros__parameters'] or {})
+        return cls.from_dict(values)
+
+    def to_flat(self):
+        """The dotted-name dict, the inverse of :meth:`from_flat`."""
+        return {spec.name: spec.get(self) for spec in parameter_specs()}
+
+
+class ParameterSpec(NamedTuple):
+    """One leaf of the schema, named as ROS 2 names it."""
+
+    name: str
+    default: Any
+    unit: str
+    description: str
+    rule: str
+    size: Any
+    limits: Any
+
+    def get(self, params):
+        """This parameter's value in a RobotParams (a tuple becomes a list, as ROS has it)."""
+        value = params
+        for key in self.name.split('.'):
+            value = getattr(value, key)
+        return list(value) if isinstance(value, tuple) else value
+
+
+def parameter_specs(cls=RobotParams, prefix='', instance=None):
+    """Every leaf parameter of the schema, with its default in the default robot."""
+    instance = cls() if instance is None else instance
+    specs = []
+    for f in dataclasses.fields(cls):
+        value = getattr(instance, f.name)
+        if dataclasses.is_dataclass(value):
+            specs += parameter_specs(type(value), prefix + f.name + '.', value)
+        else:
+            meta = f.metadata
+            default = list(value) if isinstance(value, tuple) else value
+            specs.append(ParameterSpec(prefix + f.name, default, meta['unit'],
+                                       meta['description'], meta['rule'], meta['size'],
+                                       meta['limits']))
+    return specs
+
+
+def _merge(base, overlay):
+    merged = dict(base)
+    for key, value in overlay.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = _merge(merged[key], value)
+        else:
+            merged[key] = value
+    return merged
+
+
+def _build(cls, values, prefix):
+    """Build dataclass `cls` from a nested dict, coercing and checking every leaf."""
+    if not isinstance(values, dict):
+        raise ParameterError(f'{prefix.rstrip(".") or "parameters"}: expected a mapping, '
+                             f'got {values!r}')
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    if prefix:  # inside platform, arm_* or a link a typo must not pass silently
+        unknown = sorted(set(values) - set(fields))
+        if unknown:
+            raise ParameterError(f'{prefix}{unknown[0]}: unknown parameter '
+                                 f'(expected one of {", ".join(sorted(fields))})')
+    defaults = cls()
+    kwargs = {}
+    for name, f in fields.items():
+        default = getattr(defaults, name)
+        if name not in values:
+            kwargs[name] = default
+        elif dataclasses.is_dataclass(default):
+            section = values[name]
+            if not isinstance(section, dict):
+                raise ParameterError(f'{prefix}{name}: expected a mapping, got {section!r}')
+            # start from this section's own default (the arms differ by their elbow)
+            kwargs[name] = _build(type(default),
+                                  _merge(dataclasses.asdict(default), section),
+                                  prefix + name + '.')
+        else:
+            kwargs[name] = _coerce(prefix + name, values[name], f.metadata)
+    _check_fields(cls, kwargs, prefix)
+    return cls(**kwargs)
+
+
+def _coerce(name, value, meta):
+    """Turn a YAML/ROS value into the schema's type, or raise naming the parameter."""
+    size = meta['size']
+    if meta['rule'] == 'names':
+        if (not isinstance(value, (list, tuple)) or len(value) != size
+                or not all(isinstance(v, str) for v in value)):
+            raise ParameterError(f'{name}: expected {size} strings, got {value!r}')
+        return tuple(value)
+    if size is not None:
+        if not isinstance(value, (list, tuple)) or len(value) != size:
+            raise ParameterError(f'{name}: expected an array of {size} numbers, got {value!r}')
+        return tuple(_number(name, v) for v in value)
+    if meta['rule'] == 'elbow':
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or value not in (-1, 1):
+            raise ParameterError(f'{name}: elbow must be -1 or 1, got {value!r}')
+        return int(value)
+    return _number(name, value)
+
+
+def _number(name, value):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f'{name}: expected a number, got {value!r}')
+    return float(value)
+
+
+def _validate(obj):
+    """Check one dataclass on construction (names read ``LinkParams.mass`` here; built from
+    a file or ROS parameters, the names are the dotted parameter names)."""
+    values = {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
+    _check_fields(type(obj), values, type(obj).__name__ + '.')
+
+
+def _check_fields(cls, values, prefix):
+    for f in dataclasses.fields(cls):
+        if 'rule' not in f.metadata:
+            continue
+        value = values[f.name]
+        reason = _broken_rule(f.metadata, value, values)
+        if reason:
+            raise ParameterError(f'{prefix}{f.name}: {reason}, got {value!r}')
+
+
+def _broken_rule(meta, value, values):
+    rule, size = meta['rule'], meta['size']
+    if rule == 'names':
+        if len(value) != size or len(set(value)) != size or not all(value):
+            return f'expected {size} distinct non-empty names'
+        return None
+    if rule == 'elbow':
+        return None if value in (-1, 1) and not isinstance(value, bool) else 'must be -1 or 1'
+    numbers = value if size is not None else (value,)
+    if size is not None and len(numbers) != size:
+        return f'expected an array of {size} numbers'
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+               for v in numbers):
+        return 'must be finite (no NaN or inf)'
+    if rule == 'positive' and not value > 0:
+        return 'must be > 0'
+    if rule == 'nonnegative' and not value >= 0:
+        return 'must be >= 0'
+    if rule == 'fraction' and not 0 < value < 1:
+        return 'must be in (0, 1)'
+    if rule == 'com' and not 0 <= value <= values['length']:
+        return f'centre of mass must lie on the link, in [0, length = {values["length"]}]'
+    return None
