@@ -1,0 +1,41 @@
+# isoglide_ros developer entry points. Everything runs in .venv, which is built
+# from requirements.txt on first use and rebuilt when requirements.txt changes.
+
+PYTHON ?= python3
+VENV := .venv
+VPY := $(VENV)/bin/python
+STAMP := $(VENV)/.requirements.stamp
+PYTEST_ARGS ?=
+
+.PHONY: all venv test demo bench clean
+
+all: test
+
+venv: $(STAMP)
+
+# Depend on the requirements file: editing it rebuilds the venv from scratch,
+# so packages dropped from the file do not linger.
+$(STAMP): requirements.txt
+	rm -rf $(VENV)
+	$(PYTHON) -m venv $(VENV)
+	$(VPY) -m pip install --disable-pip-version-check -q -r requirements.txt
+	touch $@
+
+test: $(STAMP)
+	$(VPY) -m pytest test $(PYTEST_ARGS)
+
+demo: $(STAMP)
+	$(VPY) -m isoglide_ros.cli.demo
+
+# Run every bench/*.py in turn with the source tree importable.
+bench: $(STAMP)
+	@set -e; found=0; \
+	for f in bench/*.py; do \
+	  [ -e "$$f" ] || continue; found=1; \
+	  echo "== $$f"; PYTHONPATH=.$${PYTHONPATH:+:$$PYTHONPATH} $(VPY) "$$f"; \
+	done; \
+	[ $$found -eq 1 ] || echo "no benchmarks under bench/"
+
+clean:
+	rm -rf $(VENV) build install log .pytest_cache out *.egg-info
+	find . -name __pycache__ -type d -prune -exec rm -rf {} +
