@@ -8,6 +8,7 @@ declare their parameters from that list. Constructing a dataclass validates it, 
 """
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -100,6 +101,12 @@ class RobotParams:
     def arms(self):
         """The arms in the order a, b, c."""
         return (self.arm_a, self.arm_b, self.arm_c)
+
+    @functools.cached_property
+    def arm_constants(self):
+        """Per-arm constants of the closed-form model, derived once (the params are frozen)."""
+        from isoglide_ros.arm import arm_constants
+        return arm_constants(self)
 
     @classmethod
     def from_dict(cls, values, prefix=''):

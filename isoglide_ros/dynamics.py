@@ -1,0 +1,141 @@
+"""Inverse and direct dynamics of the Isoglide T3 (paper section 4, errata of MODEL.md).
+
+Each arm is an open P-R-R chain with Lagrange equations in (q_j, phi1j, phi2j)
+(eq. 11-14, any gravity vector), projected on the active joints with J_qj^T (eq. 17-19);
+the platform adds m4 (qdd - g) (eq. 15); the total is their sum (eq. 21). The per-arm
+arithmetic is `arm.arm_solve`.
+
+One state runs on Python floats (no numpy call on the hot path: a few microseconds);
+a batch runs on numpy arrays, in chunks small enough for the temporaries to stay in cache.
+"""
+
+import math
+
+import numpy as np
+
+from isoglide_ros.arm import arm_solve, refuse
+from isoglide_ros.errors import StateError
+from isoglide_ros.kinematics import as_state_set, as_states, batch_check
+
+CHUNK = 8192  # states per numpy pass (bench/bench_dynamics.py: 4096 to 16384 are best)
+
+
+def _active_forces(params, q, qd, qdd, gravity, check):
+    """[F_a, F_b, F_c] for coordinates indexable as q[0], q[1], q[2] (floats or rows)."""
+    m4 = params.platform.mass
+    g = params.gravity if gravity else (0.0, 0.0, 0.0)
+    forces = [m4 * (qdd[0] - g[0]), m4 * (qdd[1] - g[1]), m4 * (qdd[2] - g[2])]  # eq. 15
+    for c in params.arm_constants:
+        force_e, force_u, force_w = arm_solve(c, q, qd, qdd, gravity, check)[10:]
+        forces[c.e] += force_e
+        forces[c.u] += force_u
+        forces[c.w] += force_w
+    return forces
+
+
+def _single(params, q, qd, qdd, gravity):
+    """One state given as lists of Python floats."""
+    margin_sq = params.singularity_margin ** 2
+
+    def check(c, cos2):
+        sin2sq = 1.0 - cos2 * cos2
+        if not sin2sq >= margin_sq:
+            refuse(params, c, q, cos2)
+        return sin2sq
+
+    forces = _active_forces(params, q, qd, qdd, gravity, check)
+    if not all(map(math.isfinite, forces)):
+        raise StateError(f'non-finite force (overflow) at q={q}, qd={qd}, qdd={qdd}')
+    return np.array(forces)
+
+
+def _batch(params, q, qd, qdd, gravity):
+    """(N, 3) arrays, chunk by chunk, transposed so that each coordinate is contiguous."""
+    out = np.empty_like(q)
+    for start in range(0, len(q), CHUNK):
+        rows = slice(start, start + CHUNK)
+        check = batch_check(params, q[rows], offset=start)
+        chunk = [np.ascontiguousarray(a[rows].T) for a in (q, qd, qdd)]
+        forces = _active_forces(params, *chunk, gravity, check)
+        for k in range(3):
+            out[rows, k] = forces[k]
+    if not np.isfinite(out).all():
+        i = int(np.argwhere(~np.isfinite(out))[0, 0])
+        raise StateError(f'non-finite force (overflow) at state {i}: '
+                         f'q={q[i]}, qd={qd[i]}, qdd={qdd[i]}')
+    return out
+
+
+def _forces(params, q, qd, qdd, gravity=True):
+    """Validate (3,) or (N, 3) inputs and take the single-state or the batch path."""
+    if (type(q) is np.ndarray and type(qd) is np.ndarray and type(qdd) is np.ndarray
+            and q.shape == qd.shape == qdd.shape == (3,)
+            and q.dtype.kind == qd.dtype.kind == qdd.dtype.kind == 'f'):
+        values = q.tolist(), qd.tolist(), qdd.tolist()
+        if all(map(math.isfinite, values[0] + values[1] + values[2])):
+            return _single(params, *values, gravity)
+    q, qd, qdd = as_state_set(q, qd, qdd)
+    if q.ndim == 1:
+        return _single(params, q.tolist(), qd.tolist(), qdd.tolist(), gravity)
+    return _batch(params, q, qd, qdd, gravity)
+
+
+def inverse_dynamics(params, q, qd, qdd):
+    """Active forces (F_Aa, F_Ab, F_Ac) that produce the motion (eq. 21).
+
+    Args:
+        params: RobotParams.
+        q: active joint positions [m], shape (3,) or (N, 3).
+        qd: active joint velocities [m/s], same shape.
+        qdd: active joint accelerations [m/s^2], same shape.
+
+    Returns:
+        Forces [N], same shape.
+
+    Raises:
+        StateError: wrong shape, NaN or inf.
+        OutOfReachError, SingularityError: an arm cannot take the pose, or is within
+            params.singularity_margin of a stretched or folded configuration.
+    """
+    return _forces(params, q, qd, qdd)
+
+
+def gravity_forces(params, q):
+    """Forces that hold the robot still at q [N]: inverse_dynamics(q, 0, 0)."""
+    zero = np.zeros_like(as_states('q', q))
+    return _forces(params, q, zero, zero)
+
+
+def bias_forces(params, q, qd):
+    """Coriolis, centrifugal and gravity forces h(q, qd) [N]: F = M(q) qdd + h(q, qd)."""
+    q, qd = as_state_set(q, qd)
+    return _forces(params, q, qd, np.zeros_like(q))
+
+
+def mass_matrix(params, q):
+    """Mass matrix M(q) of the active joints [kg], shape (3, 3) or (N, 3, 3).
+
+    Column k is the force for a unit acceleration of joint k at rest without gravity
+    (the forces are linear in qdd). Symmetric positive definite.
+    """
+    q = as_states('q', q)
+    zero = np.zeros_like(q)
+    columns = []
+    for k in range(3):
+        unit = np.zeros_like(q)
+        unit[..., k] = 1.0
+        columns.append(_forces(params, q, zero, unit, gravity=False))
+    return np.stack(columns, axis=-1)
+
+
+def forward_dynamics(params, q, qd, force):
+    """Accelerations [m/s^2] that the active forces produce: M(q)^-1 (force - h(q, qd)).
+
+    Args:
+        params: RobotParams.
+        q, qd: positions [m] and velocities [m/s], shape (3,) or (N, 3).
+        force: active forces [N], same shape.
+    """
+    q, qd, force = as_state_set(q, qd, force, names=('q', 'qd', 'force'))
+    rhs = force - bias_forces(params, q, qd)
+    return np.linalg.solve(mass_matrix(params, q), rhs[..., None])[..., 0]
