@@ -60,6 +60,7 @@ class NodeProcess:
     def __init__(self, argv, env=None):
         self.argv = argv
         self.env = dict(os.environ, **(env or {}))
+        self.env['PYTHONPATH'] = os.pathsep.join(filter(None, [REPO, self.env.get('PYTHONPATH')]))
         self.process = None
 
     def __enter__(self):
