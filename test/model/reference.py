@@ -256,7 +256,8 @@ class ArmGeometry:
     C: tuple
     D: tuple
     sin_phi2: Jet
-    reach: np.ndarray    # h^2 / l2^2 = sin^2 of the angle at B between rho and link 2; < 0 out of reach
+    reach: np.ndarray   # h^2 / l2^2: sin^2 of the angle at B between rho and link 2;
+                        # < 0 means out of reach
 
 
 def arm_geometry(robot, j, q):

@@ -9,13 +9,11 @@ wrong reference (`test_checks_are_sensitive`): a check that cannot fail fails th
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 import pytest
 
 import reference as R
-from conftest import Case, params_of, random_robot, reachable_states
 
 from isoglide_ros import dynamics, kinematics
 from isoglide_ros.errors import OutOfReachError, SingularityError, WorkspaceError
@@ -180,10 +178,10 @@ def test_jet_arithmetic_is_exact():
     np.testing.assert_allclose((x / x).c, [[1] * 3] + [[0] * 3] * 4, atol=1e-14)
 
 
-def test_reference_derivatives_match_finite_differences(rng):
+def test_reference_derivatives_match_finite_differences(rng, make_robot, make_states):
     """Jet-derived J, v, a of every body against central differences (h^2 accurate)."""
-    ref = random_robot(rng)
-    q = reachable_states(rng, ref, 5)
+    ref = make_robot(rng)
+    q = make_states(rng, ref, 5)
     qd = rng.uniform(-1, 1, q.shape)
     qdd = rng.uniform(-3, 3, q.shape)
 
@@ -209,13 +207,13 @@ def test_reference_derivatives_match_finite_differences(rng):
             np.testing.assert_allclose(J[:, :, k], col, atol=1e-7, err_msg=b.name)
 
 
-def test_reference_geometry_matches_model_md_formulas(rng):
+def test_reference_geometry_matches_model_md_formulas(rng, make_robot, make_states):
     """The circle-intersection geometry agrees with MODEL.md's acos/atan2 formulas and
     CoM formulas, and the virtual-power forces satisfy the energy balance and
     F = M qdd + h, internally, for random robots."""
     for _ in range(5):
-        ref = random_robot(rng)
-        q = reachable_states(rng, ref, 20)
+        ref = make_robot(rng)
+        q = make_states(rng, ref, 20)
         ang = R.passive_angles(ref, q)
         E = q - np.asarray(ref.l4)
         for j, arm in enumerate(ref.arms):
@@ -288,13 +286,13 @@ def test_single_state_shapes(robot_cases):
     assert kinematics.passive_jacobians(c.params, q).shape == (3, 3, 3)
 
 
-def test_gravity_only_and_inertia_only_parts(robot_cases):
+def test_gravity_only_and_inertia_only_parts(robot_cases, to_params):
     """Split F: gravity load at rest, and the inertial part in zero gravity, separately."""
     for c in robot_cases[:10]:
         zero = np.zeros_like(c.q)
         assert err_inverse_dynamics(c.ref, c.params, c.q, zero, zero) < TOL
         ref0 = dataclasses.replace(c.ref, gravity=(0.0, 0.0, 0.0))
-        assert err_inverse_dynamics(ref0, params_of(ref0), c.q, c.qd, c.qdd) < TOL
+        assert err_inverse_dynamics(ref0, to_params(ref0), c.q, c.qd, c.qdd) < TOL
 
 
 def test_checks_are_sensitive(robot_cases):
@@ -376,9 +374,9 @@ def _states_with_one_bad_arm(rng, ref, j, bad):
 @pytest.mark.parametrize('bad,error', [('singular', SingularityError),
                                        ('out', OutOfReachError)])
 @pytest.mark.parametrize('j', range(3))
-def test_workspace_errors_name_the_arm(rng, bad, error, j):
+def test_workspace_errors_name_the_arm(rng, bad, error, j, make_states, to_params):
     ref = dataclasses.replace(R.default_robot(), margin=0.2)
-    p = params_of(ref)
+    p = to_params(ref)
     for q in _states_with_one_bad_arm(rng, ref, j, bad):
         for call in (lambda: kinematics.passive_angles(p, q),
                      lambda: dynamics.inverse_dynamics(p, q, 0 * q, 0 * q),
@@ -387,13 +385,20 @@ def test_workspace_errors_name_the_arm(rng, bad, error, j):
                 call()
             assert isinstance(info.value, WorkspaceError)
             assert isinstance(info.value, ValueError)
+    # one bad state in a batch of good ones is refused too, naming the arm
+    good = make_states(rng, ref, 4, clearance=0.1)
+    Q = np.vstack([good[:2], q[None], good[2:]])
+    with pytest.raises(error, match=f'arm {ARMS[j]}'):
+        dynamics.inverse_dynamics(p, Q, 0 * Q, 0 * Q)
+    with pytest.raises(error, match=f'arm {ARMS[j]}'):
+        kinematics.passive_jacobians(p, Q)
 
 
-def test_states_well_inside_are_accepted(rng):
+def test_states_well_inside_are_accepted(rng, make_robot, make_states, to_params):
     """Close to the margin but on the good side by 0.01: the library must accept."""
-    ref = random_robot(rng)
-    p = params_of(ref)
-    q = reachable_states(rng, ref, 4000, clearance=0.0)
+    ref = make_robot(rng)
+    p = to_params(ref)
+    q = make_states(rng, ref, 4000, clearance=0.0)
     _, s = R.arm_status(ref, q)
     near = np.min(np.abs(s), axis=1) < ref.margin + 0.03
     q = q[near & (np.min(np.abs(s), axis=1) > ref.margin + 0.01)][:50]
@@ -453,3 +458,25 @@ def test_paper_test_move_levels():
         assert np.abs(FF - static).max() < 1.0
         # rest to rest: pure gravity load at both ends
         np.testing.assert_allclose(FF[[0, -1]], static[[0, -1]], atol=1e-9)
+
+
+def test_paper_test_move_other_elbow_branches(to_params):
+    """MODEL.md: other elbow branches give F_Ac near 306 N or 360 N; library = reference."""
+    import itertools
+    t = np.linspace(0.0, R.T_MOVE, 101)
+    q, qd, qdd = R.test_move(t)
+    levels = set()
+    for elbows in itertools.product((-1, 1), repeat=3):
+        base = R.default_robot()
+        ref = dataclasses.replace(base, arms=tuple(
+            dataclasses.replace(a, elbow=e) for a, e in zip(base.arms, elbows)))
+        p = to_params(ref)
+        F_ref = R.inverse_dynamics(ref, q, qd, qdd)
+        F = dynamics.inverse_dynamics(p, q, qd, qdd)
+        np.testing.assert_allclose(F, F_ref, rtol=0, atol=TOL * np.abs(F_ref).max())
+        near = [lv for lv in (252.0, 306.0, 360.0) if abs(F_ref[:, 2].mean() - lv) < 0.03 * lv]
+        assert len(near) == 1, (elbows, F_ref[:, 2].mean())
+        levels.add(near[0])
+        if elbows[:2] == (-1, 1):   # arm c's branch does not matter on this move
+            assert near[0] == 252.0
+    assert levels == {252.0, 306.0, 360.0}
