@@ -36,15 +36,25 @@ def module_in_source(module):
     return (REPO / rel.with_suffix('.py')).is_file() or (REPO / rel / '__init__.py').is_file()
 
 
+class Env(dict):
+    """An environment whose repr (as in pytest tracebacks) shows only the variables we set."""
+
+    SHOWN = ('AMENT_PREFIX_PATH', 'PYTHONPATH', 'ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')
+
+    def __repr__(self):
+        shown = {k: self[k] for k in self.SHOWN if k in self}
+        return f'Env({shown!r} + {len(self) - len(shown)} inherited)'
+
+
 def clean_env(**extra):
     """This process's environment without ROS/colcon workspace variables, plus ``extra``.
 
     The interpreter's own bootstrap (LD_LIBRARY_PATH set by ros_wheels_bootstrapper when
     the venv's python started) is kept: installed executables run on the same venv.
     """
-    env = {k: v for k, v in os.environ.items()
-           if not k.startswith(('COLCON_', 'AMENT_', 'ROS_', 'RMW_'))
-           and k not in ('PYTHONPATH', 'CMAKE_PREFIX_PATH', 'PYTEST_ADDOPTS')}
+    env = Env((k, v) for k, v in os.environ.items()
+              if not k.startswith(('COLCON_', 'AMENT_', 'ROS_', 'RMW_'))
+              and k not in ('PYTHONPATH', 'CMAKE_PREFIX_PATH', 'PYTEST_ADDOPTS'))
     env.update(extra)
     return env
 
