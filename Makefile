@@ -7,6 +7,11 @@ VPY := $(VENV)/bin/python
 STAMP := $(VENV)/.requirements.stamp
 PYTEST_ARGS ?=
 
+# The ROS wheels' .pth re-execs each venv python once with LD_LIBRARY_PATH set and marks
+# the environment with this guard; an inherited guard (from another venv's python) would
+# stop .venv's python from setting up its own library path.
+unexport _ROS_WHEELS_BOOTSTRAP_COMPLETE
+
 .PHONY: all venv test demo bench clean
 
 all: test
