@@ -5,6 +5,7 @@ PYTHON ?= python3
 VENV := .venv
 VPY := $(VENV)/bin/python
 STAMP := $(VENV)/.requirements.stamp
+TESTS ?= test
 PYTEST_ARGS ?=
 
 # The ROS wheels' .pth re-execs each venv python once with LD_LIBRARY_PATH set and marks
@@ -27,7 +28,7 @@ $(STAMP): requirements.txt
 	touch $@
 
 test: $(STAMP)
-	$(VPY) -m pytest test $(PYTEST_ARGS)
+	$(VPY) -m pytest $(TESTS) $(PYTEST_ARGS)
 
 demo: $(STAMP)
 	$(VPY) -m isoglide_ros.cli.demo
