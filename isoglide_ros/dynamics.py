@@ -49,14 +49,14 @@ def _single(params, q, qd, qdd, gravity):
     return np.array(forces)
 
 
-def _batch(params, q, qd, qdd, gravity):
+def _batch(params, q, qd, qdd, gravity, chunk=CHUNK):
     """(N, 3) arrays, chunk by chunk, transposed so that each coordinate is contiguous."""
     out = np.empty_like(q)
-    for start in range(0, len(q), CHUNK):
-        rows = slice(start, start + CHUNK)
+    for start in range(0, len(q), chunk):
+        rows = slice(start, start + chunk)
         check = batch_check(params, q[rows], offset=start)
-        chunk = [np.ascontiguousarray(a[rows].T) for a in (q, qd, qdd)]
-        forces = _active_forces(params, *chunk, gravity, check)
+        columns = [np.ascontiguousarray(a[rows].T) for a in (q, qd, qdd)]
+        forces = _active_forces(params, *columns, gravity, check)
         for k in range(3):
             out[rows, k] = forces[k]
     if not np.isfinite(out).all():
