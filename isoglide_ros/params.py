@@ -7,9 +7,11 @@ declare their parameters from that list. Constructing a dataclass validates it, 
 ``RobotParams`` is never partly valid.
 """
 
+import array
 import dataclasses
 import functools
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -17,7 +19,8 @@ import yaml
 
 from isoglide_ros.errors import ParameterError
 
-ARM_NAMES = ('a', 'b', 'c')
+# what an array parameter may arrive as: YAML lists, ROS messages' array.array, Python tuples
+_SEQUENCES = (list, tuple, array.array)
 
 
 def _spec(default, unit, description, rule, size=None, limits=None):
@@ -243,23 +246,23 @@ def _coerce(name, value, meta):
     """Turn a YAML/ROS value into the schema's type, or raise naming the parameter."""
     size = meta['size']
     if meta['rule'] == 'names':
-        if (not isinstance(value, (list, tuple)) or len(value) != size
+        if (not isinstance(value, _SEQUENCES) or len(value) != size
                 or not all(isinstance(v, str) for v in value)):
             raise ParameterError(f'{name}: expected {size} strings, got {value!r}')
         return tuple(value)
     if size is not None:
-        if not isinstance(value, (list, tuple)) or len(value) != size:
+        if not isinstance(value, _SEQUENCES) or len(value) != size:
             raise ParameterError(f'{name}: expected an array of {size} numbers, got {value!r}')
         return tuple(_number(name, v) for v in value)
     if meta['rule'] == 'elbow':
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or value not in (-1, 1):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or value not in (-1, 1):
             raise ParameterError(f'{name}: elbow must be -1 or 1, got {value!r}')
         return int(value)
     return _number(name, value)
 
 
 def _number(name, value):
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ParameterError(f'{name}: expected a number, got {value!r}')
     return float(value)
 

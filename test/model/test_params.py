@@ -115,3 +115,15 @@ def test_flat_names_round_trip():
     assert flat['arm_a.link2.mass'] == 6.17 and flat['gravity'] == [0.0, 0.0, -9.81]
     assert RobotParams.from_flat(flat) == p
     assert sorted(flat) == sorted(s.name for s in parameter_specs())
+
+
+def test_values_as_ros_delivers_them():
+    """A set_parameters request delivers arrays as array.array and numbers as numpy or int."""
+    import array
+
+    import numpy as np
+    p = RobotParams.from_flat({'gravity': array.array('d', [0.0, -9.81, 0.0]),
+                               'platform.mass': np.float64(4.0), 'arm_b.elbow': -1})
+    assert p.gravity == (0.0, -9.81, 0.0) and p.platform.mass == 4.0 and p.arm_b.elbow == -1
+    with pytest.raises(ParameterError, match='gravity: expected an array of 3'):
+        RobotParams.from_flat({'gravity': array.array('d', [0.0, -9.81])})
