@@ -1,0 +1,350 @@
+"""The dynamics node: joint setpoints in, feedforward forces out (``ros2 run isoglide_ros
+dynamics_node``).
+
+For each setpoint it publishes on ``joint_feedforward`` a sensor_msgs/JointState with the
+setpoint's stamp, the joints in the robot's ``joint_names`` order, position and velocity
+copied from the setpoint and effort = (F_Aa, F_Ab, F_Ac) [N]: a complete command for a drive
+with cascaded position and velocity loops and force feedforward.
+
+Input (parameter ``acceleration_source``, fixed at start):
+
+- ``differentiate``: ``joint_setpoints`` (sensor_msgs/JointState, position and velocity);
+  qdd is reconstructed from the velocities over the stamps (isoglide_ros.acceleration).
+- ``trajectory``: ``joint_setpoints_full`` (trajectory_msgs/JointTrajectory with one point
+  with positions, velocities, accelerations; planned time = header.stamp + time_from_start),
+  which gives exact forces.
+
+Treatment of bad input (never a crash; counted by reason in the diagnostics):
+
+- dropped with a warning (throttled per reason) that says why: a joint missing, unknown
+  or repeated, field lengths that differ from the names', NaN or inf, a JointTrajectory
+  without exactly one point, a stamp older than the last one (``stamp_backwards``: the
+  acceleration history restarts with the next message) or equal to it (``stamp_repeated``);
+- stamped: a stamp of zero gets the receive time (node clock), as ROS tools do;
+- refused: a setpoint out of reach or within the singularity margin gets no force (nothing
+  is published), the error is logged (throttled) and counted.
+
+Robot parameters changed at runtime are validated as a whole set and swapped in between two
+messages (RobotParameterGuard); a refused change keeps the old model.
+"""
+
+import time
+from typing import NamedTuple
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import (
+    FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult)
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from isoglide_ros.acceleration import START_ASSUMED, START_TWO_POINT, AccelerationEstimator
+from isoglide_ros.dynamics import gravity_forces, inverse_dynamics
+from isoglide_ros.errors import IsoglideError, OutOfReachError, ParameterError, SingularityError
+from isoglide_ros.nodes.convert import (
+    MessageError, joint_state, joint_state_arrays, stamp_ns, time_msg, trajectory_point_arrays)
+from isoglide_ros.nodes.robot_parameters import RobotParameterGuard, declare_robot_parameters
+from isoglide_ros.nodes.run import run
+
+NAME = 'dynamics_node'
+DIAGNOSTIC_NAME = 'isoglide_ros: dynamics_node'
+INPUT_TOPICS = {'differentiate': 'joint_setpoints', 'trajectory': 'joint_setpoints_full'}
+OUTPUT_TOPIC = 'joint_feedforward'
+MODEL_TERMS = ('full', 'gravity_only')
+RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
+               'best_effort': ReliabilityPolicy.BEST_EFFORT}
+DROP_REASONS = MessageError.REASONS + ('stamp_backwards', 'stamp_repeated')
+REFUSE_REASONS = ('out_of_reach', 'singularity', 'model_error')
+WARN_PERIOD = 1.0  # s, per reason
+
+
+def _choice(description, choices, read_only=False):
+    return ParameterDescriptor(description=description, read_only=read_only,
+                               additional_constraints='one of ' + ', '.join(choices))
+
+
+def _number(description, low, high, read_only=False, integer=False):
+    if integer:
+        return ParameterDescriptor(description=description, read_only=read_only,
+                                   integer_range=[IntegerRange(from_value=low, to_value=high,
+                                                               step=1)])
+    return ParameterDescriptor(description=description, read_only=read_only,
+                               floating_point_range=[FloatingPointRange(from_value=low,
+                                                                        to_value=high)])
+
+
+# The node's own parameters: (default, descriptor, allowed values or None).
+PARAMETERS = {
+    'acceleration_source': ('differentiate', _choice(
+        'differentiate: subscribe joint_setpoints (JointState) and reconstruct qdd from the '
+        'velocities; trajectory: subscribe joint_setpoints_full (JointTrajectory with '
+        'accelerations, exact) [-]', INPUT_TOPICS, read_only=True), tuple(INPUT_TOPICS)),
+    'model_terms': ('full', _choice(
+        'full: inverse dynamics at (q, qd, qdd); gravity_only: the forces that hold the robot '
+        'still at q (static holding, velocity and acceleration ignored) [-]', MODEL_TERMS),
+        MODEL_TERMS),
+    'qos_reliability': ('reliable', _choice(
+        'reliability of the setpoint subscription and the feedforward publisher [-]',
+        RELIABILITY, read_only=True), tuple(RELIABILITY)),
+    'qos_depth': (10, _number('history depth (keep last) of the setpoint subscription and '
+                              'the feedforward publisher [messages]', 1, 1000, read_only=True,
+                              integer=True), None),
+    'stamp_gap_timeout': (0.1, _number(
+        'longest stamp spacing within one setpoint stream; a longer gap restarts the '
+        'acceleration history [s]', 1e-4, 60.0), None),
+    'diagnostics_period': (1.0, _number('period of the /diagnostics status [s]', 0.1, 60.0,
+                                        read_only=True), None),
+}
+
+
+class Model(NamedTuple):
+    """What computes the forces: swapped as a whole, read once per message."""
+
+    params: object   # RobotParams
+    terms: str       # one of MODEL_TERMS
+    revision: int    # 0 at start, +1 for each applied change
+
+
+class DynamicsNode(Node):
+    """Feedforward forces for a stream of joint setpoints; `kwargs` go to rclpy's Node."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NAME, **kwargs)
+        params = declare_robot_parameters(self)
+        own = {}
+        for name, (default, desc, choices) in PARAMETERS.items():
+            value = self.declare_parameter(name, default, desc).value
+            reason = _refusal(name, value)
+            if reason:
+                raise ParameterError(reason)
+            own[name] = value
+        self._model = Model(params, own['model_terms'], 0)
+        self._estimator = AccelerationEstimator(own['stamp_gap_timeout'])
+        self._source = own['acceleration_source']
+        RobotParameterGuard(self, self._apply_robot)
+        self.add_on_set_parameters_callback(self._on_set)
+        self.add_post_set_parameters_callback(self._post_set)
+
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=own['qos_depth'],
+                         reliability=RELIABILITY[own['qos_reliability']],
+                         durability=DurabilityPolicy.VOLATILE)
+        self._qos_text = f'{own["qos_reliability"]}, keep last {own["qos_depth"]}, volatile'
+        self._pub = self.create_publisher(JointState, OUTPUT_TOPIC, qos)
+        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        if self._source == 'differentiate':
+            self.create_subscription(JointState, INPUT_TOPICS['differentiate'],
+                                     self._on_setpoint, qos)
+        else:
+            self.create_subscription(JointTrajectory, INPUT_TOPICS['trajectory'],
+                                     self._on_setpoint_full, qos)
+        self._last_full_stamp = None
+
+        self._counts = dict.fromkeys(DROP_REASONS + REFUSE_REASONS + (
+            'received', 'published', 'stamp_zero', 'start_samples'), 0)
+        self._window_counts = dict(self._counts)
+        self._latencies = []
+        self._last_error = ''
+        self._last_warn = {}
+        self._window_start = time.monotonic()
+        self.create_timer(own['diagnostics_period'], self._publish_diagnostics)
+        self.get_logger().info(
+            f'{INPUT_TOPICS[self._source]} -> {OUTPUT_TOPIC} ({self._qos_text}), '
+            f'model {own["model_terms"]}, joints {list(params.joint_names)}')
+
+    # --- parameters -----------------------------------------------------------------
+
+    def _on_set(self, parameters):
+        for p in parameters:
+            reason = _refusal(p.name, p.value) if p.name in PARAMETERS else None
+            if reason:
+                self.get_logger().warn(f'refused parameter change: {reason}')
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _post_set(self, parameters):
+        for p in parameters:
+            if p.name == 'model_terms':
+                m = self._model
+                self._model = Model(m.params, p.value, m.revision + 1)
+            elif p.name == 'stamp_gap_timeout':
+                self._estimator = AccelerationEstimator(p.value)  # restarts the history
+
+    def _apply_robot(self, params):
+        m = self._model
+        self._model = Model(params, m.terms, m.revision + 1)
+
+    # --- setpoints ------------------------------------------------------------------
+
+    def _on_setpoint(self, msg):
+        """sensor_msgs/JointState: position, velocity; qdd from the velocity history."""
+        start = time.perf_counter_ns()
+        self._count('received')
+        model = self._model
+        try:
+            q, qd = joint_state_arrays(msg, model.params.joint_names)
+        except MessageError as error:
+            return self._drop(error.reason, f'setpoint dropped: {error}')
+        stamp, header_stamp = self._stamp(msg.header.stamp, 0)
+        last = self._estimator.last_stamp
+        if last is not None and stamp <= last:
+            if stamp < last:
+                self._estimator.reset()
+                return self._drop('stamp_backwards', f'setpoint dropped: stamp {stamp} ns is '
+                                  f'older than the last ({last} ns); the acceleration history '
+                                  'restarts with the next setpoint')
+            return self._drop('stamp_repeated', f'setpoint dropped: stamp {stamp} ns repeats '
+                              'the last one')
+        qdd, order = self._estimator.update(stamp, qd)
+        if order in (START_ASSUMED, START_TWO_POINT):
+            self._count('start_samples')
+        self._publish(model, header_stamp, q, qd, np.array(qdd), start)
+
+    def _on_setpoint_full(self, msg):
+        """trajectory_msgs/JointTrajectory with one point: exact (q, qd, qdd)."""
+        start = time.perf_counter_ns()
+        self._count('received')
+        model = self._model
+        try:
+            if len(msg.points) != 1:
+                raise MessageError('point_count', f'{len(msg.points)} points, expected 1')
+            offset, q, qd, qdd = trajectory_point_arrays(msg, model.params.joint_names)
+        except MessageError as error:
+            return self._drop(error.reason, f'setpoint dropped: {error}')
+        stamp, header_stamp = self._stamp(msg.header.stamp, offset)
+        last = self._last_full_stamp
+        if last is not None and stamp <= last:
+            if stamp < last:
+                self._last_full_stamp = None
+                return self._drop('stamp_backwards', f'setpoint dropped: planned time {stamp} '
+                                  f'ns is older than the last ({last} ns); the next setpoint '
+                                  'starts a new stream')
+            return self._drop('stamp_repeated', f'setpoint dropped: planned time {stamp} ns '
+                              'repeats the last one')
+        self._last_full_stamp = stamp
+        self._publish(model, header_stamp, q, qd, qdd, start)
+
+    def _stamp(self, header_stamp, offset):
+        """(planned time [ns], its Time message): header stamp + offset; a zero header
+        stamp is replaced by the receive time."""
+        stamp = stamp_ns(header_stamp)
+        if stamp == 0:
+            stamp = self.get_clock().now().nanoseconds
+            self._count('stamp_zero')
+            self._warn('stamp_zero', 'setpoint stamp is 0: the receive time stands in')
+            header_stamp = time_msg(stamp + offset)
+        elif offset:
+            header_stamp = time_msg(stamp + offset)
+        return stamp + offset, header_stamp
+
+    def _publish(self, model, header_stamp, q, qd, qdd, start):
+        try:
+            if model.terms == 'full':
+                force = inverse_dynamics(model.params, q, qd, qdd)
+            else:
+                force = gravity_forces(model.params, q)
+        except OutOfReachError as error:
+            return self._refuse('out_of_reach', error)
+        except SingularityError as error:
+            return self._refuse('singularity', error)
+        except IsoglideError as error:
+            return self._refuse('model_error', error)
+        self._pub.publish(joint_state(model.params.joint_names, header_stamp, q, qd, force))
+        self._count('published')
+        self._latencies.append(time.perf_counter_ns() - start)
+
+    # --- bookkeeping ----------------------------------------------------------------
+
+    def _count(self, key):
+        self._counts[key] += 1
+        self._window_counts[key] += 1
+
+    def _drop(self, reason, text):
+        self._count(reason)
+        self._last_error = f'{reason}: {text}'
+        self._warn(reason, text)
+
+    def _refuse(self, reason, error):
+        self._count(reason)
+        self._last_error = f'{reason}: {error}'
+        self._warn(reason, f'no force for this setpoint: {error}', error=True)
+
+    def _warn(self, key, text, error=False):
+        """Log at most once per WARN_PERIOD per key, with the count so far."""
+        now = time.monotonic()
+        if now - self._last_warn.get(key, -WARN_PERIOD) < WARN_PERIOD:
+            return
+        self._last_warn[key] = now
+        count = self._counts[key]
+        log = self.get_logger().error if error else self.get_logger().warn
+        log(f'{text} [{key}: {count} so far]')
+
+    def _publish_diagnostics(self):
+        now = time.monotonic()
+        elapsed = max(now - self._window_start, 1e-9)
+        window, self._window_counts = self._window_counts, dict.fromkeys(self._counts, 0)
+        latencies, self._latencies = self._latencies, []
+        self._window_start = now
+        model = self._model
+        dropped = sum(window[r] for r in DROP_REASONS)
+        refused = sum(window[r] for r in REFUSE_REASONS)
+        if refused:
+            level = DiagnosticStatus.ERROR
+            message = f'{refused} setpoints without force in the last {elapsed:.1f} s'
+        elif dropped:
+            level = DiagnosticStatus.WARN
+            message = f'{dropped} setpoints dropped in the last {elapsed:.1f} s'
+        else:
+            level = DiagnosticStatus.OK
+            message = 'ok' if window['received'] else 'no setpoints'
+        if latencies:
+            p50, p99, top = np.percentile(np.array(latencies) * 1e-3, (50, 99, 100))
+        else:
+            p50 = p99 = top = 0.0
+        params = model.params
+        values = {
+            'input topic': INPUT_TOPICS[self._source],
+            'acceleration source': self._source,
+            'qos': self._qos_text,
+            'input rate [Hz]': f'{window["received"] / elapsed:.1f}',
+            'processing latency p50 [us]': f'{p50:.1f}',
+            'processing latency p99 [us]': f'{p99:.1f}',
+            'processing latency max [us]': f'{top:.1f}',
+            'received': self._counts['received'],
+            'published': self._counts['published'],
+            'dropped': sum(self._counts[r] for r in DROP_REASONS),
+            **{f'dropped {r}': self._counts[r] for r in DROP_REASONS},
+            **{f'refused {r}': self._counts[r] for r in REFUSE_REASONS},
+            'stamped with receive time': self._counts['stamp_zero'],
+            'acceleration start samples': self._counts['start_samples'],
+            'last error': self._last_error,
+            'model terms': model.terms,
+            'model revision': model.revision,
+            'model': (f'joints {", ".join(params.joint_names)}; platform '
+                      f'{params.platform.mass} kg; gravity {list(params.gravity)} m/s^2; '
+                      f'singularity margin {params.singularity_margin}'),
+        }
+        status = DiagnosticStatus(level=level, name=DIAGNOSTIC_NAME, message=message,
+                                  hardware_id=self.get_fully_qualified_name(),
+                                  values=[KeyValue(key=k, value=str(v))
+                                          for k, v in values.items()])
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics.publish(array)
+
+
+def _refusal(name, value):
+    """Why an own parameter value is refused (naming the parameter), or None."""
+    choices = PARAMETERS[name][2]
+    if choices is not None and value not in choices:
+        return f'{name}: must be one of {", ".join(choices)}, got {value!r}'
+    return None
+
+
+def main():
+    run(DynamicsNode)
+
+
+if __name__ == '__main__':
+    main()
