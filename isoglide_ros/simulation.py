@@ -1,0 +1,222 @@
+"""A simulated Isoglide T3: the direct dynamics under a PD + feedforward drive, with RK4.
+
+Each slider has a drive that turns a command (position, velocity, effort) into a force
+
+    F_j = sat(effort_j + Kp_j (position_j - q_j) + Kd_j (velocity_j - qd_j), +-limit_j)
+
+(the effort is left out with feedforward off), and the robot answers with the direct
+dynamics qdd = M(q)^-1 (F - h(q, qd)) of `isoglide_ros.dynamics`. `Simulator.step`
+advances one fixed step with the classical fourth-order Runge-Kutta scheme.
+
+The command is either a `Command`, held over the whole step (zero-order hold, what the
+simulator node does between messages), or a function of time, evaluated at each RK4
+stage time (what an exact reference needs). A step that would meet a state out of reach
+or inside the singularity margin, at any stage, raises and leaves the state as it was.
+
+No ROS here: numpy and the model library only. One step costs four evaluations of the
+direct dynamics on Python floats (about 30 us each).
+"""
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+from isoglide_ros.dynamics import _single as _single_state_forces
+from isoglide_ros.errors import ParameterError, StateError
+
+DEFAULT_RATE = 2000.0   # Hz, internal integration rate
+_ZERO = (0.0, 0.0, 0.0)
+_UNIT = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+
+
+class Command(NamedTuple):
+    """One drive command for the three sliders (order a, b, c)."""
+
+    position: tuple   # m
+    velocity: tuple   # m/s
+    effort: tuple     # N, the feedforward force
+
+    @classmethod
+    def hold(cls, q):
+        """Stay at q: no velocity, no feedforward."""
+        return cls(tuple(float(v) for v in q), _ZERO, _ZERO)
+
+
+def _triple(name, value, rule):
+    """`value` as a tuple of 3 floats obeying `rule` ('nonnegative' or 'positive')."""
+    try:
+        values = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ParameterError(f'{name}: expected 3 numbers, got {value!r}') from None
+    if len(values) != 3 or not all(map(math.isfinite, values)):
+        raise ParameterError(f'{name}: expected 3 finite numbers, got {value!r}')
+    if rule == 'nonnegative' and min(values) < 0:
+        raise ParameterError(f'{name}: must be >= 0, got {value!r}')
+    if rule == 'positive' and min(values) <= 0:
+        raise ParameterError(f'{name}: must be > 0, got {value!r}')
+    return values
+
+
+@dataclass(frozen=True)
+class Drive:
+    """The PD + feedforward drive of the three sliders, validated when built.
+
+    Attributes:
+        kp: position gains [N/m], 3 values >= 0.
+        kd: velocity gains [N*s/m], 3 values >= 0.
+        force_limit: saturation [N], 3 values > 0: |F_j| <= force_limit[j].
+        feedforward: add the command's effort (False: the PD alone).
+    """
+
+    kp: tuple = (2000.0, 2000.0, 2000.0)
+    kd: tuple = (200.0, 200.0, 200.0)
+    force_limit: tuple = (1000.0, 1000.0, 1000.0)
+    feedforward: bool = True
+
+    def __post_init__(self):
+        object.__setattr__(self, 'kp', _triple('kp', self.kp, 'nonnegative'))
+        object.__setattr__(self, 'kd', _triple('kd', self.kd, 'nonnegative'))
+        object.__setattr__(self, 'force_limit',
+                           _triple('force_limit', self.force_limit, 'positive'))
+        if not isinstance(self.feedforward, bool):
+            raise ParameterError(f'feedforward: expected a bool, got {self.feedforward!r}')
+
+    def force(self, command, q, qd):
+        """The saturated drive forces [N] (list of 3) for `command` at the state (q, qd)."""
+        effort = command.effort if self.feedforward else _ZERO
+        forces = []
+        for j in range(3):
+            f = (effort[j] + self.kp[j] * (command.position[j] - q[j])
+                 + self.kd[j] * (command.velocity[j] - qd[j]))
+            limit = self.force_limit[j]
+            forces.append(limit if f > limit else -limit if f < -limit else f)
+        return forces
+
+
+class _Model(NamedTuple):
+    """M(q)^-1 (row-major, 9 floats) and h(q, qd) at one state."""
+
+    inverse_mass: tuple
+    bias: tuple
+
+
+def _model(params, q, qd):
+    """M^-1 and h at (q, qd) (lists of floats); raises WorkspaceError for a bad pose."""
+    h = _single_state_forces(params, q, qd, _ZERO, True).tolist()
+    cols = [_single_state_forces(params, q, _ZERO, unit, False).tolist() for unit in _UNIT]
+    (a, d, g), (b, e, h_), (c, f, i) = cols        # M = [[a b c], [d e f], [g h_ i]]
+    co_a, co_b, co_c = e * i - f * h_, f * g - d * i, d * h_ - e * g
+    det = a * co_a + b * co_b + c * co_c
+    if not det > 0.0 or not math.isfinite(det):
+        raise StateError(f'mass matrix not positive definite (det {det!r}) at q={q}')
+    inv = 1.0 / det
+    inverse_mass = (co_a * inv, (c * h_ - b * i) * inv, (b * f - c * e) * inv,
+                    co_b * inv, (a * i - c * g) * inv, (c * d - a * f) * inv,
+                    co_c * inv, (b * g - a * h_) * inv, (a * e - b * d) * inv)
+    return _Model(inverse_mass, tuple(h))
+
+
+def _qdd(model, force):
+    m, h = model
+    r0, r1, r2 = force[0] - h[0], force[1] - h[1], force[2] - h[2]
+    return [m[0] * r0 + m[1] * r1 + m[2] * r2,
+            m[3] * r0 + m[4] * r1 + m[5] * r2,
+            m[6] * r0 + m[7] * r1 + m[8] * r2]
+
+
+def accelerations(params, q, qd, force):
+    """forward_dynamics for one state on floats: qdd [m/s^2] (list of 3).
+
+    Args:
+        params: RobotParams.
+        q, qd, force: positions [m], velocities [m/s], forces [N], 3 floats each.
+
+    Raises:
+        OutOfReachError, SingularityError: a bad pose; StateError: overflow.
+    """
+    return _qdd(_model(params, list(q), list(qd)), force)
+
+
+@dataclass
+class Simulator:
+    """The robot's state and its fixed-step RK4 integrator.
+
+    Attributes:
+        params: RobotParams; drive: Drive; rate: steps per second [Hz].
+        t: simulated time [s]; q, qd: positions [m] and velocities [m/s] (tuples of 3);
+        force: the drive forces [N] at (t, q, qd) under the last command (tuple of 3).
+    """
+
+    params: object
+    drive: Drive
+    q: tuple
+    qd: tuple = _ZERO
+    rate: float = DEFAULT_RATE
+    t: float = 0.0
+    force: tuple = field(default=_ZERO, init=False)
+
+    def __post_init__(self):
+        if not (isinstance(self.rate, (int, float)) and math.isfinite(self.rate)
+                and self.rate > 0):
+            raise ParameterError(f'rate: expected a rate > 0 [Hz], got {self.rate!r}')
+        self.q = _state('q', self.q)
+        self.qd = _state('qd', self.qd)
+        self._model = _model(self.params, list(self.q), list(self.qd))  # refuses a bad start
+
+    @property
+    def dt(self):
+        """The step [s]."""
+        return 1.0 / self.rate
+
+    def step(self, command):
+        """Advance one step of 1/rate.
+
+        Args:
+            command: a Command held over the step, or a function t [s] -> Command,
+                evaluated at the stage times t, t + dt/2 and t + dt.
+
+        Raises:
+            OutOfReachError, SingularityError: a stage or the new state is out of reach or
+                inside the singularity margin; StateError: the state overflowed. The state
+                is left unchanged.
+        """
+        params, drive, dt = self.params, self.drive, self.dt
+        at = command if callable(command) else (lambda _t: command)
+        t, q, qd = self.t, self.q, self.qd
+        half = 0.5 * dt
+
+        def stage(time, dq, dqd, scale, model=None):
+            qs = [q[j] + scale * dq[j] for j in range(3)]
+            qds = [qd[j] + scale * dqd[j] for j in range(3)]
+            model = model or _model(params, qs, qds)
+            return qds, _qdd(model, drive.force(at(time), qs, qds))
+
+        v1, a1 = stage(t, _ZERO, _ZERO, 0.0, self._model)
+        v2, a2 = stage(t + half, v1, a1, half)
+        v3, a3 = stage(t + half, v2, a2, half)
+        v4, a4 = stage(t + dt, v3, a3, dt)
+        sixth = dt / 6.0
+        q_new = tuple(q[j] + sixth * (v1[j] + 2.0 * (v2[j] + v3[j]) + v4[j]) for j in range(3))
+        qd_new = tuple(qd[j] + sixth * (a1[j] + 2.0 * (a2[j] + a3[j]) + a4[j])
+                       for j in range(3))
+        if not all(map(math.isfinite, q_new + qd_new)):
+            raise StateError(f'state overflowed in the step from t={t}: q={q_new}, '
+                             f'qd={qd_new}')
+        model = _model(params, list(q_new), list(qd_new))  # refuses stepping into a bad pose
+        self.t, self.q, self.qd, self._model = t + dt, q_new, qd_new, model
+        self.force = tuple(drive.force(at(self.t), q_new, qd_new))
+
+    def applied_force(self, command):
+        """The drive forces [N] at the current state under `command` (tuple of 3)."""
+        at = command if callable(command) else (lambda _t: command)
+        return tuple(self.drive.force(at(self.t), self.q, self.qd))
+
+
+def _state(name, value):
+    try:
+        values = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise StateError(f'{name}: expected 3 numbers, got {value!r}') from None
+    if len(values) != 3 or not all(map(math.isfinite, values)):
+        raise StateError(f'{name}: expected 3 finite numbers, got {value!r}')
+    return values
