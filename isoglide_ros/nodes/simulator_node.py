@@ -1,0 +1,276 @@
+"""The simulator node: a simulated Isoglide T3 driven by ``joint_feedforward`` (``ros2 run
+isoglide_ros simulator_node``).
+
+It integrates the direct dynamics under the PD + feedforward drive of
+`isoglide_ros.simulation` (RK4, fixed step 1 / ``rate``) and publishes ``joint_states``
+(sensor_msgs/JointState: measured position [m], velocity [m/s], and the applied, saturated
+drive force as effort [N]) at ``publish_rate``, stamped on the node's clock.
+
+Commands: any sensor_msgs/JointState with position, velocity and effort for the robot's
+``joint_names`` (the dynamics node's output). Each tick of the publish timer integrates the
+steps up to the clock's now under the latest command, which is held until the next one
+arrives (zero-order hold). A message that is not a complete, finite command is dropped with
+a warning (throttled).
+
+Start and stop:
+
+- until the first command arrives the robot stands still at ``initial_position`` (brakes on:
+  it does not fall under gravity) and joint_states reports it with zero velocity and force;
+- a step that would reach a pose out of reach or inside the singularity margin is not taken:
+  the simulator stops integrating (fault), logs an ERROR with the reason, and keeps publishing
+  the last good position with zero velocity and force (the drive is off, the robot braked);
+  ``/diagnostics`` reports the fault. Setting ``initial_position`` resets the robot to it, at
+  rest and braked until the next command, and clears the fault.
+
+Gains, force limits and ``feedforward`` can be changed at runtime (validated first); the robot
+parameters too (RobotParameterGuard), the state is kept.
+"""
+
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from isoglide_ros.errors import IsoglideError, ParameterError
+from isoglide_ros.nodes.convert import MessageError, joint_state, joint_state_arrays
+from isoglide_ros.nodes.robot_parameters import RobotParameterGuard, declare_robot_parameters
+from isoglide_ros.nodes.run import run
+from isoglide_ros.paper import P1
+from isoglide_ros.simulation import Command, Drive, Simulator
+
+NAME = 'simulator_node'
+COMMAND_TOPIC = 'joint_feedforward'
+STATE_TOPIC = 'joint_states'
+DIAGNOSTIC_NAME = 'isoglide_ros: simulator_node'
+MAX_CATCH_UP = 0.05    # s of simulated time per tick at most; beyond, the simulation slips
+WARN_PERIOD = 1.0      # s, per kind of warning
+NS_PER_S = 1_000_000_000
+
+
+def _range(description, low, high, read_only=False):
+    return ParameterDescriptor(
+        description=description, read_only=read_only,
+        floating_point_range=[FloatingPointRange(from_value=low, to_value=high)])
+
+
+def _array(description, constraint):
+    return ParameterDescriptor(description=description,
+                               additional_constraints=f'array of 3 (a, b, c), {constraint}')
+
+
+# The node's own parameters: name -> (default, descriptor).
+PARAMETERS = {
+    'rate': (2000.0, _range('internal integration rate: fixed RK4 step 1 / rate [Hz]',
+                            10.0, 20000.0, read_only=True)),
+    'publish_rate': (500.0, _range('rate of joint_states, at most rate [Hz]', 1.0, 20000.0,
+                                   read_only=True)),
+    'kp': ([2000.0] * 3, _array('drive position gains Kp [N/m]', '>= 0')),
+    'kd': ([200.0] * 3, _array('drive velocity gains Kd [N*s/m]', '>= 0')),
+    'force_limit': ([1000.0] * 3, _array('drive force saturation |F| <= limit [N]', '> 0')),
+    'initial_position': (list(P1), _array(
+        'start position q [m]; setting it resets the robot there, at rest', 'reachable')),
+    'feedforward': (True, ParameterDescriptor(
+        description='add the command effort to the PD (false: the PD alone) [-]')),
+    'diagnostics_period': (1.0, _range('period of the /diagnostics status [s]', 0.1, 60.0,
+                                       read_only=True)),
+}
+DRIVE_PARAMETERS = ('kp', 'kd', 'force_limit', 'feedforward')
+
+
+class SimulatorNode(Node):
+    """The simulated robot; `kwargs` go to rclpy's Node."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NAME, **kwargs)
+        params = declare_robot_parameters(self)
+        own = {}
+        for name, (default, desc) in PARAMETERS.items():
+            try:
+                own[name] = self.declare_parameter(name, default, desc).value
+            except InvalidParameterTypeException as error:
+                raise ParameterError(f'{name}: wrong type ({error}); '
+                                     f'the default is {default!r}') from None
+            except InvalidParameterValueException as error:
+                raise ParameterError(f'{name}: {error}') from None
+        self._rate = own['rate']
+        if own['publish_rate'] > self._rate:
+            raise ParameterError(f'publish_rate: must be <= rate = {self._rate} Hz, '
+                                 f'got {own["publish_rate"]}')
+        drive = _drive({n: own[n] for n in DRIVE_PARAMETERS})
+        self._sim = _simulator(params, drive, own['initial_position'], self._rate)
+        self._command = None       # the command in force (None: braked, waiting)
+        self._start_ns = None      # clock time of step 0 of the current run
+        self._steps = 0            # steps taken in the current run
+        self._fault = ''
+        self._counts = dict.fromkeys(('commands', 'dropped', 'published', 'steps',
+                                      'slipped_steps'), 0)
+        self._last_warn = {}
+        self._step_time = 0.0      # s of CPU in steps since the last diagnostics
+        RobotParameterGuard(self, self._apply_robot)
+        self.add_on_set_parameters_callback(self._on_set)
+        self.add_post_set_parameters_callback(self._post_set)
+
+        self._pub = self.create_publisher(JointState, STATE_TOPIC, 10)
+        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(JointState, COMMAND_TOPIC, self._on_command, 10)
+        self.create_timer(1.0 / own['publish_rate'], self._on_tick)
+        self.create_timer(own['diagnostics_period'], self._publish_diagnostics)
+        self.get_logger().info(
+            f'robot at q={list(self._sim.q)} m, braked until the first {COMMAND_TOPIC}; '
+            f'RK4 at {self._rate:g} Hz, {STATE_TOPIC} at {own["publish_rate"]:g} Hz, '
+            f'feedforward {"on" if drive.feedforward else "off"}')
+
+    # --- parameters -----------------------------------------------------------------
+
+    def _on_set(self, parameters):
+        changes = {p.name: p.value for p in parameters if p.name in PARAMETERS}
+        if not changes:
+            return SetParametersResult(successful=True)
+        try:
+            values = {n: self.get_parameter(n).value for n in DRIVE_PARAMETERS}
+            _drive({**values, **{n: v for n, v in changes.items() if n in values}})
+            if 'initial_position' in changes:
+                _simulator(self._sim.params, self._sim.drive, changes['initial_position'],
+                           self._rate)
+        except IsoglideError as error:
+            self.get_logger().warn(f'refused parameter change: {error}')
+            return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def _post_set(self, parameters):
+        names = {p.name for p in parameters}
+        if names & set(DRIVE_PARAMETERS):
+            self._sim.drive = _drive({n: self.get_parameter(n).value for n in DRIVE_PARAMETERS})
+        if 'initial_position' in names:
+            self._sim = _simulator(self._sim.params, self._sim.drive,
+                                   self.get_parameter('initial_position').value, self._rate)
+            self._command = self._start_ns = None
+            self._fault = ''
+            self.get_logger().info(f'reset: robot at q={list(self._sim.q)} m, braked until '
+                                   f'the next {COMMAND_TOPIC}')
+
+    def _apply_robot(self, params):
+        sim = self._sim
+        try:
+            self._sim = Simulator(params, sim.drive, sim.q, sim.qd, rate=sim.rate, t=sim.t)
+        except IsoglideError as error:   # keep the pose, on the new robot, stopped
+            sim.params = params
+            self._stop(f'the new robot parameters refuse the current state: {error}')
+
+    # --- commands and steps -----------------------------------------------------------
+
+    def _on_command(self, msg):
+        try:
+            position, velocity, effort = joint_state_arrays(
+                msg, self._sim.params.joint_names, fields=('position', 'velocity', 'effort'))
+        except MessageError as error:
+            self._counts['dropped'] += 1
+            return self._warn(error.reason, f'command dropped: {error}')
+        self._counts['commands'] += 1
+        self._command = Command(tuple(position.tolist()), tuple(velocity.tolist()),
+                                tuple(effort.tolist()))
+
+    def _on_tick(self):
+        now = self.get_clock().now().nanoseconds
+        if self._command is not None and not self._fault:
+            if self._start_ns is None:   # the first command releases the brakes
+                self._start_ns, self._steps = now, 0
+            self._advance(now)
+        self._publish()
+
+    def _advance(self, now):
+        """Integrate the steps up to `now` [ns] under the command in force."""
+        due = int((now - self._start_ns) * self._rate / NS_PER_S) - self._steps
+        limit = max(1, int(MAX_CATCH_UP * self._rate))
+        if due > limit:   # late (starved CPU or a clock jump): slip rather than race
+            slipped = due - limit
+            self._start_ns += int(slipped * NS_PER_S / self._rate)
+            self._counts['slipped_steps'] += slipped
+            self._warn('slip', f'simulation behind the clock: skipped {slipped} steps '
+                       f'({slipped / self._rate * 1e3:.1f} ms)')
+            due = limit
+        started, first = time.perf_counter(), self._steps
+        try:
+            for _ in range(due):
+                self._sim.step(self._command)
+                self._steps += 1
+        except IsoglideError as error:
+            self._stop(f'refused the step to t={self._sim.t + self._sim.dt:.4f} s: {error}')
+        self._counts['steps'] += self._steps - first
+        self._step_time += time.perf_counter() - started
+
+    def _stop(self, reason):
+        self._fault = reason
+        self.get_logger().error(f'simulation stopped, robot braked at q={list(self._sim.q)} '
+                                f'm: {reason}. Set initial_position to restart.')
+
+    def _publish(self):
+        sim = self._sim
+        names = sim.params.joint_names
+        if self._start_ns is None:        # braked, waiting for the first command
+            stamp = self.get_clock().now().nanoseconds
+            msg = joint_state(names, stamp, sim.q, (0.0,) * 3, (0.0,) * 3)
+        elif self._fault:                 # stopped: the last good pose, at rest
+            msg = joint_state(names, self._stamp(), sim.q, (0.0,) * 3, (0.0,) * 3)
+        else:
+            msg = joint_state(names, self._stamp(), sim.q, sim.qd,
+                              sim.applied_force(self._command))
+        self._pub.publish(msg)
+        self._counts['published'] += 1
+
+    def _stamp(self):
+        """The simulated time of the current state on the node's clock [ns]."""
+        return self._start_ns + int(round(self._steps * NS_PER_S / self._rate))
+
+    # --- bookkeeping ------------------------------------------------------------------
+
+    def _warn(self, key, text):
+        now = time.monotonic()
+        if now - self._last_warn.get(key, -WARN_PERIOD) >= WARN_PERIOD:
+            self._last_warn[key] = now
+            self.get_logger().warn(text)
+
+    def _publish_diagnostics(self):
+        if self._fault:
+            level, message = DiagnosticStatus.ERROR, f'stopped: {self._fault}'
+        elif self._start_ns is None:
+            level, message = DiagnosticStatus.OK, f'braked, waiting for {COMMAND_TOPIC}'
+        else:
+            level, message = DiagnosticStatus.OK, 'running'
+        values = {'simulated time [s]': f'{self._sim.t:.4f}',
+                  'position [m]': str(list(self._sim.q)),
+                  'feedforward': str(self._sim.drive.feedforward),
+                  'step CPU time in the period [s]': f'{self._step_time:.4f}',
+                  **{k: str(v) for k, v in self._counts.items()}}
+        self._step_time = 0.0
+        status = DiagnosticStatus(level=level, name=DIAGNOSTIC_NAME, message=message,
+                                  hardware_id=self.get_fully_qualified_name(),
+                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics.publish(array)
+
+
+def _drive(values):
+    """A Drive from the parameter values (ParameterError names the bad one)."""
+    return Drive(kp=tuple(values['kp']), kd=tuple(values['kd']),
+                 force_limit=tuple(values['force_limit']), feedforward=values['feedforward'])
+
+
+def _simulator(params, drive, initial_position, rate):
+    """A Simulator at rest at `initial_position`; ParameterError if it cannot start there."""
+    try:
+        return Simulator(params, drive, tuple(initial_position), rate=rate)
+    except IsoglideError as error:
+        raise ParameterError(f'initial_position: {error}') from None
+
+
+def main():
+    run(SimulatorNode)
+
+
+if __name__ == '__main__':
+    main()

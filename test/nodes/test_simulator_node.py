@@ -1,0 +1,203 @@
+"""The simulator node with real messages: braked start, commands in, joint_states out,
+refusal of bad states and bad commands, parameters, the node's clock, a real process."""
+
+import math
+import re
+
+import numpy as np
+import pytest
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from conftest import NodeProcess, module_node, spin_until
+from isoglide_ros.dynamics import gravity_forces
+from isoglide_ros.errors import ParameterError
+from isoglide_ros.kinematics import passive_angles
+from isoglide_ros.nodes.convert import joint_state, stamp_ns
+from isoglide_ros.nodes.simulator_node import SimulatorNode
+from isoglide_ros.paper import P1
+from isoglide_ros.params import RobotParams
+
+NAMES = ('q_a', 'q_b', 'q_c')
+PARAMS = RobotParams()
+
+
+class Rig:
+    """The simulator, a command publisher and a joint_states recorder on one executor."""
+
+    def __init__(self, ros_context, executor, **overrides):
+        self.sim = SimulatorNode(context=ros_context, parameter_overrides=[
+            Parameter(k, value=v) for k, v in overrides.items()])
+        self.io = Node('rig', context=ros_context)
+        self.pub = self.io.create_publisher(JointState, 'joint_feedforward', 10)
+        self.states = []
+        self.io.create_subscription(JointState, 'joint_states', self.states.append, 10)
+        self.executor = executor
+        executor.add_node(self.sim)
+        executor.add_node(self.io)
+        assert self.wait(lambda: self.states), 'no joint_states'
+
+    def wait(self, predicate, timeout=5.0):
+        return spin_until(self.executor, predicate, timeout)
+
+    def command(self, position, velocity=(0.0, 0.0, 0.0), effort=(0.0, 0.0, 0.0),
+                names=NAMES):
+        stamp = self.io.get_clock().now().nanoseconds
+        self.pub.publish(joint_state(names, stamp, position, velocity, effort))
+
+    def settle(self, seconds):
+        """Spin for `seconds`, then return the last joint_states as (q, qd, effort)."""
+        count = len(self.states)
+        self.wait(lambda: False, timeout=seconds)
+        assert len(self.states) > count, 'joint_states stopped'
+        last = self.states[-1]
+        assert list(last.name) == list(NAMES)
+        return np.array(last.position), np.array(last.velocity), np.array(last.effort)
+
+
+@pytest.fixture
+def rig(ros_context, executor):
+    return Rig(ros_context, executor)
+
+
+def test_braked_until_the_first_command(rig):
+    q, qd, effort = rig.settle(0.3)
+    np.testing.assert_array_equal(q, P1)
+    np.testing.assert_array_equal(qd, 0.0)
+    np.testing.assert_array_equal(effort, 0.0)
+
+
+def test_command_moves_the_robot(rig):
+    hold = gravity_forces(PARAMS, np.array(P1))
+    goal = np.add(P1, (0.01, -0.01, 0.0))
+    rig.command(goal, effort=hold)
+    q, qd, effort = rig.settle(1.5)   # Kp 2000, Kd 200 on ~20 kg: settles in ~0.5 s
+    np.testing.assert_allclose(q[:2], goal[:2], atol=1e-3)
+    assert abs(q[2] - P1[2]) < 1e-3   # the feedforward holds it against gravity
+    # effort is the applied drive force: the PD plus the feedforward, near `hold` at rest
+    np.testing.assert_allclose(effort, hold, atol=3.0)
+    stamps = [stamp_ns(m.header.stamp) for m in rig.states[-50:]]
+    assert all(b > a for a, b in zip(stamps, stamps[1:])), 'stamps must increase'
+
+
+def test_feedforward_off_leaves_gravity_to_the_pd(ros_context, executor):
+    rig = Rig(ros_context, executor, feedforward=False)
+    rig.command(P1, effort=gravity_forces(PARAMS, np.array(P1)))
+    q, _, effort = rig.settle(1.5)
+    sag = P1[2] - q[2]
+    assert 0.08 < sag < 0.16, f'sag {sag} m'   # about F_Ac / Kp = 250 / 2000 m
+    assert effort[2] == pytest.approx(2000.0 * sag, rel=0.05)
+
+
+def test_force_limit_saturates(ros_context, executor):
+    rig = Rig(ros_context, executor, force_limit=[1000.0, 1000.0, 200.0])
+    rig.command(P1, effort=gravity_forces(PARAMS, np.array(P1)))   # F_Ac ~ 250 N wanted
+    q, _, effort = rig.settle(0.5)
+    assert effort[2] == pytest.approx(200.0)
+    assert q[2] < P1[2] - 0.01
+
+
+def test_stops_before_a_bad_state_and_restarts(ros_context, executor):
+    rig = Rig(ros_context, executor, kp=[0.0] * 3, kd=[0.0] * 3)
+    rig.command(P1)   # no force at all: it falls out of the workspace
+    assert rig.wait(lambda: rig.sim._fault, timeout=5.0), 'no fault'
+    assert 'refused the step' in rig.sim._fault
+    q, qd, effort = rig.settle(0.2)
+    passive_angles(PARAMS, q)   # the last published pose is a good one
+    assert np.linalg.norm(q - P1) > 0.05
+    np.testing.assert_array_equal(qd, 0.0)
+    np.testing.assert_array_equal(effort, 0.0)
+    frozen = q
+    q, _, _ = rig.settle(0.2)
+    np.testing.assert_array_equal(q, frozen)   # stopped: no more steps
+    # setting initial_position resets: braked at the new position until the next command
+    start = [0.75, 0.85, 0.85]
+    result = rig.sim.set_parameters([Parameter('initial_position', value=start)])
+    assert result[0].successful, result[0].reason
+    assert not rig.sim._fault
+    q, _, _ = rig.settle(0.2)
+    np.testing.assert_array_equal(q, start)
+
+
+@pytest.mark.parametrize('names, position, effort', [
+    (NAMES, (0.72, math.nan, 0.9), (0.0, 0.0, 0.0)),
+    (NAMES, (0.72, 0.8, 0.9), (0.0, math.inf, 0.0)),
+    (('x', 'q_b', 'q_c'), (0.72, 0.8, 0.9), (0.0, 0.0, 0.0)),
+    (NAMES, (0.72, 0.8), (0.0, 0.0, 0.0)),
+    (NAMES, (0.72, 0.8, 0.9), ()),
+])
+def test_bad_commands_are_dropped(rig, names, position, effort):
+    rig.command(position, effort=effort, names=names)
+    assert rig.wait(lambda: rig.sim._counts['dropped'] == 1)
+    q, _, _ = rig.settle(0.2)
+    np.testing.assert_array_equal(q, P1)   # still braked
+    assert rig.sim._command is None
+
+
+@pytest.mark.parametrize('name, value, reason', [
+    ('kp', [1.0, -1.0, 1.0], 'kp: must be >= 0'),
+    ('force_limit', [1.0, 0.0, 1.0], 'force_limit: must be > 0'),
+    ('kd', [1.0, 1.0], 'kd: expected 3 finite'),
+    ('initial_position', [3.0, 3.0, 3.0], 'initial_position: .*out of reach'),
+])
+def test_bad_parameters_are_refused(rig, name, value, reason):
+    before = rig.sim.get_parameter(name).value
+    result = rig.sim.set_parameters([Parameter(name, value=value)])
+    assert not result[0].successful
+    assert re.search(reason, result[0].reason), result[0].reason
+    assert list(rig.sim.get_parameter(name).value) == list(before)
+
+
+def test_gains_change_at_runtime(rig):
+    result = rig.sim.set_parameters([Parameter('kp', value=[100.0, 200.0, 300.0]),
+                                     Parameter('feedforward', value=False)])
+    assert result[0].successful, result[0].reason
+    assert rig.sim._sim.drive.kp == (100.0, 200.0, 300.0)
+    assert rig.sim._sim.drive.feedforward is False
+
+
+@pytest.mark.parametrize('overrides, match', [
+    ({'publish_rate': 3000.0}, 'publish_rate: must be <= rate'),
+    ({'initial_position': [3.0, 3.0, 3.0]}, 'initial_position'),
+    ({'kp': [1.0, 2.0]}, 'kp'),
+])
+def test_refuses_to_start_with_bad_parameters(ros_context, overrides, match):
+    with pytest.raises(ParameterError, match=match):
+        SimulatorNode(context=ros_context, parameter_overrides=[
+            Parameter(k, value=v) for k, v in overrides.items()])
+
+
+def test_stamps_follow_the_node_clock(ros_context, executor):
+    """With use_sim_time, joint_states is stamped on /clock's time."""
+    rig_clock = Node('clock_source', context=ros_context)
+    clock_pub = rig_clock.create_publisher(Clock, '/clock', 10)
+    executor.add_node(rig_clock)
+    base = 1_000 * 1_000_000_000   # ns: t = 1000 s, far from the wall clock
+    ticks = [0]
+
+    def tick():
+        ticks[0] += 1
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(base + ticks[0] * 1_000_000, 1_000_000_000)
+        clock_pub.publish(msg)
+    rig_clock.create_timer(0.001, tick)
+    rig = Rig(ros_context, executor, use_sim_time=True)
+    rig.command(P1, effort=gravity_forces(PARAMS, np.array(P1)))
+    rig.settle(0.5)
+    stamp = stamp_ns(rig.states[-1].header.stamp)
+    assert base <= stamp < base + 10 * 1_000_000_000
+
+
+def test_runs_as_a_process_and_stops_on_sigint(ros_context, executor):
+    listener = Node('listener', context=ros_context)
+    states = []
+    listener.create_subscription(JointState, 'joint_states', states.append, 10)
+    executor.add_node(listener)
+    with NodeProcess(module_node('isoglide_ros.nodes.simulator_node')) as node:
+        assert spin_until(executor, lambda: len(states) > 10, timeout=15.0), node.stop()[1]
+        code, output = node.stop()
+    assert code == 0, output
+    assert 'braked until the first joint_feedforward' in output
+    np.testing.assert_array_equal(states[-1].position, P1)
