@@ -1,0 +1,142 @@
+"""`force_profile` / `ros2 run isoglide_ros force_profile`: offline force profile of a move.
+
+A parameter file and a move in (start, goal, generator, duration or limits); a CSV and a PNG
+of q, qd, qdd and the driving forces F_Aa, F_Ab, F_Ac, and the peak forces, out. No ROS
+graph is needed. The whole path is checked against the workspace first: a move that leaves
+it (out of reach or inside the singularity margin) is refused with its first failing point.
+
+Examples:
+  force_profile                                   # the paper's move, P1 -> P2 in 10 s
+  force_profile --goal 0.8 0.9 0.7 --duration 2
+  force_profile --generator ruckig --goal 0.8 0.9 0.7 --max-velocity 0.2 \\
+      --max-acceleration 1 --max-jerk 10 --params-file config/isoglide_t3.yaml
+"""
+
+import argparse
+import os
+import sys
+
+import numpy as np
+
+from isoglide_ros.dynamics import inverse_dynamics
+from isoglide_ros.errors import IsoglideError, WorkspaceError
+from isoglide_ros.paper import DURATION, P1, P2
+from isoglide_ros.params import RobotParams
+from isoglide_ros.plots import plot_profiles
+from isoglide_ros.trajectory import check_path, plan_quintic, plan_ruckig
+
+AXES = ('a', 'b', 'c')
+COLUMNS = (['t'] + [f'q_{j}' for j in AXES] + [f'qd_{j}' for j in AXES]
+           + [f'qdd_{j}' for j in AXES] + [f'F_A{j}' for j in AXES])
+UNITS = ['s'] + ['m'] * 3 + ['m/s'] * 3 + ['m/s^2'] * 3 + ['N'] * 3
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(
+        prog='force_profile',
+        description='Offline force profile of a move: CSV, PNG and the peak forces.',
+        epilog='Limits take one value for every axis or three (a, b, c).',
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--params-file', help='ROS 2 params file (default: the default robot)')
+    parser.add_argument('--node', default='force_profile',
+                        help='node section of the params file to overlay on /** '
+                             '(default: force_profile)')
+    parser.add_argument('--start', type=float, nargs=3, default=list(P1), metavar='Q',
+                        help='start q at rest [m] (default: the paper\'s P1 = %(default)s)')
+    parser.add_argument('--goal', type=float, nargs=3, default=list(P2), metavar='Q',
+                        help='goal q [m] (default: the paper\'s P2 = %(default)s)')
+    parser.add_argument('--generator', choices=('quintic', 'ruckig'), default='quintic',
+                        help='quintic (rest to rest, the paper\'s) or ruckig (time-optimal, '
+                             'jerk-limited); default quintic')
+    parser.add_argument('--duration', type=float,
+                        help='quintic duration [s] (default: the shortest within the limits '
+                             f'if given, else {DURATION:g} s)')
+    parser.add_argument('--max-velocity', type=float, nargs='+', metavar='V', help='[m/s]')
+    parser.add_argument('--max-acceleration', type=float, nargs='+', metavar='A',
+                        help='[m/s^2]')
+    parser.add_argument('--max-jerk', type=float, nargs='+', metavar='J',
+                        help='[m/s^3] (ruckig only)')
+    parser.add_argument('--dt', type=float, default=0.01,
+                        help='sample step of the CSV and plot [s] (default 0.01)')
+    parser.add_argument('--output', default='out', help='folder of the files (default: out)')
+    parser.add_argument('--name', default='force_profile',
+                        help='file name stem: <name>.csv, <name>.png (default: force_profile)')
+    args = parser.parse_args(argv)
+    for option in ('max_velocity', 'max_acceleration', 'max_jerk'):
+        value = getattr(args, option)
+        if value is not None and len(value) not in (1, 3):
+            parser.error(f'--{option.replace("_", "-")}: give 1 or 3 values, got {len(value)}')
+        if value is not None:
+            setattr(args, option, value[0] if len(value) == 1 else value)
+    if not args.dt > 0:
+        parser.error(f'--dt must be > 0, got {args.dt}')
+    if args.generator == 'ruckig':
+        if None in (args.max_velocity, args.max_acceleration, args.max_jerk):
+            parser.error('ruckig needs --max-velocity, --max-acceleration and --max-jerk')
+        if args.duration is not None:
+            parser.error('ruckig finds its own duration: give limits, not --duration')
+    elif args.max_jerk is not None:
+        parser.error('--max-jerk is for --generator ruckig')
+    return args
+
+
+def plan(args):
+    """The trajectory the arguments describe (from rest at --start)."""
+    zero = np.zeros(3)
+    if args.generator == 'ruckig':
+        return plan_ruckig(args.start, zero, zero, args.goal, args.max_velocity,
+                           args.max_acceleration, args.max_jerk)
+    limited = args.max_velocity is not None or args.max_acceleration is not None
+    duration = args.duration if args.duration is not None or limited else DURATION
+    return plan_quintic(args.start, zero, zero, args.goal, duration,
+                        args.max_velocity, args.max_acceleration)
+
+
+def profile(params, trajectory, dt):
+    """(t, q, qd, qdd, forces) sampled every dt [s], ends included; the path is checked."""
+    check_path(params, trajectory)
+    count = max(2, int(np.ceil(trajectory.duration / dt - 1e-9)) + 1)
+    t = np.linspace(0.0, trajectory.duration, count)
+    q, qd, qdd = trajectory.at(t)
+    return t, q, qd, qdd, inverse_dynamics(params, q, qd, qdd)
+
+
+def write_csv(path, t, q, qd, qdd, forces):
+    header = ','.join(f'{c} [{u}]' for c, u in zip(COLUMNS, UNITS))
+    np.savetxt(path, np.column_stack([t, q, qd, qdd, forces]), delimiter=',',
+               header=header, comments='', fmt='%.9g')
+
+
+def main(argv=None):
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        params = (RobotParams.from_yaml(args.params_file, args.node) if args.params_file
+                  else RobotParams())
+        trajectory = plan(args)
+        t, q, qd, qdd, forces = profile(params, trajectory, args.dt)
+    except WorkspaceError as error:
+        print(f'force_profile: move refused, it leaves the workspace: {error}', file=sys.stderr)
+        return 1
+    except IsoglideError as error:
+        print(f'force_profile: {error}', file=sys.stderr)
+        return 1
+    robot = args.params_file or 'the default robot'
+    title = (f'{args.generator} {np.round(args.start, 4).tolist()} -> '
+             f'{np.round(args.goal, 4).tolist()} m in {trajectory.duration:.3f} s, {robot}')
+    print(f'force_profile: {title}\n')
+    print(f'{"force":<6} {"min [N]":>10} {"max [N]":>10} {"peak |F| [N]":>13} {"at t [s]":>9}')
+    for k, joint in enumerate(AXES):
+        peak = int(np.argmax(np.abs(forces[:, k])))
+        print(f'F_A{joint:<3} {forces[:, k].min():10.3f} {forces[:, k].max():10.3f} '
+              f'{abs(forces[peak, k]):13.3f} {t[peak]:9.3f}')
+    os.makedirs(args.output, exist_ok=True)
+    csv_path = os.path.join(args.output, args.name + '.csv')
+    png_path = os.path.join(args.output, args.name + '.png')
+    write_csv(csv_path, t, q, qd, qdd, forces)
+    plot_profiles(png_path, t, q, qd, qdd, forces, f'Isoglide T3: {title}')
+    print(f'\ncsv:  {csv_path} ({len(t)} samples every {t[1] - t[0]:.4g} s)\nplot: {png_path}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
