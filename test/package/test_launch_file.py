@@ -1,0 +1,131 @@
+"""launch/isoglide.launch.py without launch installed: it compiles, and run against stand-ins
+of Jazzy's launch / launch_ros classes it names only entry points of setup.py and files
+that the package installs, and declares every argument it uses."""
+
+import ast
+import py_compile
+import runpy
+import sys
+import types
+
+import pytest
+
+from pkgtest import PACKAGE, REPO
+
+LAUNCH_FILE = REPO / 'launch' / 'isoglide.launch.py'
+
+# Jazzy's classes the file may use, with the keywords they take (launch 3.4, launch_ros 0.26;
+# Node passes the ExecuteProcess keywords on).
+API = {
+    'launch': {'LaunchDescription': ('initial_entities',)},
+    'launch.actions': {'DeclareLaunchArgument': ('name', 'default_value', 'description',
+                                                 'choices')},
+    'launch.conditions': {'IfCondition': ('predicate_expression',),
+                          'UnlessCondition': ('predicate_expression',)},
+    'launch.substitutions': {'LaunchConfiguration': ('variable_name', 'default'),
+                             'PathJoinSubstitution': ('substitutions',)},
+    'launch_ros.actions': {'Node': (
+        'executable', 'package', 'name', 'namespace', 'exec_name', 'parameters',
+        'remappings', 'ros_arguments', 'arguments', 'output', 'emulate_tty', 'condition',
+        'respawn', 'respawn_delay', 'sigterm_timeout', 'sigkill_timeout')},
+    'launch_ros.substitutions': {'FindPackageShare': ('package',)},
+}
+
+
+class StandIn:
+    """Records how a launch class was called; positional arguments get their keyword."""
+
+    keywords = ()
+
+    def __init__(self, *args, **kwargs):
+        unknown = set(kwargs) - set(self.keywords)
+        assert not unknown, f'{type(self).__name__} has no keyword {sorted(unknown)} in Jazzy'
+        assert len(args) <= len(self.keywords), f'{type(self).__name__}: too many arguments'
+        self.kwargs = dict(zip(self.keywords, args), **kwargs)
+
+    def __getitem__(self, key):
+        return self.kwargs.get(key)
+
+    def __repr__(self):
+        return f'{type(self).__name__}({self.kwargs})'
+
+
+@pytest.fixture
+def description(monkeypatch):
+    """generate_launch_description() of the file, built from the stand-ins."""
+    for module, classes in API.items():
+        stub = types.ModuleType(module)
+        for name, keywords in classes.items():
+            setattr(stub, name, type(name, (StandIn,), {'keywords': keywords}))
+        monkeypatch.setitem(sys.modules, module, stub)
+    namespace = runpy.run_path(str(LAUNCH_FILE))
+    return namespace['generate_launch_description']()
+
+
+def entry_points():
+    """The console_scripts names of setup.py, read from its source."""
+    tree = ast.parse((REPO / 'setup.py').read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Dict):
+            for key, value in zip(node.keys, node.values):
+                if isinstance(key, ast.Constant) and key.value == 'console_scripts':
+                    return {ast.literal_eval(e).split('=')[0].strip() for e in value.elts}
+    raise AssertionError('no console_scripts in setup.py')
+
+
+def of_type(description, name):
+    return [e for e in description['initial_entities'] if type(e).__name__ == name]
+
+
+def test_compiles(tmp_path):
+    py_compile.compile(str(LAUNCH_FILE), cfile=str(tmp_path / 'launch.pyc'), doraise=True)
+
+
+def test_imports_only_jazzy_launch_api():
+    tree = ast.parse(LAUNCH_FILE.read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module.startswith('launch'):
+            for alias in node.names:
+                assert alias.name in API.get(node.module, {}), (
+                    f'from {node.module} import {alias.name}: not in the checked API')
+        assert not isinstance(node, ast.Import) or not any(
+            a.name.startswith('launch') for a in node.names), 'use from-imports'
+
+
+def test_starts_the_three_nodes_with_the_params_file(description):
+    nodes = of_type(description, 'Node')
+    executables = [n['executable'] for n in nodes]
+    assert executables == ['trajectory_node', 'dynamics_node', 'simulator_node']
+    assert set(executables) <= entry_points(), 'an executable that setup.py does not install'
+    for node in nodes:
+        assert node['package'] == PACKAGE
+        assert [p['variable_name'] for p in node['parameters']] == ['params_file']
+        assert node['namespace']['variable_name'] == 'namespace'
+    conditions = {n['executable']: n['condition'] for n in nodes}
+    assert conditions['trajectory_node'] is None and conditions['dynamics_node'] is None
+    predicate = conditions['simulator_node']['predicate_expression']
+    assert type(conditions['simulator_node']).__name__ == 'IfCondition'
+    assert predicate['variable_name'] == 'use_simulator'
+
+
+def test_arguments_are_declared_and_described(description):
+    declared = {a['name']: a for a in of_type(description, 'DeclareLaunchArgument')}
+    assert set(declared) == {'params_file', 'namespace', 'use_simulator'}
+    for argument in declared.values():
+        assert argument['description'], f'{argument["name"]}: no description'
+    assert declared['use_simulator']['default_value'] == 'true'
+    assert declared['namespace']['default_value'] == ''
+
+
+def test_default_params_file_is_installed(description):
+    declared = {a['name']: a for a in of_type(description, 'DeclareLaunchArgument')}
+    parts = declared['params_file']['default_value']['substitutions']
+    share, *rest = parts
+    assert type(share).__name__ == 'FindPackageShare' and share['package'] == PACKAGE
+    # setup.py installs config/ below share/isoglide_ros/config
+    assert rest[0] == 'config' and (REPO.joinpath(*rest)).is_file(), rest
+
+
+def test_is_installed_by_setup_py():
+    assert "files('launch/*.launch.py')" in (REPO / 'setup.py').read_text()
+    assert LAUNCH_FILE.name.endswith('.launch.py')
