@@ -97,9 +97,13 @@ class QuinticTrajectory:
         # weights of the basis per axis: (3 basis, 3 axes)
         self._weights = np.stack([self.goal - q0, qd0 * duration, qdd0 * duration ** 2])
         self._poly = [self._weights.T @ b for b in (_BASIS, _D1, _D2)]  # (3 axes, deg+1)
+        self._lists = [p.tolist() for p in self._poly]
+        self._scales = (1.0, 1.0 / duration, 1.0 / duration ** 2) if duration else ()
 
     def at(self, t):
         """(q, qd, qdd) at time t [s]: shapes (3,) for a scalar t, (N, 3) for N times."""
+        if isinstance(t, (int, float)):
+            return self._at_scalar(float(t))
         t = np.asarray(t, dtype=float)
         q0, qd0, qdd0 = self.start
         if self.duration == 0:
@@ -108,13 +112,31 @@ class QuinticTrajectory:
                     np.zeros(shape))
         s = np.clip(t / self.duration, 0.0, 1.0)[..., None]
         q = q0 + _horner(self._poly[0], s)
-        qd = _horner(self._poly[1], s) / self.duration
-        qdd = _horner(self._poly[2], s) / self.duration ** 2
+        qd = _horner(self._poly[1], s) * self._scales[1]
+        qdd = _horner(self._poly[2], s) * self._scales[2]
         # the ends exactly, not their rounding: the start state, the goal at rest
         start, end = s[..., 0] <= 0.0, s[..., 0] >= 1.0
         q[start], qd[start], qdd[start] = q0, qd0, qdd0
         q[end], qd[end], qdd[end] = self.goal, 0.0, 0.0
         return q, qd, qdd
+
+    def _at_scalar(self, t):
+        """at(t) for one time on Python floats (a setpoint stream's hot path)."""
+        if not t < self.duration:
+            return self.goal.copy(), np.zeros(3), np.zeros(3)
+        if not t > 0:
+            return tuple(a.copy() for a in self.start)
+        s = t / self.duration
+        out = []
+        for coeffs, scale in zip(self._lists, self._scales):
+            values = []
+            for c in coeffs:
+                value = c[-1]
+                for ci in c[-2::-1]:
+                    value = value * s + ci
+                values.append(value * scale)
+            out.append(values)
+        return self.start[0] + out[0], np.array(out[1]), np.array(out[2])
 
     @property
     def peak_velocity(self):
@@ -282,6 +304,11 @@ class RuckigTrajectory:
 
     def at(self, t):
         """(q, qd, qdd) at time t [s]: shapes (3,) for a scalar t, (N, 3) for N times."""
+        if isinstance(t, (int, float)):
+            q, qd, qdd = self._trajectory.at_time(min(max(float(t), 0.0), self.duration))
+            if not t < self.duration:
+                return self.goal.copy(), np.zeros(3), np.zeros(3)
+            return np.array(q), np.array(qd), np.array(qdd)
         t = np.asarray(t, dtype=float)
         flat = np.clip(t.reshape(-1), 0.0, self.duration)  # Ruckig extrapolates before 0
         out = np.empty((3, flat.size, 3))

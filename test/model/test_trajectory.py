@@ -231,6 +231,17 @@ def test_ruckig_holds_the_goal_and_clips_negative_times():
     assert move.at(1.0)[0].shape == (3,) and move.at(np.zeros((4, 2)))[0].shape == (4, 2, 3)
 
 
+@pytest.mark.parametrize('plan', ['quintic', 'ruckig'])
+def test_one_time_and_many_times_evaluate_alike(plan):
+    start = (P1, np.array([0.01, 0.02, -0.03]), np.array([0.1, -0.2, 0.3]))
+    move = (plan_quintic(*start, P2, duration=3.0) if plan == 'quintic'
+            else plan_ruckig(*start, P2, 1.0, 1.0, 1.0))
+    t = np.concatenate([[-1.0, 0.0], np.linspace(0.0, move.duration, 501),
+                        [move.duration + 1.0]])
+    for many, one in zip(move.at(t), zip(*(move.at(float(ti)) for ti in t))):
+        assert np.array_equal(many, np.array(one))
+
+
 # ---------------------------------------------------------------------------- workspace
 
 def test_path_spacing_is_below_the_margin_band():

@@ -1,0 +1,367 @@
+"""The trajectory node: goals in, a stream of joint setpoints out (``ros2 run isoglide_ros
+trajectory_node``).
+
+Every 1 / ``rate`` seconds it publishes the setpoint of planned time t_k = t_0 + k / rate
+(node clock, so ``use_sim_time`` works; k skips a period only if the timer ran a whole
+period late), evaluated on the current trajectory at t_k:
+
+- ``joint_setpoints`` (sensor_msgs/JointState): header.stamp = t_k, ``name`` from the
+  robot's ``joint_names``, ``position`` [m] and ``velocity`` [m/s];
+- ``joint_setpoints_full`` (trajectory_msgs/JointTrajectory): header.stamp = t_k, one
+  point with ``positions``, ``velocities``, ``accelerations`` [m/s^2] and time_from_start 0,
+  the convention of ros2_control's joint trajectory controller.
+
+After a move it keeps publishing its goal at rest, so the feedforward downstream stays alive.
+
+Goals (``joint_goal``: sensor_msgs/JointState, positions matched by name;
+``cartesian_goal``: geometry_msgs/PointStamped, the platform point E in the base frame,
+q = E + l4) are planned from the state of the last published setpoint (a goal during a
+move replans without a jump in q, qd or qdd) with the ``generator`` (quintic or ruckig),
+and the whole path is checked against the workspace (isoglide_ros.trajectory.check_path)
+before it is accepted. A refused goal (NaN, a joint missing, unknown or repeated, lengths
+that differ, out of reach, in the singularity margin, beyond the limits) is logged with
+its reason and the node goes on with what it was doing.
+
+``~/status`` (diagnostic_msgs/DiagnosticStatus, transient local: a late subscriber gets the
+last one) says what the node does: ``message`` is ``holding`` (at the initial position, no
+goal yet), ``moving``, ``arrived`` or ``refused`` (the last goal; the robot goes on with its
+move or holds), ``level`` WARN for ``refused``; ``values`` give the details (STATUS_KEYS).
+
+Its own parameters (PARAMETERS) are validated as a set before they apply; a refused change
+leaves the node as it was. Limits, generator and duration apply from the next goal; a new
+rate from the next setpoint.
+"""
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PointStamped
+from rcl_interfaces.msg import (
+    FloatingPointRange, ParameterDescriptor, ParameterType, SetParametersResult)
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from isoglide_ros.errors import IsoglideError, ParameterError, WorkspaceError
+from isoglide_ros.kinematics import inverse_geometry, passive_angles
+from isoglide_ros.nodes.convert import joint_state, joint_state_arrays, time_msg
+from isoglide_ros.nodes.robot_parameters import RobotParameterGuard, declare_robot_parameters
+from isoglide_ros.nodes.run import run
+from isoglide_ros.paper import DURATION, P1, P2
+from isoglide_ros.trajectory import check_path, plan_quintic, plan_ruckig
+
+NAME = 'trajectory_node'
+GENERATORS = ('quintic', 'ruckig')
+NS = 1_000_000_000
+WARN_PERIOD = 1.0          # s
+STATUS_KEYS = ('state', 'motion', 'reason', 'goal', 'start_time', 'duration', 'generator',
+               'failing_time', 'failing_q')
+
+
+def _described(description, constraints='', low=None, high=None, read_only=False,
+               dynamic=False):
+    desc = ParameterDescriptor(description=description, additional_constraints=constraints,
+                               read_only=read_only, dynamic_typing=dynamic)
+    if low is not None:
+        desc.floating_point_range = [FloatingPointRange(from_value=low, to_value=high)]
+    return desc
+
+
+# The node's own parameters: name -> (default, descriptor).
+PARAMETERS = {
+    'generator': ('quintic', _described(
+        'quintic: fifth-degree polynomial per axis (the paper\'s move); ruckig: time-optimal, '
+        'jerk-limited, axes synchronized [-]', 'one of quintic, ruckig')),
+    'rate': (500.0, _described('setpoint rate [Hz]', '> 0', 1.0, 10000.0)),
+    'max_velocity': ([0.2, 0.2, 0.2], _described(
+        'per-axis velocity limit a, b, c [m/s]', 'array of 3, each > 0')),
+    'max_acceleration': ([0.5, 0.5, 0.5], _described(
+        'per-axis acceleration limit a, b, c [m/s^2]', 'array of 3, each > 0')),
+    'max_jerk': ([5.0, 5.0, 5.0], _described(
+        'per-axis jerk limit a, b, c (ruckig) [m/s^3]', 'array of 3, each > 0')),
+    'duration': (DURATION, _described(
+        'quintic move duration; 0: the shortest within max_velocity and max_acceleration; '
+        'a duration that breaks a limit is refused [s]', '>= 0', 0.0, 7000.0)),
+    'initial_position': (list(P1), _described(
+        'joint position q (a, b, c) held at start [m]', 'array of 3, in the workspace',
+        read_only=True)),
+    'goals': (list(P2), _described(
+        'start-up joint goals, run once in order: a flat list q1a, q1b, q1c, q2a, ... '
+        '(empty: none) [m]', 'a multiple of 3 numbers', read_only=True, dynamic=True)),
+}
+
+
+class Settings(NamedTuple):
+    """The validated values of the node's runtime parameters."""
+
+    generator: str
+    rate: float                  # Hz
+    max_velocity: np.ndarray     # (3,) m/s
+    max_acceleration: np.ndarray  # (3,) m/s^2
+    max_jerk: np.ndarray         # (3,) m/s^3
+    duration: float              # s, 0: shortest
+
+
+def settings_of(values):
+    """Settings from a dict of parameter values; ParameterError names the first bad one."""
+    generator = values['generator']
+    if generator not in GENERATORS:
+        raise ParameterError(f'generator: expected one of {", ".join(GENERATORS)}, '
+                             f'got {generator!r}')
+    rate = _real('rate', values['rate'])
+    if not rate > 0:
+        raise ParameterError(f'rate: must be > 0 Hz, got {rate!r}')
+    duration = _real('duration', values['duration'])
+    if not duration >= 0:
+        raise ParameterError(f'duration: must be >= 0 s (0: shortest), got {duration!r}')
+    limits = []
+    for name in ('max_velocity', 'max_acceleration', 'max_jerk'):
+        limit = _reals(name, values[name])
+        if len(limit) != 3 or not all(v > 0 for v in limit):
+            raise ParameterError(f'{name}: expected 3 values > 0 (axes a, b, c), '
+                                 f'got {list(values[name])!r}')
+        limits.append(np.array(limit))
+    return Settings(generator, rate, *limits, duration)
+
+
+def _real(name, value):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
+            value):
+        raise ParameterError(f'{name}: expected a finite number, got {value!r}')
+    return float(value)
+
+
+def _reals(name, values):
+    if values is None or isinstance(values, (str, bytes)):
+        raise ParameterError(f'{name}: expected an array of numbers, got {values!r}')
+    return [_real(name, v) for v in values]
+
+
+class TrajectoryNode(Node):
+    """Setpoint stream from goals; `kwargs` go to rclpy's Node (tests: context, overrides)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NAME, **kwargs)
+        for name, (default, desc) in PARAMETERS.items():
+            self.declare_parameter(name, default, desc)
+        self._robot = declare_robot_parameters(self)
+        self._settings = settings_of(self._own_values())
+        self._hold = self._initial_position()
+        self._queue = self._startup_goals()
+        RobotParameterGuard(self, self._set_robot)
+        self.add_on_set_parameters_callback(self._on_set)
+        self.add_post_set_parameters_callback(self._post_set)
+
+        self._setpoints = self.create_publisher(JointState, 'joint_setpoints', 10)
+        self._setpoints_full = self.create_publisher(JointTrajectory, 'joint_setpoints_full',
+                                                     10)
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self._status_pub = self.create_publisher(DiagnosticStatus, '~/status', latched)
+        self.create_subscription(JointState, 'joint_goal', self._on_joint_goal, 10)
+        self.create_subscription(PointStamped, 'cartesian_goal', self._on_cartesian_goal, 10)
+
+        self._t0 = None            # ns, planned time of setpoint 0 (first tick)
+        self._k = 0                # index of the last setpoint
+        self._last = None          # ns, planned time of the last setpoint
+        self._move = None          # the trajectory being followed, or None (holding)
+        self._move_start = 0       # ns, its planned start time
+        self._arrived = None       # ns, planned end of the last move
+        self._status = {}
+        self._set_status(state='holding', motion='at rest', goal=_text(self._hold))
+        self._timer = self.create_timer(1.0 / self._settings.rate, self._tick)
+        self.get_logger().info(
+            f'joint_setpoints, joint_setpoints_full at {self._settings.rate:g} Hz, '
+            f'{self._settings.generator}, holding q={_text(self._hold)}, '
+            f'{len(self._queue)} start-up goal(s)')
+
+    # --- parameters -----------------------------------------------------------------
+
+    def _own_values(self, changes=()):
+        values = {name: self.get_parameter(name).value for name in PARAMETERS}
+        values.update({p.name: p.value for p in changes if p.name in PARAMETERS})
+        return values
+
+    def _initial_position(self):
+        value = self.get_parameter('initial_position').value
+        q = np.array(_reals('initial_position', value))
+        if q.shape != (3,):
+            raise ParameterError(f'initial_position: expected 3 values, got {list(value)!r}')
+        try:
+            passive_angles(self._robot, q)
+        except WorkspaceError as error:
+            raise ParameterError(f'initial_position: {error}') from None
+        return q
+
+    def _startup_goals(self):
+        value = self.get_parameter('goals').value
+        flat = [] if value is None else _reals('goals', value)
+        if len(flat) % 3:
+            raise ParameterError(f'goals: expected a multiple of 3 numbers (q_a, q_b, q_c per '
+                                 f'goal), got {len(flat)}')
+        return [('start-up', np.array(flat[i:i + 3])) for i in range(0, len(flat), 3)]
+
+    def _on_set(self, parameters):
+        if not any(p.name in PARAMETERS for p in parameters):
+            return SetParametersResult(successful=True)
+        try:
+            settings_of(self._own_values(parameters))
+        except ParameterError as error:
+            self.get_logger().warn(f'refused parameter change: {error}')
+            return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def _post_set(self, parameters):
+        if not any(p.name in PARAMETERS for p in parameters):
+            return
+        old, self._settings = self._settings, settings_of(self._own_values())
+        if self._settings.rate != old.rate:
+            self._timer.cancel()
+            self.destroy_timer(self._timer)
+            if self._last is not None:  # the new grid continues from the last setpoint
+                self._t0, self._k = self._last, 0
+            self._timer = self.create_timer(1.0 / self._settings.rate, self._tick)
+        self.get_logger().info(f'parameters applied: {self._settings.generator}, '
+                               f'{self._settings.rate:g} Hz (limits from the next goal)')
+
+    def _set_robot(self, params):
+        self._robot = params
+
+    # --- goals ----------------------------------------------------------------------
+
+    def _on_joint_goal(self, msg):
+        try:
+            (q,) = joint_state_arrays(msg, self._robot.joint_names, fields=('position',))
+        except IsoglideError as error:
+            return self._refuse(f'joint_goal: {error}')
+        self._goal('joint_goal', q)
+
+    def _on_cartesian_goal(self, msg):
+        point = (msg.point.x, msg.point.y, msg.point.z)
+        try:
+            q = inverse_geometry(self._robot, point)
+        except IsoglideError as error:
+            return self._refuse(f'cartesian_goal E={list(point)}: {error}', error)
+        self._goal('cartesian_goal', q)
+
+    def _goal(self, source, q):
+        """A user's goal replaces the start-up goals and whatever move runs."""
+        self._queue = [(source, q)]
+        if self._last is not None:  # else the first setpoint starts it
+            self._start_next(self._last)
+
+    def _start_next(self, start):
+        """Plan the next queued goal from the state at planned time `start` [ns]."""
+        source, goal = self._queue.pop(0)
+        state = self._state_at(start)
+        s = self._settings
+        try:
+            if s.generator == 'ruckig':
+                move = plan_ruckig(*state, goal, s.max_velocity, s.max_acceleration,
+                                   s.max_jerk)
+            else:
+                move = plan_quintic(*state, goal, duration=s.duration or None,
+                                    max_velocity=s.max_velocity,
+                                    max_acceleration=s.max_acceleration)
+            check_path(self._robot, move)
+        except IsoglideError as error:
+            if self._queue:
+                self.get_logger().warn(f'{len(self._queue)} later start-up goal(s) dropped')
+                self._queue = []
+            return self._refuse(f'{source} q={_text(goal)}: {error}', error)
+        self._move, self._move_start = move, start
+        self._set_status(state='moving', motion='moving', reason='', goal=_text(goal),
+                         start_time=str(start), duration=f'{move.duration:.9g}',
+                         generator=s.generator, failing_time='', failing_q='')
+        self.get_logger().info(f'{source} q={_text(goal)} accepted: {s.generator}, '
+                               f'{move.duration:.4g} s')
+
+    def _refuse(self, reason, error=None):
+        self.get_logger().warn(f'goal refused: {reason}', throttle_duration_sec=WARN_PERIOD)
+        failing = getattr(error, 'time', None)
+        self._set_status(state='refused', reason=reason,
+                         failing_time='' if failing is None else f'{failing:.9g}',
+                         failing_q='' if failing is None else _text(error.q))
+
+    def _state_at(self, t):
+        """(q, qd, qdd) at planned time t [ns]: on the move, or at rest where it holds."""
+        if self._move is None:
+            return self._hold, np.zeros(3), np.zeros(3)
+        return self._move.at((t - self._move_start) / NS)
+
+    # --- the stream -----------------------------------------------------------------
+
+    def _tick(self):
+        now = self.get_clock().now().nanoseconds
+        if now == 0:           # simulated time not received yet
+            return
+        rate = self._settings.rate
+        if self._t0 is None:
+            self._t0, self._k = now, 0
+        else:
+            self._k = max(self._k + 1, int((now - self._t0) * rate // NS))
+        t = self._t0 + round(self._k * NS / rate)
+        if self._last is not None and t <= self._last:
+            self._clock_went_back(now, rate)
+            t = now
+        if self._move is not None and t >= self._move_start + round(self._move.duration * NS):
+            self._arrive()
+        if self._queue and self._move is None:
+            self._start_next(t if self._arrived is None else self._arrived)
+        q, qd, qdd = self._state_at(t)
+        self._last = t
+        self._publish(t, q, qd, qdd)
+
+    def _clock_went_back(self, now, rate):
+        """Re-anchor the grid at `now` (e.g. a simulation restarted); the move goes on
+        from where it was, one period after the last setpoint."""
+        shift = now - self._last - round(NS / rate)
+        self.get_logger().warn(f'clock went back by {-shift / NS:.6g} s: setpoints restart '
+                               'at the new time')
+        self._t0, self._k = now, 0
+        self._move_start += shift
+        self._arrived = None
+
+    def _arrive(self):
+        self._hold = self._move.goal
+        self._arrived = self._move_start + round(self._move.duration * NS)
+        self._move = None
+        if self._status.get('state') == 'moving':
+            self._set_status(state='arrived', motion='at rest')
+        else:
+            self._set_status(motion='at rest')
+
+    def _publish(self, t, q, qd, qdd):
+        stamp = time_msg(t)
+        names = self._robot.joint_names
+        self._setpoints.publish(joint_state(names, stamp, q, qd))
+        full = JointTrajectory(joint_names=list(names))
+        full.header.stamp = stamp
+        full.points = [JointTrajectoryPoint(positions=q.tolist(), velocities=qd.tolist(),
+                                            accelerations=qdd.tolist())]
+        self._setpoints_full.publish(full)
+
+    def _set_status(self, **fields):
+        status = {**self._status, **fields}
+        if status == self._status:
+            return
+        self._status = status
+        state = status['state']
+        self._status_pub.publish(DiagnosticStatus(
+            level=DiagnosticStatus.WARN if state == 'refused' else DiagnosticStatus.OK,
+            name=self.get_fully_qualified_name(), message=state, hardware_id='isoglide_t3',
+            values=[KeyValue(key=k, value=status.get(k, '')) for k in STATUS_KEYS]))
+
+
+def _text(q):
+    return '[' + ', '.join(f'{float(v):.6g}' for v in q) + ']'
+
+
+def main():
+    run(TrajectoryNode)
+
+
+if __name__ == '__main__':
+    main()
