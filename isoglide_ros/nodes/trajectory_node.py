@@ -75,7 +75,7 @@ PARAMETERS = {
     'generator': ('quintic', _described(
         'quintic: fifth-degree polynomial per axis (the paper\'s move); ruckig: time-optimal, '
         'jerk-limited, axes synchronized [-]', 'one of quintic, ruckig')),
-    'rate': (500.0, _described('setpoint rate [Hz]', '> 0', 1.0, 10000.0)),
+    'rate': (500.0, _described('setpoint rate [Hz]', 'from 1 to 10000', 1.0, 10000.0)),
     'max_velocity': ([0.2, 0.2, 0.2], _described(
         'per-axis velocity limit a, b, c [m/s]', 'array of 3, each > 0')),
     'max_acceleration': ([0.5, 0.5, 0.5], _described(
@@ -168,7 +168,6 @@ class TrajectoryNode(Node):
         self._last = None          # ns, planned time of the last setpoint
         self._move = None          # the trajectory being followed, or None (holding)
         self._move_start = 0       # ns, its planned start time
-        self._arrived = None       # ns, planned end of the last move
         self._status = {}
         self._set_status(state='holding', motion='at rest', goal=_text(self._hold))
         self._timer = self.create_timer(1.0 / self._settings.rate, self._tick)
@@ -300,38 +299,39 @@ class TrajectoryNode(Node):
         rate = self._settings.rate
         if self._t0 is None:
             self._t0, self._k = now, 0
+        elif now + round(NS / rate) < self._last:
+            self._clock_went_back(now, rate)
         else:
             self._k = max(self._k + 1, int((now - self._t0) * rate // NS))
         t = self._t0 + round(self._k * NS / rate)
-        if self._last is not None and t <= self._last:
-            self._clock_went_back(now, rate)
-            t = now
+        start = t              # of a queued goal: now, or where the last move ended
         if self._move is not None and t >= self._move_start + round(self._move.duration * NS):
-            self._arrive()
+            start = self._arrive()
         if self._queue and self._move is None:
-            self._start_next(t if self._arrived is None else self._arrived)
+            self._start_next(start)
         q, qd, qdd = self._state_at(t)
         self._last = t
         self._publish(t, q, qd, qdd)
 
     def _clock_went_back(self, now, rate):
-        """Re-anchor the grid at `now` (e.g. a simulation restarted); the move goes on
-        from where it was, one period after the last setpoint."""
+        """Re-anchor the grid at `now` (e.g. a simulation restarted): the stamps start
+        again from `now`, the move goes on from where it was."""
         shift = now - self._last - round(NS / rate)
-        self.get_logger().warn(f'clock went back by {-shift / NS:.6g} s: setpoints restart '
-                               'at the new time')
+        self.get_logger().warn(f'clock went back by {-shift / NS:.6g} s: the setpoint stamps '
+                               'restart at the new time')
         self._t0, self._k = now, 0
         self._move_start += shift
-        self._arrived = None
 
     def _arrive(self):
+        """The move is over: hold its goal; return its planned end [ns]."""
+        end = self._move_start + round(self._move.duration * NS)
         self._hold = self._move.goal
-        self._arrived = self._move_start + round(self._move.duration * NS)
         self._move = None
         if self._status.get('state') == 'moving':
             self._set_status(state='arrived', motion='at rest')
         else:
             self._set_status(motion='at rest')
+        return end
 
     def _publish(self, t, q, qd, qdd):
         stamp = time_msg(t)
@@ -356,7 +356,7 @@ class TrajectoryNode(Node):
 
 
 def _text(q):
-    return '[' + ', '.join(f'{float(v):.6g}' for v in q) + ']'
+    return '[' + ', '.join(f'{float(v):.9g}' for v in q) + ']'
 
 
 def main():

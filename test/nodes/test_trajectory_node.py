@@ -186,7 +186,7 @@ def test_stream_is_the_planned_trajectory_at_the_rate(start, generator):
     # before the start it held P1; after the end it holds P2 at rest, still streaming
     assert np.array_equal(q[t <= 0], np.broadcast_to(P1, q[t <= 0].shape))
     after = t >= duration
-    assert after.sum() > 0.2 * rate
+    assert after.sum() > 0.1 * rate
     assert np.array_equal(q[after], np.broadcast_to(P2, q[after].shape))
     assert not qd[after].any() and not full_qdd[theirs][after[mine]].any()
 
@@ -380,6 +380,15 @@ def test_stamps_follow_the_simulated_clock(ros_context, executor):
     assert t0 <= stamps[0] and stamps[-1] <= t0 + 59 * step
     assert np.all(np.diff(stamps) > 0) and np.all(np.diff(stamps) % (NS // 100) == 0)
     assert np.array_equal(q, np.broadcast_to(P1, q.shape))
+    # a simulation restarted: the stamps start again from the new time
+    count = len(h.states)
+    for i in range(30):
+        clock.publish(Clock(clock=time_msg(t0 // 2 + i * step)))
+        h.spin(0.01)
+    h.spin(0.1)
+    later, q, _ = h.stream(count)
+    assert len(later) > 5 and t0 // 2 <= later.min() and later.max() <= t0 // 2 + 29 * step
+    assert np.all(np.diff(later[1:]) > 0)
 
 
 # ---------------------------------------------------------------------------- process

@@ -1,0 +1,234 @@
+"""The trajectory node's setpoint stream (rate, period jitter) and the cost of a replan.
+
+Stream: for each rate (500 Hz, 1 kHz) the node runs as its own process on the shared
+parameter file, doing its default job (the paper's quintic P1 -> P2 in 10 s, then holding);
+this process receives `joint_setpoints` with a bare wait-set loop (no executor) and notes
+each arrival (CLOCK_REALTIME, ns, the clock of the node's stamps). After 0.5 s of warm-up,
+over `--seconds` (10 s):
+
+- achieved rate = (messages - 1) / arrival span; missing = grid periods without a setpoint
+  (the node skips a period when its timer ran a whole period late, or one was lost);
+- period = time between two arrivals: p50 / p99 / max, and its jitter |period - 1 / rate|;
+- latency = arrival - stamp (planned time): timer lateness + evaluation + transport.
+
+Before any figure is printed the setpoints are checked against the library's quintic at
+their stamps (start time from the node's ~/status).
+
+Replan: a goal during a Ruckig move, timed in one process without ROS transport: the
+library's plan_ruckig from a mid-move state, check_path of the new path, and the node's
+whole joint_goal callback (message -> arrays, plan, check, status) while it moves.
+
+    PYTHONPATH=. .venv/bin/python bench/bench_trajectory_node.py [--seconds 10] [--json f]
+"""
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import timeit
+
+import numpy as np
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CONFIG = os.path.join(REPO, 'config', 'isoglide_t3.yaml')
+RATES = (500, 1000)   # Hz
+WARMUP = 0.5          # s, not measured
+NS = 1_000_000_000
+
+
+def _ros_env():
+    env = dict(os.environ)
+    env['PYTHONPATH'] = os.pathsep.join(filter(None, [REPO, env.get('PYTHONPATH')]))
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env.setdefault('ROS_DOMAIN_ID', str(101 + os.getpid() % 100))
+    env.pop('ROS_LOCALHOST_ONLY', None)
+    return env
+
+
+def receive(node, seconds):
+    """(stamps, arrivals, positions, start_time) of joint_setpoints for WARMUP + seconds
+    from the first one; start_time [ns] of the move, from the node's status."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from sensor_msgs.msg import JointState
+    setpoints = node.create_subscription(JointState, 'joint_setpoints', lambda _: None, 100)
+    status = node.create_subscription(
+        DiagnosticStatus, '/trajectory_node/status', lambda _: None,
+        QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    wait_set = _rclpy.WaitSet(2, 0, 0, 0, 0, 0, node.context.handle)
+    stamps, arrivals, positions, start = [], [], [], None
+    deadline = time.monotonic() + 60.0
+    end = None
+    try:
+        while time.monotonic() < (end or deadline):
+            wait_set.clear_entities()
+            wait_set.add_subscription(setpoints.handle)
+            wait_set.add_subscription(status.handle)
+            wait_set.wait(50_000_000)
+            while (taken := setpoints.handle.take_message(JointState, False)) is not None:
+                arrivals.append(time.time_ns())
+                stamp = taken[0].header.stamp
+                stamps.append(stamp.sec * NS + stamp.nanosec)
+                positions.append(tuple(taken[0].position))
+                if end is None:
+                    end = time.monotonic() + WARMUP + seconds
+            while (taken := status.handle.take_message(DiagnosticStatus, False)) is not None:
+                values = {v.key: v.value for v in taken[0].values}
+                if taken[0].message == 'moving':
+                    start = int(values['start_time'])
+    finally:
+        node.destroy_subscription(setpoints)
+        node.destroy_subscription(status)
+    if end is None:
+        raise RuntimeError('no setpoint received')
+    return (np.array(stamps, dtype=np.int64), np.array(arrivals, dtype=np.int64),
+            np.array(positions), start)
+
+
+def check_stream(stamps, positions, start):
+    """The setpoints are the paper's quintic (library) at their stamps."""
+    from isoglide_ros.paper import DURATION, P1, P2
+    from isoglide_ros.trajectory import plan_quintic
+    assert start is not None, 'no moving status received'
+    move = plan_quintic(P1, (0, 0, 0), (0, 0, 0), P2, duration=DURATION)
+    pick = np.arange(0, len(stamps), 97)
+    expected = move.at((stamps[pick] - start) / NS)[0]
+    error = np.abs(positions[pick] - expected).max()
+    assert error < 1e-12, f'setpoints off the library trajectory by {error} m'
+    assert np.all(np.diff(stamps) > 0), 'stamps not strictly increasing'
+
+
+def stream_figures(rate, seconds, env, node):
+    argv = [sys.executable, '-m', 'isoglide_ros.nodes.trajectory_node', '--ros-args',
+            '--params-file', CONFIG, '-p', f'rate:={float(rate)}']
+    process = subprocess.Popen(argv, env=env, start_new_session=True, text=True,
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        stamps, arrivals, positions, start = receive(node, seconds)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGINT)
+        try:
+            log, _ = process.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(process.pid, signal.SIGKILL)
+            log, _ = process.communicate()
+    check_stream(stamps, positions, start)
+    keep = arrivals >= arrivals[0] + WARMUP * NS
+    stamps, arrivals = stamps[keep], arrivals[keep]
+    period_ns = NS / rate
+    periods = np.diff(arrivals) / 1e3                       # us
+    jitter = np.abs(periods - period_ns / 1e3)
+    latency = (arrivals - stamps) / 1e3
+    grid = round((stamps[-1] - stamps[0]) / period_ns) + 1
+    pct = (50, 99, 100)
+    return {
+        'received': int(len(stamps)), 'missing': int(grid - len(stamps)),
+        'achieved_rate': (len(arrivals) - 1) / ((arrivals[-1] - arrivals[0]) / NS),
+        'period_us': dict(zip(('p50', 'p99', 'max'), np.percentile(periods, pct).tolist())),
+        'jitter_us': dict(zip(('p50', 'p99', 'max'), np.percentile(jitter, pct).tolist())),
+        'latency_us': dict(zip(('p50', 'p99', 'max'), np.percentile(latency, pct).tolist())),
+    }, log
+
+
+def replan_figures(repeat=200):
+    """Cost of one Ruckig replan mid-move [us]: library plan, check_path, node callback."""
+    import rclpy
+    from rclpy.logging import LoggingSeverity
+    from rclpy.parameter import Parameter
+    from sensor_msgs.msg import JointState
+    from isoglide_ros.nodes.trajectory_node import TrajectoryNode
+    from isoglide_ros.paper import P1, P2
+    from isoglide_ros.params import RobotParams
+    from isoglide_ros.trajectory import check_path, plan_ruckig
+    limits = ([0.2] * 3, [0.5] * 3, [5.0] * 3)   # the node's defaults
+    params = RobotParams.from_yaml(CONFIG)
+    rng = np.random.default_rng(1)
+    move = plan_ruckig(P1, [0] * 3, [0] * 3, P2, *limits)
+    goals = P1 + rng.uniform(0.0, 0.25, (repeat, 3)) * np.sign(np.subtract(P2, P1))
+    states = [move.at(t) for t in rng.uniform(0.1, 0.9, repeat) * move.duration]
+    plans = [plan_ruckig(*s, g, *limits) for s, g in zip(states, goals)]
+    for plan, goal in zip(plans, goals):   # check before timing: a move to the goal
+        assert np.array_equal(plan.at(plan.duration)[0], goal)
+    figures = {}
+    timings = {'plan_ruckig': [timeit.timeit(lambda s=s, g=g: plan_ruckig(*s, g, *limits),
+                                             number=1) for s, g in zip(states, goals)],
+               'check_path': [timeit.timeit(lambda p=p: check_path(params, p), number=1)
+                              for p in plans]}
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = TrajectoryNode(context=context, cli_args=['--ros-args', '--params-file', CONFIG],
+                              parameter_overrides=[Parameter('generator', value='ruckig')])
+        node.get_logger().set_level(LoggingSeverity.WARN)
+        node._tick()                                 # start the paper move
+        names = list(params.joint_names)
+        callback = []
+        for goal in goals:
+            time.sleep(0.002)
+            node._tick()                             # the move goes on: replan mid-move
+            msg = JointState(name=names, position=goal.tolist())
+            start = time.perf_counter()
+            node._on_joint_goal(msg)
+            callback.append(time.perf_counter() - start)
+            assert node._status['state'] == 'moving', node._status
+        timings['node joint_goal callback'] = callback
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+    for name, values in timings.items():
+        us = np.array(values) * 1e6
+        figures[name] = dict(zip(('p50', 'p99', 'max'),
+                                 np.percentile(us, (50, 99, 100)).tolist()))
+    figures['check_path samples p50'] = float(np.median([
+        len(check_path(params, p)) for p in plans]))
+    return figures
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--seconds', type=float, default=10.0, help='measured time per rate')
+    parser.add_argument('--json', help='also write the figures to this file')
+    args = parser.parse_args(argv)
+    env = _ros_env()
+    os.environ.update({k: env[k] for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID')})
+    os.environ.pop('ROS_LOCALHOST_ONLY', None)
+    import rclpy
+    from rclpy.node import Node
+    rclpy.init()
+    node = Node('bench_trajectory_receiver')
+    figures = {'stream': {}}
+    try:
+        for rate in RATES:
+            figures['stream'][rate], _ = stream_figures(rate, args.seconds, env, node)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    figures['replan'] = replan_figures()
+
+    print(f'stream over {args.seconds:g} s (paper move, then holding):')
+    print(f'{"rate":>6}{"recv":>7}{"miss":>6}{"achieved":>10}  {"period us p50/p99/max":>24}'
+          f'  {"jitter us p50/p99/max":>22}  {"latency us p50/p99/max":>23}')
+    for rate, r in figures['stream'].items():
+        cells = ['/'.join(f'{r[k][p]:.0f}' for p in ('p50', 'p99', 'max'))
+                 for k in ('period_us', 'jitter_us', 'latency_us')]
+        print(f'{rate:>6}{r["received"]:>7}{r["missing"]:>6}{r["achieved_rate"]:>10.1f}  '
+              f'{cells[0]:>24}  {cells[1]:>22}  {cells[2]:>23}')
+    print('replan mid-move (ruckig, default limits), us p50 / p99 / max:')
+    for name, r in figures['replan'].items():
+        if isinstance(r, dict):
+            print(f'  {name:<26}{r["p50"]:>8.0f}{r["p99"]:>8.0f}{r["max"]:>8.0f}')
+        else:
+            print(f'  {name:<26}{r:>8.0f}')
+    if args.json:
+        with open(args.json, 'w', encoding='utf-8') as stream:
+            json.dump(figures, stream, indent=2)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
