@@ -167,18 +167,33 @@ def _horner(coeffs, s):
 
 
 def _abs_max(coeffs):
-    """max over s in [0, 1] of |p(s)| for each axis's polynomial (3, n), exactly: at the
-    ends and at the real roots of p' inside."""
-    peaks = []
-    for c in coeffs:
-        candidates = [0.0, 1.0]
-        if len(c) > 2 and np.any(c[2:]):
-            roots = np.polynomial.polynomial.polyroots(np.trim_zeros(
-                c[1:] * np.arange(1, len(c)), 'b'))
-            candidates += [r.real for r in roots
-                           if abs(r.imag) < 1e-9 and 0.0 < r.real < 1.0]
-        peaks.append(np.abs(np.polynomial.polynomial.polyval(candidates, c)).max())
-    return np.array(peaks)
+    """max over s in [0, 1] of |p(s)| for each axis's polynomial (3, n) (low first),
+    exactly: at the ends and at the real roots of p' inside (eigenvalues of companion
+    matrices, all axes in one call)."""
+    if coeffs.shape[1] == 1:
+        return np.abs(coeffs[:, 0])
+    derivative = coeffs[:, 1:] * np.arange(1, coeffs.shape[1])     # (3, n - 1)
+    candidates = [np.zeros((3, 1)), np.ones((3, 1))]
+    lead = derivative[:, -1]
+    regular = np.abs(lead) > 1e-12 * np.abs(derivative).max(1)
+    if derivative.shape[1] > 1 and regular.all():
+        k = derivative.shape[1] - 1
+        companion = np.zeros((3, k, k))
+        companion[:, 1:, :-1] = np.eye(k - 1)
+        companion[:, :, -1] = -derivative[:, :-1] / lead[:, None]
+        candidates.append(np.linalg.eigvals(companion))
+    elif derivative.shape[1] > 1:   # a vanishing leading term: per axis, any degree
+        roots = [np.roots(d[::-1]) if np.any(d) else np.zeros(0) for d in derivative]
+        width = max(len(r) for r in roots)
+        candidates.append(np.array([np.pad(r.astype(complex), (0, width - len(r)),
+                                           constant_values=np.nan) for r in roots]))
+    s = np.concatenate(candidates, axis=1)
+    inside = (np.abs(s.imag) < 1e-9) & (s.real >= 0.0) & (s.real <= 1.0)
+    s = np.where(inside, s.real, 0.0)
+    values = np.zeros(s.shape)
+    for c in coeffs.T[::-1]:                                          # Horner, per axis
+        values = values * s + c[:, None]
+    return np.abs(values).max(1)
 
 
 def plan_quintic(start_q, start_qd, start_qdd, goal, duration=None, max_velocity=None,
@@ -243,8 +258,8 @@ def _shortest_quintic(q0, qd0, qdd0, goal, vmax, amax):
 
     From rest the peaks are closed-form (15/8 |dq| / T and 10/sqrt(3) |dq| / T^2). From a
     moving start the peaks are not monotonic in T (a start acceleration drives the speed
-    up as T grows), so T is searched on a geometric grid (ratio 1.02) with the peaks
-    sampled, then bisected on the exact peaks (roots of the derivative polynomials).
+    up as T grows), so T is searched on a geometric grid (ratio 1.04) with the peaks
+    sampled, then bisected (to 1e-7 T) on the exact peaks (roots of the derivatives).
     """
     delta = np.abs(goal - q0)
     if not qd0.any() and not qdd0.any():
@@ -256,16 +271,16 @@ def _shortest_quintic(q0, qd0, qdd0, goal, vmax, amax):
         if np.any(np.abs(value) > limit * (1 + _REL)):
             raise TrajectoryError(f'the start {name} {value.tolist()} is beyond the limits '
                                   f'{limit.tolist()}: no quintic keeps within them')
-    grid = np.geomspace(1e-4, QUINTIC_MAX_DURATION, 960)
-    s = np.linspace(0.0, 1.0, 401)
+    grid = np.geomspace(1e-3, QUINTIC_MAX_DURATION, 400)           # ratio 1.04
+    s = np.linspace(0.0, 1.0, 65)
     weights = np.stack([goal - q0, qd0, qdd0])                      # (3 basis, 3 axes)
     d1 = np.polynomial.polynomial.polyval(s, _D1.T).T               # (ns, 3 basis)
     d2 = np.polynomial.polynomial.polyval(s, _D2.T).T
     scale_v = np.stack([1 / grid, np.ones_like(grid), grid], -1)    # D/T, V/T, A/T
     scale_a = np.stack([1 / grid ** 2, 1 / grid, np.ones_like(grid)], -1)
-    v = np.einsum('sb,tb,ba->tsa', d1, scale_v, weights)
-    a = np.einsum('sb,tb,ba->tsa', d2, scale_a, weights)
-    sampled = (np.abs(v).max(1) <= vmax).all(1) & (np.abs(a).max(1) <= amax).all(1)
+    v = np.abs(np.tensordot(scale_v, d1[:, :, None] * weights, ([1], [1]))).max(1)
+    a = np.abs(np.tensordot(scale_a, d2[:, :, None] * weights, ([1], [1]))).max(1)
+    sampled = (v <= vmax).all(1) & (a <= amax).all(1)   # necessary: samples miss peaks
     for i in np.flatnonzero(sampled):
         if _fits(q0, qd0, qdd0, goal, grid[i], vmax, amax):
             break
@@ -273,8 +288,8 @@ def _shortest_quintic(q0, qd0, qdd0, goal, vmax, amax):
         raise TrajectoryError(f'no quintic duration up to {QUINTIC_MAX_DURATION:g} s keeps '
                               f'within the limits from the start state qd={qd0.tolist()}, '
                               f'qdd={qdd0.tolist()}')
-    low, high = (grid[i - 1] if i else 0.0), grid[i]
-    while high - low > 1e-9 * high:
+    low, high = (grid[i - 1] if i else 0.0), grid[i]   # low breaks a limit, high fits
+    while high - low > 1e-7 * high:
         middle = 0.5 * (low + high)
         if _fits(q0, qd0, qdd0, goal, middle, vmax, amax):
             high = middle
