@@ -112,6 +112,18 @@ def test_quintic_shortest_from_a_moving_start(seed):
                      max_velocity=VMAX, max_acceleration=AMAX)
 
 
+@pytest.mark.parametrize('seed', range(4))
+def test_quintic_peaks_are_the_sampled_maxima(seed):
+    rng = np.random.default_rng(300 + seed)
+    move = plan_quintic(rng.uniform(0.5, 1, 3), rng.uniform(-0.3, 0.3, 3),
+                        rng.uniform(-2, 2, 3), rng.uniform(0.5, 1, 3),
+                        duration=rng.uniform(0.2, 3.0))
+    _, (_, qd, qdd) = sampled(move, dt=move.duration / 20000)
+    for peak, values in ((move.peak_velocity, qd), (move.peak_acceleration, qdd)):
+        top = np.abs(values).max(0)
+        assert np.all(peak >= top - 1e-15) and np.all(peak <= top * (1 + 1e-6))
+
+
 def test_quintic_refusals():
     with pytest.raises(TrajectoryError, match='velocity limit of axis a'):
         plan_quintic(P1, ZERO, ZERO, P2, duration=0.5, max_velocity=VMAX,
