@@ -320,9 +320,9 @@ class RuckigTrajectory:
     def at(self, t):
         """(q, qd, qdd) at time t [s]: shapes (3,) for a scalar t, (N, 3) for N times."""
         if isinstance(t, (int, float)):
-            q, qd, qdd = self._trajectory.at_time(min(max(float(t), 0.0), self.duration))
             if not t < self.duration:
                 return self.goal.copy(), np.zeros(3), np.zeros(3)
+            q, qd, qdd = self._trajectory.at_time(max(float(t), 0.0))
             return np.array(q), np.array(qd), np.array(qdd)
         t = np.asarray(t, dtype=float)
         flat = np.clip(t.reshape(-1), 0.0, self.duration)  # Ruckig extrapolates before 0
