@@ -19,10 +19,10 @@ PACKAGE = 'isoglide_ros'
 # until you do); a check on a module that does not exist fails.
 EXECUTABLES = {
     'demo': ('isoglide_ros.cli.demo', 'help'),
-    'force_profile': ('isoglide_ros.cli.force_profile', None),
-    'trajectory_node': ('isoglide_ros.nodes.trajectory_node', None),
-    'dynamics_node': ('isoglide_ros.nodes.dynamics_node', None),
-    'simulator_node': ('isoglide_ros.nodes.simulator_node', None),
+    'force_profile': ('isoglide_ros.cli.force_profile', 'help'),
+    'trajectory_node': ('isoglide_ros.nodes.trajectory_node', 'spin'),
+    'dynamics_node': ('isoglide_ros.nodes.dynamics_node', 'spin'),
+    'simulator_node': ('isoglide_ros.nodes.simulator_node', 'spin'),
 }
 
 CHECKS = ('help', 'spin', 'import')
