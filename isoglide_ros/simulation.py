@@ -14,19 +14,18 @@ stage time (what an exact reference needs). A step that would meet a state out o
 or inside the singularity margin, at any stage, raises and leaves the state as it was.
 
 No ROS here: numpy and the model library only. One step costs four evaluations of the
-direct dynamics on Python floats (about 30 us each).
+direct dynamics on Python floats (about 12 us each).
 """
 
 import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
-from isoglide_ros.dynamics import _single as _single_state_forces
+from isoglide_ros.arm import arm_solve, refuse
 from isoglide_ros.errors import ParameterError, StateError
 
 DEFAULT_RATE = 2000.0   # Hz, internal integration rate
 _ZERO = (0.0, 0.0, 0.0)
-_UNIT = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 
 
 class Command(NamedTuple):
@@ -101,18 +100,59 @@ class _Model(NamedTuple):
 
 
 def _model(params, q, qd):
-    """M^-1 and h at (q, qd) (lists of floats); raises WorkspaceError for a bad pose."""
-    h = _single_state_forces(params, q, qd, _ZERO, True).tolist()
-    cols = [_single_state_forces(params, q, _ZERO, unit, False).tolist() for unit in _UNIT]
-    (a, d, g), (b, e, h_), (c, f, i) = cols        # M = [[a b c], [d e f], [g h_ i]]
-    co_a, co_b, co_c = e * i - f * h_, f * g - d * i, d * h_ - e * g
-    det = a * co_a + b * co_b + c * co_c
+    """M^-1 and h at (q, qd) (lists of floats); raises WorkspaceError for a bad pose.
+
+    One pass of the arm kernel per arm (`arm.arm_solve` at qdd = 0 gives h and the pose);
+    M is assembled from the same pose: the platform m4 on every axis (eq. 15), the arm's
+    A0j along its slider and, for links 2 and 3, P^T A P in the arm plane, where
+    A = [[A1j, A3j], [A3j, A2j]] are the inertia terms of eq. 10-13 and P maps the in-plane
+    active accelerations to (phi1_ddot, phi2_ddot) (eq. 19). This is the mass matrix of
+    `dynamics.mass_matrix` at a quarter of the cost (tests check the two agree).
+    """
+    margin_sq = params.singularity_margin ** 2
+
+    def check(c, cos2):
+        sin2sq = 1.0 - cos2 * cos2
+        if not sin2sq >= margin_sq:
+            refuse(params, c, q, cos2)
+        return sin2sq
+
+    m4 = params.platform.mass
+    g = params.gravity
+    h = [-m4 * g[0], -m4 * g[1], -m4 * g[2]]
+    m = [[m4, 0.0, 0.0], [0.0, m4, 0.0], [0.0, 0.0, m4]]
+    for c in params.arm_constants:
+        pose = arm_solve(c, q, qd, _ZERO, True, check)
+        e, u, w = c.e, c.u, c.w
+        h[e] += pose[10]
+        h[u] += pose[11]
+        h[w] += pose[12]
+        cos12, sin12, cos2, sin2 = pose[2], pose[3], pose[4], pose[5]
+        k = 1.0 / (c.l2 * sin2)
+        k3 = k / c.l3
+        p11, p12 = cos12 * k, sin12 * k
+        p21, p22 = -(q[u] + c.rho_offset_u) * k3, -(q[w] + c.rho_offset_w) * k3
+        hc = c.h * cos2
+        a11, a12, a22 = c.a1_const + 2.0 * hc, c.a2 + hc, c.a2
+        t11, t12 = a11 * p11 + a12 * p21, a11 * p12 + a12 * p22
+        t21, t22 = a12 * p11 + a22 * p21, a12 * p12 + a22 * p22
+        uw = p11 * t12 + p21 * t22
+        m[e][e] += c.a0
+        m[u][u] += p11 * t11 + p21 * t21
+        m[w][w] += p12 * t12 + p22 * t22
+        m[u][w] += uw
+        m[w][u] += uw
+    if not all(map(math.isfinite, h)):
+        raise StateError(f'non-finite force (overflow) at q={q}, qd={qd}')
+    (a, b, c_), (d, e_, f), (g_, h_, i) = m
+    co_a, co_b, co_c = e_ * i - f * h_, f * g_ - d * i, d * h_ - e_ * g_
+    det = a * co_a + b * co_b + c_ * co_c
     if not det > 0.0 or not math.isfinite(det):
         raise StateError(f'mass matrix not positive definite (det {det!r}) at q={q}')
     inv = 1.0 / det
-    inverse_mass = (co_a * inv, (c * h_ - b * i) * inv, (b * f - c * e) * inv,
-                    co_b * inv, (a * i - c * g) * inv, (c * d - a * f) * inv,
-                    co_c * inv, (b * g - a * h_) * inv, (a * e - b * d) * inv)
+    inverse_mass = (co_a * inv, (c_ * h_ - b * i) * inv, (b * f - c_ * e_) * inv,
+                    co_b * inv, (a * i - c_ * g_) * inv, (c_ * d - a * f) * inv,
+                    co_c * inv, (b * g_ - a * h_) * inv, (a * e_ - b * d) * inv)
     return _Model(inverse_mass, tuple(h))
 
 

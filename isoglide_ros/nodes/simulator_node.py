@@ -7,15 +7,19 @@ It integrates the direct dynamics under the PD + feedforward drive of
 drive force as effort [N]) at ``publish_rate``, stamped on the node's clock.
 
 Commands: any sensor_msgs/JointState with position, velocity and effort for the robot's
-``joint_names`` (the dynamics node's output). Each tick of the publish timer integrates the
-steps up to the clock's now under the latest command, which is held until the next one
-arrives (zero-order hold). A message that is not a complete, finite command is dropped with
-a warning (throttled).
+``joint_names`` (the dynamics node's output). A command takes effect at its header stamp (the
+time it is planned for) and is held until the next one takes effect (zero-order hold); a
+stamp of zero, or more than 1 s off the node's clock, is replaced by the arrival time. The
+simulated time runs ``delay`` behind the clock: each tick of the publish timer integrates
+the steps up to now - delay, each step under the command in effect at its start, so
+commands that arrive late by less than ``delay`` (transport, scheduling) still act at their
+stamp, as in a drive that buffers its setpoints. joint_states is stamped with the simulated
+time. A message that is not a complete, finite command is dropped with a warning (throttled).
 
 Start and stop:
 
-- until the first command arrives the robot stands still at ``initial_position`` (brakes on:
-  it does not fall under gravity) and joint_states reports it with zero velocity and force;
+- until the first command takes effect the robot stands still at ``initial_position`` (brakes
+  on: it does not fall under gravity) and joint_states reports it with zero velocity and force;
 - a step that would reach a pose out of reach or inside the singularity margin is not taken:
   the simulator stops integrating (fault), logs an ERROR with the reason, and keeps publishing
   the last good position with zero velocity and force (the drive is off, the robot braked);
@@ -26,6 +30,7 @@ Gains, force limits and ``feedforward`` can be changed at runtime (validated fir
 parameters too (RobotParameterGuard), the state is kept.
 """
 
+import collections
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -35,7 +40,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from isoglide_ros.errors import IsoglideError, ParameterError
-from isoglide_ros.nodes.convert import MessageError, joint_state, joint_state_arrays
+from isoglide_ros.nodes.convert import MessageError, joint_state, joint_state_arrays, stamp_ns
 from isoglide_ros.nodes.robot_parameters import RobotParameterGuard, declare_robot_parameters
 from isoglide_ros.nodes.run import run
 from isoglide_ros.paper import P1
@@ -45,7 +50,9 @@ NAME = 'simulator_node'
 COMMAND_TOPIC = 'joint_feedforward'
 STATE_TOPIC = 'joint_states'
 DIAGNOSTIC_NAME = 'isoglide_ros: simulator_node'
-MAX_CATCH_UP = 0.05    # s of simulated time per tick at most; beyond, the simulation slips
+MAX_CATCH_UP = 1.0     # s of simulated time per tick at most; beyond, the simulation slips
+STAMP_WINDOW = 1.0     # s: a command stamp further off the clock counts as its arrival time
+MAX_PENDING = 1000     # commands waiting for their stamp at most
 WARN_PERIOD = 1.0      # s, per kind of warning
 NS_PER_S = 1_000_000_000
 
@@ -67,6 +74,9 @@ PARAMETERS = {
                             10.0, 20000.0, read_only=True)),
     'publish_rate': (500.0, _range('rate of joint_states, at most rate [Hz]', 1.0, 20000.0,
                                    read_only=True)),
+    'delay': (0.02, _range('the simulated time runs this far behind the clock, so that a '
+                           'command arriving late by less acts at its stamp [s]', 0.0, 1.0,
+                           read_only=True)),
     'kp': ([2000.0] * 3, _array('drive position gains Kp [N/m]', '>= 0')),
     'kd': ([200.0] * 3, _array('drive velocity gains Kd [N*s/m]', '>= 0')),
     'force_limit': ([1000.0] * 3, _array('drive force saturation |F| <= limit [N]', '> 0')),
@@ -101,6 +111,8 @@ class SimulatorNode(Node):
                                  f'got {own["publish_rate"]}')
         drive = _drive({n: own[n] for n in DRIVE_PARAMETERS})
         self._sim = _simulator(params, drive, own['initial_position'], self._rate)
+        self._delay = int(round(own['delay'] * NS_PER_S))   # ns
+        self._pending = collections.deque()   # (effect time ns, Command), in time order
         self._command = None       # the command in force (None: braked, waiting)
         self._start_ns = None      # clock time of step 0 of the current run
         self._steps = 0            # steps taken in the current run
@@ -115,12 +127,13 @@ class SimulatorNode(Node):
 
         self._pub = self.create_publisher(JointState, STATE_TOPIC, 10)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(JointState, COMMAND_TOPIC, self._on_command, 10)
+        self.create_subscription(JointState, COMMAND_TOPIC, self._on_command, MAX_PENDING)
         self.create_timer(1.0 / own['publish_rate'], self._on_tick)
         self.create_timer(own['diagnostics_period'], self._publish_diagnostics)
         self.get_logger().info(
             f'robot at q={list(self._sim.q)} m, braked until the first {COMMAND_TOPIC}; '
             f'RK4 at {self._rate:g} Hz, {STATE_TOPIC} at {own["publish_rate"]:g} Hz, '
+            f'{own["delay"] * 1e3:g} ms behind the clock, '
             f'feedforward {"on" if drive.feedforward else "off"}')
 
     # --- parameters -----------------------------------------------------------------
@@ -148,6 +161,7 @@ class SimulatorNode(Node):
             self._sim = _simulator(self._sim.params, self._sim.drive,
                                    self.get_parameter('initial_position').value, self._rate)
             self._command = self._start_ns = None
+            self._pending.clear()
             self._fault = ''
             self.get_logger().info(f'reset: robot at q={list(self._sim.q)} m, braked until '
                                    f'the next {COMMAND_TOPIC}')
@@ -170,22 +184,32 @@ class SimulatorNode(Node):
             self._counts['dropped'] += 1
             return self._warn(error.reason, f'command dropped: {error}')
         self._counts['commands'] += 1
-        self._command = Command(tuple(position.tolist()), tuple(velocity.tolist()),
-                                tuple(effort.tolist()))
+        now = self.get_clock().now().nanoseconds
+        stamp = stamp_ns(msg.header.stamp)
+        effect = stamp if stamp and abs(stamp - now) <= STAMP_WINDOW * NS_PER_S else now
+        if self._pending:   # never before the one queued last
+            effect = max(effect, self._pending[-1][0])
+        self._pending.append((effect, Command(tuple(position.tolist()),
+                                              tuple(velocity.tolist()),
+                                              tuple(effort.tolist()))))
+        if len(self._pending) > MAX_PENDING:
+            self._command = self._pending.popleft()[1]
 
     def _on_tick(self):
-        now = self.get_clock().now().nanoseconds
-        if self._command is not None and not self._fault:
-            if self._start_ns is None:   # the first command releases the brakes
-                self._start_ns, self._steps = now, 0
-            self._advance(now)
-        self._publish()
+        target = self.get_clock().now().nanoseconds - self._delay
+        if not self._fault:
+            if self._start_ns is None and self._pending and self._pending[0][0] <= target:
+                self._start_ns, self._command = self._pending.popleft()   # brakes released
+                self._steps = 0
+            if self._start_ns is not None:
+                self._advance(target)
+        self._publish(target)
 
-    def _advance(self, now):
-        """Integrate the steps up to `now` [ns] under the command in force."""
-        due = int((now - self._start_ns) * self._rate / NS_PER_S) - self._steps
+    def _advance(self, target):
+        """Integrate the steps up to `target` [ns], each under the command in effect."""
+        due = int((target - self._start_ns) * self._rate / NS_PER_S) - self._steps
         limit = max(1, int(MAX_CATCH_UP * self._rate))
-        if due > limit:   # late (starved CPU or a clock jump): slip rather than race
+        if due > limit:   # far behind (starved CPU, a clock jump): slip rather than race
             slipped = due - limit
             self._start_ns += int(slipped * NS_PER_S / self._rate)
             self._counts['slipped_steps'] += slipped
@@ -195,24 +219,31 @@ class SimulatorNode(Node):
         started, first = time.perf_counter(), self._steps
         try:
             for _ in range(due):
+                self._take_effect(self._stamp())
                 self._sim.step(self._command)
                 self._steps += 1
         except IsoglideError as error:
             self._stop(f'refused the step to t={self._sim.t + self._sim.dt:.4f} s: {error}')
+        self._take_effect(self._stamp())
         self._counts['steps'] += self._steps - first
         self._step_time += time.perf_counter() - started
+
+    def _take_effect(self, t):
+        """Make the last command due at `t` [ns] the one in force."""
+        pending = self._pending
+        while pending and pending[0][0] <= t:
+            self._command = pending.popleft()[1]
 
     def _stop(self, reason):
         self._fault = reason
         self.get_logger().error(f'simulation stopped, robot braked at q={list(self._sim.q)} '
                                 f'm: {reason}. Set initial_position to restart.')
 
-    def _publish(self):
+    def _publish(self, target):
         sim = self._sim
         names = sim.params.joint_names
         if self._start_ns is None:        # braked, waiting for the first command
-            stamp = self.get_clock().now().nanoseconds
-            msg = joint_state(names, stamp, sim.q, (0.0,) * 3, (0.0,) * 3)
+            msg = joint_state(names, target, sim.q, (0.0,) * 3, (0.0,) * 3)
         elif self._fault:                 # stopped: the last good pose, at rest
             msg = joint_state(names, self._stamp(), sim.q, (0.0,) * 3, (0.0,) * 3)
         else:

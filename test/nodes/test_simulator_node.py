@@ -201,3 +201,26 @@ def test_runs_as_a_process_and_stops_on_sigint(ros_context, executor):
     assert code == 0, output
     assert 'braked until the first joint_feedforward' in output
     np.testing.assert_array_equal(states[-1].position, P1)
+
+
+def test_a_command_takes_effect_at_its_stamp(rig):
+    """Stamped 0.3 s ahead, a command waits for its time; the robot stays braked till then."""
+    hold = gravity_forces(PARAMS, np.array(P1))
+    now = rig.io.get_clock().now().nanoseconds
+    rig.pub.publish(joint_state(NAMES, now + 300_000_000, np.add(P1, (0.01, 0.0, 0.0)),
+                                (0.0, 0.0, 0.0), hold))
+    q, _, _ = rig.settle(0.15)
+    np.testing.assert_array_equal(q, P1)              # not yet
+    assert rig.sim._start_ns is None
+    q, _, _ = rig.settle(0.6)
+    assert q[0] > P1[0] + 0.003                        # moving to its position
+    released = rig.sim._start_ns
+    assert abs(released - (now + 300_000_000)) < 1_000  # at the stamp, not on arrival
+
+
+def test_a_stamp_far_off_the_clock_counts_as_arrival(rig):
+    hold = gravity_forces(PARAMS, np.array(P1))
+    before = rig.io.get_clock().now().nanoseconds
+    rig.pub.publish(joint_state(NAMES, 5 * 10**9, P1, (0.0, 0.0, 0.0), hold))   # t = 5 s
+    assert rig.wait(lambda: rig.sim._start_ns is not None, timeout=2.0)
+    assert rig.sim._start_ns >= before
