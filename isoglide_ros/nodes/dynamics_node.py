@@ -19,10 +19,13 @@ Treatment of bad input (never a crash; counted by reason in the diagnostics):
 - dropped with a warning (throttled per reason) that says why: a joint missing, unknown
   or repeated, field lengths that differ from the names', NaN or inf, a JointTrajectory
   without exactly one point, a stamp older than the last one (``stamp_backwards``: the
-  acceleration history restarts with the next message) or equal to it (``stamp_repeated``);
+  acceleration history restarts with the next message) or equal to it (``stamp_repeated``),
+  a planned time outside (0, 2^31 s) (``stamp_out_of_range``);
 - stamped: a stamp of zero gets the receive time (node clock), as ROS tools do;
 - refused: a setpoint out of reach or within the singularity margin gets no force (nothing
-  is published), the error is logged (throttled) and counted.
+  is published), the error is logged (throttled) and counted; so does one whose force
+  overflows (``model_error``) and, as a last line of defence, one that meets a bug
+  (``internal_error``, logged with the exception).
 
 Robot parameters changed at runtime are validated as a whole set and swapped in between two
 messages (RobotParameterGuard); a refused change keeps the old model.
@@ -55,8 +58,10 @@ OUTPUT_TOPIC = 'joint_feedforward'
 MODEL_TERMS = ('full', 'gravity_only')
 RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
                'best_effort': ReliabilityPolicy.BEST_EFFORT}
-DROP_REASONS = MessageError.REASONS + ('stamp_backwards', 'stamp_repeated')
-REFUSE_REASONS = ('out_of_reach', 'singularity', 'model_error')
+DROP_REASONS = MessageError.REASONS + ('stamp_backwards', 'stamp_repeated',
+                                       'stamp_out_of_range')
+REFUSE_REASONS = ('out_of_reach', 'singularity', 'model_error', 'internal_error')
+TIME_LIMIT_NS = 2**31 * 10**9   # builtin_interfaces/Time: sec is an int32
 WARN_PERIOD = 1.0  # s, per reason
 
 
@@ -134,11 +139,14 @@ class DynamicsNode(Node):
         self._pub = self.create_publisher(JointState, OUTPUT_TOPIC, qos)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         if self._source == 'differentiate':
-            self.create_subscription(JointState, INPUT_TOPICS['differentiate'],
-                                     self._on_setpoint, qos)
+            self._handle = self._setpoint
+            self._sub = self.create_subscription(
+                JointState, INPUT_TOPICS['differentiate'], self._on_message, qos)
         else:
-            self.create_subscription(JointTrajectory, INPUT_TOPICS['trajectory'],
-                                     self._on_setpoint_full, qos)
+            self._handle = self._setpoint_full
+            self._sub = self.create_subscription(
+                JointTrajectory, INPUT_TOPICS['trajectory'], self._on_message, qos)
+        self._drain = own['qos_depth']
         self._last_full_stamp = None
 
         self._counts = dict.fromkeys(DROP_REASONS + REFUSE_REASONS + (
@@ -177,7 +185,31 @@ class DynamicsNode(Node):
 
     # --- setpoints ------------------------------------------------------------------
 
-    def _on_setpoint(self, msg):
+    def _on_message(self, msg):
+        """Handle a setpoint, then those that queued meanwhile (at most a queue's depth).
+
+        Each wake-up of rclpy's executor costs ~150 us of Python, several times the ~35 us
+        of a setpoint: taking the queued ones here, as rclpy.wait_for_message takes its
+        message, keeps a stream at 2 kHz from overrunning the queue when the node falls
+        behind. Parameter changes still apply between two messages.
+        """
+        self._guarded(msg)
+        sub = self._sub
+        for _ in range(self._drain):
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            if taken is None:
+                return
+            self._guarded(taken[0])
+
+    def _guarded(self, msg):
+        """The last line of defence: a bug met by one message must not stop the stream."""
+        try:
+            self._handle(msg)
+        except Exception as error:  # noqa: BLE001 (counted, logged, the node goes on)
+            self._refuse('internal_error', f'{type(error).__name__}: {error}')
+
+    def _setpoint(self, msg):
         """sensor_msgs/JointState: position, velocity; qdd from the velocity history."""
         start = time.perf_counter_ns()
         self._count('received')
@@ -187,6 +219,8 @@ class DynamicsNode(Node):
         except MessageError as error:
             return self._drop(error.reason, f'setpoint dropped: {error}')
         stamp, header_stamp = self._stamp(msg.header.stamp, 0)
+        if stamp is None:
+            return
         last = self._estimator.last_stamp
         if last is not None and stamp <= last:
             if stamp < last:
@@ -201,7 +235,7 @@ class DynamicsNode(Node):
             self._count('start_samples')
         self._publish(model, header_stamp, q, qd, np.array(qdd), start)
 
-    def _on_setpoint_full(self, msg):
+    def _setpoint_full(self, msg):
         """trajectory_msgs/JointTrajectory with one point: exact (q, qd, qdd)."""
         start = time.perf_counter_ns()
         self._count('received')
@@ -213,6 +247,8 @@ class DynamicsNode(Node):
         except MessageError as error:
             return self._drop(error.reason, f'setpoint dropped: {error}')
         stamp, header_stamp = self._stamp(msg.header.stamp, offset)
+        if stamp is None:
+            return
         last = self._last_full_stamp
         if last is not None and stamp <= last:
             if stamp < last:
@@ -227,16 +263,22 @@ class DynamicsNode(Node):
 
     def _stamp(self, header_stamp, offset):
         """(planned time [ns], its Time message): header stamp + offset; a zero header
-        stamp is replaced by the receive time."""
+        stamp is replaced by the receive time. (None, None) if the planned time is not a
+        valid builtin_interfaces/Time (the message is dropped)."""
         stamp = stamp_ns(header_stamp)
         if stamp == 0:
             stamp = self.get_clock().now().nanoseconds
             self._count('stamp_zero')
             self._warn('stamp_zero', 'setpoint stamp is 0: the receive time stands in')
-            header_stamp = time_msg(stamp + offset)
-        elif offset:
-            header_stamp = time_msg(stamp + offset)
-        return stamp + offset, header_stamp
+            offset_or_zero = True
+        else:
+            offset_or_zero = offset != 0
+        planned = stamp + offset
+        if not 0 < planned < TIME_LIMIT_NS:
+            self._drop('stamp_out_of_range', f'setpoint dropped: planned time {planned} ns '
+                       f'(stamp {stamp} + time_from_start {offset}) is not in (0, 2^31 s)')
+            return None, None
+        return planned, time_msg(planned) if offset_or_zero else header_stamp
 
     def _publish(self, model, header_stamp, q, qd, qdd, start):
         try:
@@ -276,9 +318,12 @@ class DynamicsNode(Node):
         if now - self._last_warn.get(key, -WARN_PERIOD) < WARN_PERIOD:
             return
         self._last_warn[key] = now
-        count = self._counts[key]
-        log = self.get_logger().error if error else self.get_logger().warn
-        log(f'{text} [{key}: {count} so far]')
+        text = f'{text} [{key}: {self._counts[key]} so far]'
+        # one call site per severity: rclpy refuses a severity change at a call site
+        if error:
+            self.get_logger().error(text)
+        else:
+            self.get_logger().warn(text)
 
     def _publish_diagnostics(self):
         now = time.monotonic()

@@ -474,3 +474,60 @@ def test_bad_own_parameter_at_start_is_refused(ros_context, name, value, why):
     with pytest.raises(ParameterError, match=why):
         DynamicsNode(context=ros_context, parameter_overrides=[Parameter(name, value=value)])
 
+
+
+def test_warnings_and_errors_mix_and_the_node_goes_on(start):
+    """Every kind of trouble in one stream, each logged at its severity, twice (the
+    throttled logger must not trip over a severity change), then a good setpoint."""
+    h = start()
+    stamp = h.dynamics.get_clock().now().nanoseconds + 10**12  # after the receive times
+    for _ in range(2):
+        for msg in (joint_state(NAMES[:2], 0, [0.7, 0.8], [0.0] * 2),
+                    setpoint(stamp + 1, Q_OUT, [0.0] * 3),
+                    setpoint(stamp + 2, Q_SINGULAR, [0.0] * 3),
+                    setpoint(stamp + 1, P1, [0.0] * 3)):
+            h.send(h.setpoints, msg, expect=False)
+        h.send(h.setpoints, setpoint(0, P1, [0.0] * 3))
+        stamp += 10**9
+    values = {v.key: v.value for v in h.status().values}
+    assert (values['dropped missing_joint'], values['refused out_of_reach'],
+            values['refused singularity'], values['dropped stamp_backwards'],
+            values['stamped with receive time'], values['refused internal_error']) == (
+                '2', '2', '2', '2', '2', '0')
+
+
+def test_planned_time_out_of_range_is_dropped(start):
+    h = start(acceleration_source='trajectory')
+    q, zero = list(P1), [0.0] * 3
+    late = full_setpoint(0, q, zero, zero)
+    late.header.stamp.sec = 2**31 - 1
+    late.points[0].time_from_start.sec = 1
+    early = full_setpoint(EPOCH, q, zero, zero)
+    early.points[0].time_from_start.sec = -2**31
+    for msg in (late, early):
+        h.send(h.full, msg, expect=False)
+    h.send(h.full, full_setpoint(EPOCH, q, zero, zero))
+    values = {v.key: v.value for v in h.status().values}
+    assert values['dropped stamp_out_of_range'] == '2'
+    assert 'is not in (0, 2^31 s)' in values['last error']
+
+
+def test_a_bug_met_by_one_setpoint_does_not_stop_the_stream(start, monkeypatch):
+    from isoglide_ros.nodes import dynamics_node
+    h = start()
+    real = dynamics_node.inverse_dynamics
+    calls = []
+
+    def flaky(*args):
+        calls.append(1)
+        if len(calls) == 1:
+            raise RuntimeError('simulated bug')
+        return real(*args)
+
+    monkeypatch.setattr(dynamics_node, 'inverse_dynamics', flaky)
+    h.send(h.setpoints, setpoint(EPOCH, P1, [0.0] * 3), expect=False)
+    h.send(h.setpoints, setpoint(EPOCH + 10**6, P1, [0.0] * 3))
+    status = h.status()
+    values = {v.key: v.value for v in status.values}
+    assert values['refused internal_error'] == '1'
+    assert 'RuntimeError: simulated bug' in values['last error']

@@ -1,0 +1,353 @@
+"""End-to-end latency setpoint -> feedforward of the dynamics node, beside a bare relay.
+
+In one run, a sender publishes JointState setpoints of the paper move (out and back,
+stamped with their send time, CLOCK_REALTIME ns) to two subjects running side by side as
+processes: a bare relay (subscribe, republish the same message, no computation: the floor of
+rclpy's transport) and the dynamics node. A receiver process, standing for the drive, notes
+the arrival time of each answer. Phases alternate (relay 1 kHz, dynamics 1 kHz, relay 2 kHz,
+dynamics 2 kHz, for several rounds) so that both subjects see the same machine load.
+Latency = arrival - send: p50, p99, max; lost = sent - received.
+
+QoS on every endpoint: reliable, keep last `--depth` (the node's default is 10), volatile.
+The dynamics node's forces are checked against inverse_dynamics at the exact states of the
+stream before any figure is printed.
+
+    PYTHONPATH=. .venv/bin/python bench/bench_dynamics_node.py [--seconds 2] [--rounds 3]
+        [--depth 10] [--json out.json]
+
+Target: the dynamics node adds at most 30 % to the relay's median latency and loses
+nothing at 2 kHz. The exit status is 0 when both hold.
+"""
+
+import argparse
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CONFIG = os.path.join(REPO, 'config', 'isoglide_t3.yaml')
+NAMES = ['q_a', 'q_b', 'q_c']
+RATES = (1000, 2000)       # Hz
+SUBJECTS = ('relay', 'dynamics_node')
+NAMESPACES = {'relay': '/bench_relay', 'dynamics_node': '/bench_dynamics'}
+WARMUP = 0.3               # s at the start of each phase, not measured
+SETTLE = 0.3               # s after each phase, for stragglers
+GAP_TIMEOUT = 0.1          # s, the dynamics node's stamp_gap_timeout (default)
+
+
+def _ros_env():
+    env = dict(os.environ)
+    env['PYTHONPATH'] = os.pathsep.join(filter(None, [REPO, env.get('PYTHONPATH')]))
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env.setdefault('ROS_DOMAIN_ID', str(101 + os.getpid() % 100))
+    env.pop('ROS_LOCALHOST_ONLY', None)
+    return env
+
+
+def _qos(depth):
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+# --- the relay and the receiver (run as processes of this file) ---------------------
+
+
+def relay_main(namespace, depth):
+    """Subscribe JointState, republish the same message: no computation."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+    rclpy.init(args=[])
+    node = Node('relay', namespace=namespace)
+    pub = node.create_publisher(JointState, 'joint_feedforward', _qos(depth))
+    node.create_subscription(JointState, 'joint_setpoints', pub.publish, _qos(depth))
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def receive_main(path, depth):
+    """Record (subject, stamp, arrival, effort) of every answer until SIGINT, then save.
+
+    The receiver stands for the drive: it waits on its subscriptions with a bare wait set
+    and takes messages directly, without rclpy's executor (~150 us of Python per message
+    here), so that its own cost stays out of the latency it measures.
+    """
+    import rclpy
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+    rclpy.init(args=[])
+    stop = []
+    signal.signal(signal.SIGINT, lambda *_: stop.append(True))
+    node = Node('bench_receiver')
+    topics = [NAMESPACES[s] + '/joint_feedforward' for s in SUBJECTS]
+    subs = [node.create_subscription(JointState, t, lambda _: None, _qos(depth))
+            for t in topics]
+    rows = []   # (subject index, stamp, arrival, F_a, F_b, F_c)
+    clock = time.time_ns
+    wait_set = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, node.context.handle)
+    ready = False
+    try:
+        while not stop:
+            if not ready and all(node.count_publishers(t) for t in topics):
+                print('ready', flush=True)
+                ready = True
+            wait_set.clear_entities()
+            for sub in subs:
+                wait_set.add_subscription(sub.handle)
+            wait_set.wait(50_000_000)  # ns
+            for k, sub in enumerate(subs):
+                while True:
+                    taken = sub.handle.take_message(JointState, False)
+                    if taken is None:
+                        break
+                    arrival = clock()
+                    msg = taken[0]
+                    effort = tuple(msg.effort) if len(msg.effort) == 3 else (math.nan,) * 3
+                    rows.append((k, msg.header.stamp.sec * 1_000_000_000
+                                 + msg.header.stamp.nanosec, arrival) + effort)
+    finally:
+        data = np.array(rows, dtype=object).reshape(-1, 6)
+        np.savez(path, subject=data[:, 0].astype(np.int64), stamps=data[:, 1].astype(np.int64),
+                 arrivals=data[:, 2].astype(np.int64), efforts=data[:, 3:].astype(float))
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+# --- the sender and the driver ------------------------------------------------------
+
+
+def paper_state(t):
+    """(q, qd) of the paper's quintic at time t [s], out and back (period 20 s), as Python
+    floats (cheap enough to call per message)."""
+    from isoglide_ros.paper import DURATION, P1, P2
+    t = t % (2 * DURATION)
+    forward = t < DURATION
+    s = (t if forward else t - DURATION) / DURATION
+    a, b = (P1, P2) if forward else (P2, P1)
+    shape = 10 * s**3 - 15 * s**4 + 6 * s**5
+    rate = (30 * s**2 - 60 * s**3 + 30 * s**4) / DURATION
+    return ([a[k] + (b[k] - a[k]) * shape for k in range(3)],
+            [(b[k] - a[k]) * rate for k in range(3)])
+
+
+def paper_states(t):
+    """(q, qd, qdd) of the same move at times t [s], arrays (N, 3)."""
+    from isoglide_ros.paper import DURATION, P1, P2
+    t = np.asarray(t) % (2 * DURATION)
+    forward = (t < DURATION)[:, None]
+    s = np.where(forward[:, 0], t, t - DURATION)[:, None] / DURATION
+    a = np.where(forward, P1, P2)
+    d = np.where(forward, np.subtract(P2, P1), np.subtract(P1, P2))
+    return (a + d * (10 * s**3 - 15 * s**4 + 6 * s**5),
+            d * (30 * s**2 - 60 * s**3 + 30 * s**4) / DURATION,
+            d * (60 * s - 180 * s**2 + 120 * s**3) / DURATION**2)
+
+
+class Process:
+    """A child in a new session, stopped with SIGINT to its group."""
+
+    def __init__(self, argv, env):
+        self.proc = subprocess.Popen(argv, env=env, start_new_session=True, text=True,
+                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+
+    def wait_for(self, word, timeout=30.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            line = self.proc.stdout.readline()
+            if word in line:
+                return
+            if not line and self.proc.poll() is not None:
+                break
+        raise RuntimeError(f'{self.proc.args} never printed {word!r}')
+
+    def stop(self):
+        if self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGINT)
+        try:
+            out, _ = self.proc.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+            out, _ = self.proc.communicate()
+        return out
+
+
+def send(pub, joint_state, rate, seconds, start_ns):
+    """Publish at `rate` for `seconds` on an absolute schedule; return the stamps sent."""
+    period = 1e9 / rate
+    count = int(rate * seconds)
+    sent = np.empty(count, dtype=np.int64)
+    t0 = time.time_ns()
+    last = 0
+    for k in range(count):
+        wait = (t0 + k * period - time.time_ns()) * 1e-9
+        if wait > 0:
+            time.sleep(wait)
+        stamp = max(time.time_ns(), last + 1)
+        q, qd = paper_state((stamp - start_ns) * 1e-9)
+        pub.publish(joint_state(NAMES, stamp, q, qd))
+        sent[k] = last = stamp
+    return sent
+
+
+def check_forces(stamps, efforts, start_ns):
+    """The dynamics node's forces equal inverse_dynamics at the exact (q, qd, qdd) of the
+    stream, within 1e-3 N away from each stream's first two samples (start rule); returns
+    the largest error [N]."""
+    from isoglide_ros.dynamics import inverse_dynamics
+    from isoglide_ros.params import RobotParams
+    params = RobotParams.from_yaml(CONFIG)
+    assert len(stamps) > 100 and np.isfinite(efforts).all(), 'no forces received'
+    restart = np.flatnonzero(np.diff(stamps) > GAP_TIMEOUT * 1e9) + 1
+    start = np.zeros(len(stamps), dtype=bool)
+    for i in np.concatenate([[0], restart]):
+        start[i:i + 2] = True
+    pick = np.arange(0, len(stamps), 7)
+    pick = pick[~start[pick]]
+    exact = inverse_dynamics(params, *paper_states((stamps[pick] - start_ns) * 1e-9))
+    error = float(np.abs(efforts[pick] - exact).max())
+    assert error < 1e-3, f'dynamics_node forces off by {error} N'
+    return error
+
+
+def summarize(phases, data):
+    """Latency and losses per subject and rate, over all rounds."""
+    figures = {}
+    for k, subject in enumerate(SUBJECTS):
+        mine = data['subject'] == k
+        arrival = dict(zip(data['stamps'][mine].tolist(), data['arrivals'][mine].tolist()))
+        for rate in RATES:
+            latencies, lost, bursts, sent_total = [], 0, [], 0
+            for name, r, sent in phases:
+                if name != subject or r != rate:
+                    continue
+                sent_total += len(sent)
+                missing = np.array([s not in arrival for s in sent.tolist()])
+                lost += int(missing.sum())
+                latencies += [arrival[s] - s for s in sent.tolist() if s in arrival]
+                edges = np.diff(np.concatenate([[0], missing.astype(int), [0]]))
+                bursts += (np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)).tolist()
+            lat = np.array(latencies) * 1e-3
+            p50, p99, top = np.percentile(lat, (50, 99, 100)) if len(lat) else (math.nan,) * 3
+            figures.setdefault(subject, {})[rate] = {
+                'sent': sent_total, 'lost': lost, 'loss_bursts': len(bursts),
+                'longest_burst': max(bursts, default=0),
+                'p50_us': float(p50), 'p99_us': float(p99), 'max_us': float(top)}
+    return figures
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--seconds', type=float, default=2.0,
+                        help='measured time per subject, rate and round [s]')
+    parser.add_argument('--rounds', type=int, default=3)
+    parser.add_argument('--depth', type=int, default=10, help='QoS depth everywhere')
+    parser.add_argument('--json', help='also write the figures to this file')
+    parser.add_argument('--relay', metavar='NAMESPACE', help=argparse.SUPPRESS)
+    parser.add_argument('--receive', metavar='PATH', help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.relay:
+        return relay_main(args.relay, args.depth)
+    if args.receive:
+        return receive_main(args.receive, args.depth)
+
+    env = _ros_env()
+    for key in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID'):
+        os.environ[key] = env[key]
+    os.environ.pop('ROS_LOCALHOST_ONLY', None)
+    import rclpy
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+    from isoglide_ros.nodes.convert import joint_state
+
+    argvs = {
+        'relay': [sys.executable, __file__, '--relay', NAMESPACES['relay'],
+                  '--depth', str(args.depth)],
+        'dynamics_node': [sys.executable, '-m', 'isoglide_ros.nodes.dynamics_node',
+                          '--ros-args', '--params-file', CONFIG, '-r',
+                          '__ns:=' + NAMESPACES['dynamics_node'],
+                          '-p', f'qos_depth:={args.depth}'],
+    }
+    rclpy.init(args=[])
+    node = Node('bench_sender')
+    pubs = {s: node.create_publisher(JointState, NAMESPACES[s] + '/joint_setpoints',
+                                     _qos(args.depth)) for s in SUBJECTS}
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, 'received.npz')
+        children = {s: Process(argvs[s], env) for s in SUBJECTS}
+        receiver = Process([sys.executable, __file__, '--receive', path,
+                            '--depth', str(args.depth)], env)
+        logs = {}
+        try:
+            deadline = time.monotonic() + 30
+            while not all(p.get_subscription_count() for p in pubs.values()):
+                if time.monotonic() > deadline:
+                    raise RuntimeError('the subjects did not subscribe')
+                time.sleep(0.05)
+            receiver.wait_for('ready')
+            time.sleep(1.0)  # let every pair of endpoints match
+            start_ns = time.time_ns()
+            phases = []
+            for _ in range(args.rounds):
+                for rate in RATES:
+                    for subject in SUBJECTS:
+                        send(pubs[subject], joint_state, rate, WARMUP, start_ns)
+                        phases.append((subject, rate, send(pubs[subject], joint_state, rate,
+                                                           args.seconds, start_ns)))
+                        time.sleep(SETTLE)
+        finally:
+            receiver.stop()
+            for s, p in children.items():
+                logs[s] = p.stop()
+            node.destroy_node()
+            rclpy.try_shutdown()
+        data = dict(np.load(path))
+    mine = data['subject'] == SUBJECTS.index('dynamics_node')
+    error = check_forces(data['stamps'][mine], data['efforts'][mine], start_ns)
+    figures = summarize(phases, data)
+
+    print(f'QoS reliable, keep last {args.depth}; {args.rounds} rounds of {args.seconds:g} s '
+          f'per subject and rate; forces checked (max error {error:.1e} N)')
+    print(f'{"subject":<14}{"rate":>6}{"sent":>7}{"lost":>6}{"bursts":>7}{"longest":>8}'
+          f'{"p50 us":>9}{"p99 us":>9}{"max us":>9}')
+    for name, per_rate in figures.items():
+        for rate, r in per_rate.items():
+            print(f'{name:<14}{rate:>6}{r["sent"]:>7}{r["lost"]:>6}{r["loss_bursts"]:>7}'
+                  f'{r["longest_burst"]:>8}{r["p50_us"]:>9.0f}{r["p99_us"]:>9.0f}'
+                  f'{r["max_us"]:>9.0f}')
+    ok = True
+    for rate in RATES:
+        relay = figures['relay'][rate]['p50_us']
+        dyn = figures['dynamics_node'][rate]['p50_us']
+        added = (dyn - relay) / relay
+        ok &= added <= 0.30
+        print(f'{rate} Hz: dynamics_node median {dyn:.0f} us vs relay {relay:.0f} us: '
+              f'{added:+.0%} (target <= +30 %)')
+    lost = figures['dynamics_node'][2000]['lost']
+    ok &= lost == 0
+    print(f'2000 Hz: dynamics_node lost {lost} of {figures["dynamics_node"][2000]["sent"]} '
+          f'(target 0)')
+    if args.json:
+        with open(args.json, 'w', encoding='utf-8') as stream:
+            json.dump({'depth': args.depth, 'rounds': args.rounds, 'seconds': args.seconds,
+                       'force_error_N': error, 'figures': figures}, stream, indent=2)
+    return 0 if ok else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())
