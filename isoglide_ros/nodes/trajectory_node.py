@@ -3,7 +3,8 @@ trajectory_node``).
 
 Every 1 / ``rate`` seconds it publishes the setpoint of planned time t_k = t_0 + k / rate
 (node clock, so ``use_sim_time`` works; k skips a period only if the timer ran a whole
-period late), evaluated on the current trajectory at t_k:
+period late; if the clock goes back by more than 1 s, e.g. a simulation restarted, t_0
+moves to the new time), evaluated on the current trajectory at t_k:
 
 - ``joint_setpoints`` (sensor_msgs/JointState): header.stamp = t_k, ``name`` from the
   robot's ``joint_names``, ``position`` [m] and ``velocity`` [m/s];
@@ -57,6 +58,7 @@ NAME = 'trajectory_node'
 GENERATORS = ('quintic', 'ruckig')
 NS = 1_000_000_000
 WARN_PERIOD = 1.0          # s
+JUMP_BACK = NS             # ns: the clock going back further re-anchors the stamps
 STATUS_KEYS = ('state', 'motion', 'reason', 'goal', 'start_time', 'duration', 'generator',
                'failing_time', 'failing_q')
 
@@ -299,8 +301,10 @@ class TrajectoryNode(Node):
         rate = self._settings.rate
         if self._t0 is None:
             self._t0, self._k = now, 0
-        elif now + round(NS / rate) < self._last:
+        elif now < self._last - JUMP_BACK:
             self._clock_went_back(now, rate)
+        elif now < self._last:  # a second tick within one period, or a small step back:
+            return              # the stamps never repeat nor run ahead of the clock
         else:
             self._k = max(self._k + 1, int((now - self._t0) * rate // NS))
         t = self._t0 + round(self._k * NS / rate)

@@ -7,6 +7,7 @@ workspace check.
 """
 
 import math
+import os
 import re
 import time
 
@@ -35,7 +36,10 @@ NAMES = list(PARAMS.joint_names)
 P1, P2 = np.array([0.7, 0.8, 0.9]), np.array([0.95, 1.05, 0.65])
 ZERO = np.zeros(3)
 NS = 1_000_000_000
-STATUS = '/trajectory_node/status'
+# Every node of these tests lives in a namespace of this run: on the shared machine another
+# run may land on the same ROS_DOMAIN_ID, and its trajectory nodes must not be heard here.
+NAMESPACE = f'/trajectory_test_{os.getpid()}'
+STATUS = f'{NAMESPACE}/trajectory_node/status'
 # Limits that let the paper's stroke run in about half a second (short tests).
 FAST = dict(max_velocity=[1.0, 1.0, 1.0], max_acceleration=[10.0, 10.0, 10.0],
             max_jerk=[100.0, 100.0, 100.0], duration=0.5)
@@ -55,7 +59,7 @@ class Harness:
     """A test node: sends goals, records the setpoint streams and the status."""
 
     def __init__(self, context, executor):
-        self.node = Node('trajectory_test', context=context)
+        self.node = Node('trajectory_test', namespace=NAMESPACE, context=context)
         self.executor = executor
         self.states, self.arrivals, self.fulls, self.statuses = [], [], [], []
         self.node.create_subscription(JointState, 'joint_setpoints', self._on_state, 100)
@@ -129,7 +133,8 @@ def start(ros_context, executor):
     def make(**parameters):
         harness = Harness(ros_context, executor)
         node = TrajectoryNode(
-            context=ros_context, cli_args=['--ros-args', '--params-file', CONFIG],
+            context=ros_context, namespace=NAMESPACE,
+            cli_args=['--ros-args', '--params-file', CONFIG],
             parameter_overrides=[Parameter(k, value=v) for k, v in parameters.items()])
         executor.add_node(node)
         harness.connect()
@@ -158,11 +163,13 @@ def test_stream_is_the_planned_trajectory_at_the_rate(start, generator):
     steps = np.diff(stamps)
     assert np.all(steps > 0)
     assert np.all(np.abs(steps - np.round(steps / period) * period) <= 1)
-    # (lenient: the 2 shared cores of CI can stall a Python timer; bench/ measures it)
-    assert len(stamps) >= 0.7 * ((stamps[-1] - stamps[0]) / period + 1)
+    # Lenient on the count: on 2 shared cores under load, this process (node, subscriber and
+    # test) is sometimes descheduled for more than a period, and the node then skips the
+    # periods it missed (it never sends late stamps in a burst). bench/ measures the rate.
+    assert len(stamps) >= 0.5 * ((stamps[-1] - stamps[0]) / period + 1)
     arrivals = np.array(h.arrivals)
     achieved = (len(arrivals) - 1) / (arrivals[-1] - arrivals[0])
-    assert 0.7 * rate < achieved < 1.1 * rate
+    assert 0.5 * rate < achieved < 1.1 * rate
     assert (start_ns - stamps[0]) % round(period) == 0  # the move starts on a setpoint
 
     # the setpoints are the trajectory at their stamps
@@ -301,7 +308,7 @@ def test_replan_mid_move_is_continuous(start):
 
 def test_bad_parameter_changes_are_refused(start):
     h, node = start(goals=[], rate=100.0)
-    client = AsyncParameterClient(h.node, 'trajectory_node')
+    client = AsyncParameterClient(h.node, f'{NAMESPACE}/trajectory_node')
     assert client.wait_for_services(timeout_sec=5.0)
     before = {p: node.get_parameter(p).value for p in (
         'rate', 'generator', 'max_velocity', 'max_jerk', 'duration', 'initial_position')}
@@ -345,7 +352,8 @@ def test_bad_parameter_changes_are_refused(start):
 ])
 def test_bad_start_up_parameters_refuse_to_start(ros_context, name, value, match):
     with pytest.raises(ParameterError, match=match):
-        TrajectoryNode(context=ros_context, parameter_overrides=[Parameter(name, value=value)])
+        TrajectoryNode(context=ros_context, namespace=NAMESPACE,
+                       parameter_overrides=[Parameter(name, value=value)])
 
 
 def test_a_refused_start_up_goal_drops_the_rest(start):
@@ -362,8 +370,10 @@ def test_a_refused_start_up_goal_drops_the_rest(start):
 def test_stamps_follow_the_simulated_clock(ros_context, executor):
     rate = 100.0
     h = Harness(ros_context, executor)
-    clock = h.node.create_publisher(Clock, '/clock', 10)
-    node = TrajectoryNode(context=ros_context, parameter_overrides=[
+    clock = h.node.create_publisher(Clock, 'clock', 10)   # remapped: this run's clock only
+    node = TrajectoryNode(context=ros_context, namespace=NAMESPACE,
+                          cli_args=['--ros-args', '-r', f'/clock:={NAMESPACE}/clock'],
+                          parameter_overrides=[
         Parameter('use_sim_time', value=True), Parameter('rate', value=rate),
         Parameter('goals', value=[])])
     executor.add_node(node)
@@ -395,7 +405,8 @@ def test_stamps_follow_the_simulated_clock(ros_context, executor):
 
 def test_runs_as_its_own_process(ros_context, executor):
     h = Harness(ros_context, executor)
-    argv = module_node('isoglide_ros.nodes.trajectory_node', '-p', 'rate:=100.0',
+    argv = module_node('isoglide_ros.nodes.trajectory_node', '-r', f'__ns:={NAMESPACE}',
+                       '-p', 'rate:=100.0',
                        '-p', 'duration:=0.5', '-p', 'max_velocity:=[1.0, 1.0, 1.0]',
                        '-p', 'max_acceleration:=[10.0, 10.0, 10.0]')
     with NodeProcess(argv) as process:
