@@ -37,6 +37,7 @@ CONFIG = os.path.join(REPO, 'config', 'isoglide_t3.yaml')
 RATES = (500, 1000)   # Hz
 WARMUP = 0.5          # s, not measured
 NS = 1_000_000_000
+NAMESPACE = f'/bench_trajectory_{os.getpid()}'   # apart from other runs on the same domain
 
 
 def _ros_env():
@@ -55,9 +56,10 @@ def receive(node, seconds):
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
     from rclpy.qos import DurabilityPolicy, QoSProfile
     from sensor_msgs.msg import JointState
-    setpoints = node.create_subscription(JointState, 'joint_setpoints', lambda _: None, 100)
+    setpoints = node.create_subscription(JointState, f'{NAMESPACE}/joint_setpoints',
+                                         lambda _: None, 100)
     status = node.create_subscription(
-        DiagnosticStatus, '/trajectory_node/status', lambda _: None,
+        DiagnosticStatus, f'{NAMESPACE}/trajectory_node/status', lambda _: None,
         QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
     wait_set = _rclpy.WaitSet(2, 0, 0, 0, 0, 0, node.context.handle)
     stamps, arrivals, positions, start = [], [], [], None
@@ -104,7 +106,7 @@ def check_stream(stamps, positions, start):
 
 def stream_figures(rate, seconds, env, node):
     argv = [sys.executable, '-m', 'isoglide_ros.nodes.trajectory_node', '--ros-args',
-            '--params-file', CONFIG, '-p', f'rate:={float(rate)}']
+            '--params-file', CONFIG, '-r', f'__ns:={NAMESPACE}', '-p', f'rate:={float(rate)}']
     process = subprocess.Popen(argv, env=env, start_new_session=True, text=True,
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     try:
@@ -162,7 +164,8 @@ def replan_figures(repeat=200):
     context = rclpy.Context()
     rclpy.init(context=context)
     try:
-        node = TrajectoryNode(context=context, cli_args=['--ros-args', '--params-file', CONFIG],
+        node = TrajectoryNode(context=context, namespace=NAMESPACE,
+                              cli_args=['--ros-args', '--params-file', CONFIG],
                               parameter_overrides=[Parameter('generator', value='ruckig')])
         node.get_logger().set_level(LoggingSeverity.WARN)
         node._tick()                                 # start the paper move
