@@ -531,3 +531,108 @@ def test_a_bug_met_by_one_setpoint_does_not_stop_the_stream(start, monkeypatch):
     values = {v.key: v.value for v in status.values}
     assert values['refused internal_error'] == '1'
     assert 'RuntimeError: simulated bug' in values['last error']
+
+
+# ------------------------------------------------------- a stream from the trajectory node
+
+TRAJECTORY_LIMITS = dict(max_velocity=[0.5] * 3, max_acceleration=[2.0] * 3,
+                         max_jerk=[20.0] * 3, duration=1.0)
+
+
+@pytest.mark.parametrize('generator', ['ruckig', 'quintic'])
+def test_stream_from_the_trajectory_node(ros_context, executor, generator):
+    """The trajectory node's stream P1 -> P2 feeds two dynamics nodes, one per input.
+
+    joint_setpoints_full: forces = inverse_dynamics at the planned (q, qd, qdd) within 1e-6 N.
+    joint_setpoints (qdd reconstructed): within 1e-6 N wherever the jerk is constant over
+    the difference's window (Ruckig's phases, holding); within |M| |q''''| h^2 / 3 elsewhere
+    on the quintic; at the two samples after a jerk switch within |M| |jerk change| h / 3.
+    """
+    from diagnostic_msgs.msg import DiagnosticStatus as Status
+    from rclpy.qos import DurabilityPolicy
+    from isoglide_ros.nodes.trajectory_node import TrajectoryNode
+    rate = 100.0  # Hz
+    h = 1.0 / rate
+    dynamics = {}
+    for source in ('differentiate', 'trajectory'):
+        dynamics[source] = DynamicsNode(
+            context=ros_context,
+            cli_args=['--ros-args', '--params-file', CONFIG, '-r', f'__node:=dyn_{source}',
+                      '-r', f'joint_feedforward:=feedforward_{source}'],
+            parameter_overrides=[Parameter('acceleration_source', value=source),
+                                 Parameter('qos_depth', value=200)])
+        executor.add_node(dynamics[source])
+    rig = Node('stream_test', context=ros_context)
+    planned, out, statuses = {}, {s: [] for s in dynamics}, []
+
+    def on_full(msg):
+        p = msg.points[0]
+        planned[stamp_ns(msg.header.stamp)] = (np.array(p.positions), np.array(p.velocities),
+                                               np.array(p.accelerations))
+
+    rig.create_subscription(JointTrajectory, 'joint_setpoints_full', on_full, 1000)
+    for source in dynamics:
+        rig.create_subscription(JointState, f'feedforward_{source}', out[source].append, 1000)
+    rig.create_subscription(Status, '/trajectory_node/status', statuses.append,
+                            QoSProfile(depth=20, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    goal = rig.create_publisher(JointState, 'joint_goal', 10)
+    executor.add_node(rig)
+    trajectory = TrajectoryNode(
+        context=ros_context, cli_args=['--ros-args', '--params-file', CONFIG],
+        parameter_overrides=[Parameter('goals', value=[]), Parameter('rate', value=rate),
+                             Parameter('generator', value=generator)]
+        + [Parameter(k, value=v) for k, v in TRAJECTORY_LIMITS.items()])
+    executor.add_node(trajectory)
+    assert spin_until(executor, lambda: goal.get_subscription_count() and all(
+        len(o) > 5 for o in out.values()), 20.0), 'the nodes did not connect'
+    goal.publish(JointState(name=NAMES, position=list(P2)))
+    assert spin_until(executor, lambda: statuses and statuses[-1].message == 'arrived', 20.0)
+    spin_until(executor, lambda: False, timeout=0.2)   # a few samples at rest at P2
+    move = {v.key: v.value for v in next(s for s in statuses if s.message == 'moving').values}
+    move_start, duration = int(move['start_time']), float(move['duration'])
+
+    # joint_setpoints_full: exact
+    full = [m for m in out['trajectory'] if stamp_ns(m.header.stamp) in planned]
+    assert len(full) >= 0.95 * len(planned)
+    moving = sum(move_start < stamp_ns(m.header.stamp) < move_start + duration * 1e9
+                 for m in full)
+    assert moving > 0.3 * duration * rate  # (a loaded machine makes the node skip periods)
+    for m in full:
+        q, qd, qdd = planned[stamp_ns(m.header.stamp)]
+        assert m.position.tolist() == q.tolist() and m.velocity.tolist() == qd.tolist()
+        np.testing.assert_allclose(m.effort, inverse_dynamics(PARAMS, q, qd, qdd), rtol=0,
+                                   atol=1e-6)
+
+    # joint_setpoints: reconstructed qdd
+    stream = out['differentiate']
+    stamps = np.array([stamp_ns(m.header.stamp) for m in stream])
+    assert (np.diff(stamps) > 0).all()
+    # a gap > stamp_gap_timeout (a stalled machine) starts a new stream: its first two
+    # samples follow the start rule
+    starts = {0} | set((np.flatnonzero(np.diff(stamps) > 0.1e9) + 1).tolist())
+    keep = [k for k in range(2, len(stream)) if not starts & {k - 1, k}
+            and all(s in planned for s in stamps[k - 2:k + 1])]
+    assert len(keep) > 0.5 * len(stream)
+    snap = 360 * np.linalg.norm(np.subtract(P2, P1)) / duration**4  # quintic's max |q''''|
+    move_end = move_start + round(duration * 1e9)
+    clean = switch = 0
+    for k in keep:
+        q, qd, qdd = planned[stamps[k]]
+        a1, a0 = planned[stamps[k - 1]][2], planned[stamps[k - 2]][2]
+        h1, h2 = (stamps[k - 1] - stamps[k - 2]) * 1e-9, (stamps[k] - stamps[k - 1]) * 1e-9
+        error = np.linalg.norm(stream[k].effort - inverse_dynamics(PARAMS, q, qd, qdd))
+        m_norm = np.linalg.norm(mass_matrix(PARAMS, q), 2)
+        jerk_change = np.abs((qdd - a1) / h2 - (a1 - a0) / h1).max()
+        at_switch = (stamps[k - 2] < move_start < stamps[k] or stamps[k - 2] < move_end
+                     < stamps[k]) if generator == 'quintic' else jerk_change > 1e-6
+        if at_switch:
+            switch += 1
+            assert error <= m_norm * math.sqrt(3) * (jerk_change * max(h1, h2) + 1e-6), k
+        elif generator == 'ruckig' or stamps[k] <= move_start or stamps[k - 2] >= move_end:
+            clean += 1
+            assert error < 1e-6, (k, error)  # constant jerk over the window: exact
+        else:
+            clean += 1
+            assert error <= m_norm * snap * h2 * (h1 + h2) / 6 + 1e-9, (k, error)
+    # Ruckig: at most 7 phases, 8 switches with the start and the end; quintic: 2
+    assert 2 <= switch <= (16 if generator == 'ruckig' else 4) and clean > 10
