@@ -8,13 +8,14 @@ drive force as effort [N]) at ``publish_rate``, stamped on the node's clock.
 
 Commands: any sensor_msgs/JointState with position, velocity and effort for the robot's
 ``joint_names`` (the dynamics node's output). A command takes effect at its header stamp (the
-time it is planned for) and is held until the next one takes effect (zero-order hold); a
-stamp of zero, or more than 1 s off the node's clock, is replaced by the arrival time. The
+time it is planned for) and is held until the next one takes effect (zero-order hold). The
 simulated time runs ``delay`` behind the clock: each tick of the publish timer integrates
 the steps up to now - delay, each step under the command in effect at its start, so
 commands that arrive late by less than ``delay`` (transport, scheduling) still act at their
-stamp, as in a drive that buffers its setpoints. joint_states is stamped with the simulated
-time. A message that is not a complete, finite command is dropped with a warning (throttled).
+stamp, as in a drive that buffers its setpoints; a command that arrives later, or has a
+stamp of zero or more than 1 s ahead of the clock, acts at once. joint_states is stamped
+with the simulated time. A message that is not a complete, finite command is dropped with
+a warning (throttled).
 
 Start and stop:
 
@@ -51,8 +52,9 @@ COMMAND_TOPIC = 'joint_feedforward'
 STATE_TOPIC = 'joint_states'
 DIAGNOSTIC_NAME = 'isoglide_ros: simulator_node'
 MAX_CATCH_UP = 1.0     # s of simulated time per tick at most; beyond, the simulation slips
-STAMP_WINDOW = 1.0     # s: a command stamp further off the clock counts as its arrival time
+STAMP_WINDOW = 1.0     # s: a command stamped further ahead of the clock acts at once
 MAX_PENDING = 1000     # commands waiting for their stamp at most
+COMMAND_DEPTH = 100    # the command subscription's history: a backlog stays short
 WARN_PERIOD = 1.0      # s, per kind of warning
 NS_PER_S = 1_000_000_000
 
@@ -112,6 +114,7 @@ class SimulatorNode(Node):
         drive = _drive({n: own[n] for n in DRIVE_PARAMETERS})
         self._sim = _simulator(params, drive, own['initial_position'], self._rate)
         self._delay = int(round(own['delay'] * NS_PER_S))   # ns
+        self._tick_ns = int(round(NS_PER_S / own['publish_rate']))
         self._pending = collections.deque()   # (effect time ns, Command), in time order
         self._command = None       # the command in force (None: braked, waiting)
         self._start_ns = None      # clock time of step 0 of the current run
@@ -127,7 +130,7 @@ class SimulatorNode(Node):
 
         self._pub = self.create_publisher(JointState, STATE_TOPIC, 10)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(JointState, COMMAND_TOPIC, self._on_command, MAX_PENDING)
+        self.create_subscription(JointState, COMMAND_TOPIC, self._on_command, COMMAND_DEPTH)
         self.create_timer(1.0 / own['publish_rate'], self._on_tick)
         self.create_timer(own['diagnostics_period'], self._publish_diagnostics)
         self.get_logger().info(
@@ -186,7 +189,7 @@ class SimulatorNode(Node):
         self._counts['commands'] += 1
         now = self.get_clock().now().nanoseconds
         stamp = stamp_ns(msg.header.stamp)
-        effect = stamp if stamp and abs(stamp - now) <= STAMP_WINDOW * NS_PER_S else now
+        effect = stamp if 0 < stamp <= now + STAMP_WINDOW * NS_PER_S else now - self._delay
         if self._pending:   # never before the one queued last
             effect = max(effect, self._pending[-1][0])
         self._pending.append((effect, Command(tuple(position.tolist()),
@@ -199,7 +202,8 @@ class SimulatorNode(Node):
         target = self.get_clock().now().nanoseconds - self._delay
         if not self._fault:
             if self._start_ns is None and self._pending and self._pending[0][0] <= target:
-                self._start_ns, self._command = self._pending.popleft()   # brakes released
+                effect, self._command = self._pending.popleft()   # brakes released
+                self._start_ns = max(effect, target - self._tick_ns)
                 self._steps = 0
             if self._start_ns is not None:
                 self._advance(target)

@@ -214,13 +214,16 @@ def test_a_command_takes_effect_at_its_stamp(rig):
     assert rig.sim._start_ns is None
     q, _, _ = rig.settle(0.6)
     assert q[0] > P1[0] + 0.003                        # moving to its position
-    released = rig.sim._start_ns
-    assert abs(released - (now + 300_000_000)) < 1_000  # at the stamp, not on arrival
+    released = rig.sim._start_ns - (now + 300_000_000)
+    assert 0 <= released < 50_000_000   # at the stamp (or the first tick after), not on arrival
 
 
-def test_a_stamp_far_off_the_clock_counts_as_arrival(rig):
+@pytest.mark.parametrize('stamp', ['zero', 'old', 'far ahead'])
+def test_a_late_or_odd_stamp_acts_at_once(rig, stamp):
     hold = gravity_forces(PARAMS, np.array(P1))
     before = rig.io.get_clock().now().nanoseconds
-    rig.pub.publish(joint_state(NAMES, 5 * 10**9, P1, (0.0, 0.0, 0.0), hold))   # t = 5 s
-    assert rig.wait(lambda: rig.sim._start_ns is not None, timeout=2.0)
-    assert rig.sim._start_ns >= before
+    ns = {'zero': 0, 'old': 5 * 10**9, 'far ahead': before + 10 * 10**9}[stamp]
+    rig.pub.publish(joint_state(NAMES, ns, P1, (0.0, 0.0, 0.0), hold))
+    assert rig.wait(lambda: rig.sim._start_ns is not None, timeout=1.0)
+    # released at once: at the simulated time of arrival (20 ms behind the clock)
+    assert before - 50_000_000 <= rig.sim._start_ns <= before + 500_000_000
