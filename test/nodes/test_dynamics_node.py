@@ -1,6 +1,8 @@
 """The dynamics node with real rclpy nodes exchanging real messages (one process)."""
 
+import itertools
 import math
+import os
 
 import numpy as np
 import pytest
@@ -24,13 +26,20 @@ NAMES = list(PARAMS.joint_names)
 EPOCH = 1_700_000_000 * 10**9  # ns: stamps like ROS time, to exercise their precision
 Q_SINGULAR = [0.4, 0.5, 1.4227]  # m: arm a stretched, |sin phi2| = 0.081 < 0.1
 Q_OUT = [0.4, 0.5, 1.43]         # m: arm a cannot reach
+_RUNS = itertools.count()
+
+
+def namespace():
+    """A namespace of this test run: other runs may share the ROS domain."""
+    return f'/dyn_test_{os.getpid()}_{next(_RUNS)}'
 
 
 class Harness:
     """A test node: publishes setpoints, collects feedforward and diagnostics."""
 
-    def __init__(self, context, executor, qos=10):
-        self.node = Node('dynamics_test', context=context)
+    def __init__(self, context, executor, ns, qos=10):
+        self.node = Node('dynamics_test', namespace=ns, context=context)
+        self.hardware_id = ns + '/dynamics_node'
         self.executor = executor
         self.setpoints = self.node.create_publisher(JointState, 'joint_setpoints', qos)
         self.full = self.node.create_publisher(JointTrajectory, 'joint_setpoints_full', qos)
@@ -41,7 +50,8 @@ class Harness:
         executor.add_node(self.node)
 
     def _on_diag(self, msg):
-        self.diagnostics += [s for s in msg.status if s.name == DIAGNOSTIC_NAME]
+        self.diagnostics += [s for s in msg.status if s.name == DIAGNOSTIC_NAME
+                             and s.hardware_id == self.hardware_id]
 
     def connect(self, publisher):
         assert spin_until(self.executor, lambda: publisher.get_subscription_count() > 0
@@ -82,12 +92,13 @@ def start(ros_context, executor):
     parameters over the shipped parameter file."""
     def make(qos=10, **parameters):
         parameters.setdefault('diagnostics_period', 0.2)
-        node = DynamicsNode(context=ros_context,
+        ns = namespace()
+        node = DynamicsNode(context=ros_context, namespace=ns,
                             cli_args=['--ros-args', '--params-file', CONFIG],
                             parameter_overrides=[Parameter(k, value=v)
                                                  for k, v in parameters.items()])
         executor.add_node(node)
-        harness = Harness(ros_context, executor, qos)
+        harness = Harness(ros_context, executor, ns, qos)
         source = parameters.get('acceleration_source', 'differentiate')
         harness.connect(harness.setpoints if source == 'differentiate' else harness.full)
         harness.dynamics = node
@@ -554,15 +565,16 @@ def test_stream_from_the_trajectory_node(ros_context, executor, generator):
     rate = 100.0  # Hz
     h = 1.0 / rate
     dynamics = {}
+    ns = namespace()
     for source in ('differentiate', 'trajectory'):
         dynamics[source] = DynamicsNode(
-            context=ros_context,
+            context=ros_context, namespace=ns,
             cli_args=['--ros-args', '--params-file', CONFIG, '-r', f'__node:=dyn_{source}',
                       '-r', f'joint_feedforward:=feedforward_{source}'],
             parameter_overrides=[Parameter('acceleration_source', value=source),
                                  Parameter('qos_depth', value=200)])
         executor.add_node(dynamics[source])
-    rig = Node('stream_test', context=ros_context)
+    rig = Node('stream_test', namespace=ns, context=ros_context)
     planned, out, statuses = {}, {s: [] for s in dynamics}, []
 
     def on_full(msg):
@@ -573,12 +585,12 @@ def test_stream_from_the_trajectory_node(ros_context, executor, generator):
     rig.create_subscription(JointTrajectory, 'joint_setpoints_full', on_full, 1000)
     for source in dynamics:
         rig.create_subscription(JointState, f'feedforward_{source}', out[source].append, 1000)
-    rig.create_subscription(Status, '/trajectory_node/status', statuses.append,
+    rig.create_subscription(Status, ns + '/trajectory_node/status', statuses.append,
                             QoSProfile(depth=20, durability=DurabilityPolicy.TRANSIENT_LOCAL))
     goal = rig.create_publisher(JointState, 'joint_goal', 10)
     executor.add_node(rig)
     trajectory = TrajectoryNode(
-        context=ros_context, cli_args=['--ros-args', '--params-file', CONFIG],
+        context=ros_context, namespace=ns, cli_args=['--ros-args', '--params-file', CONFIG],
         parameter_overrides=[Parameter('goals', value=[]), Parameter('rate', value=rate),
                              Parameter('generator', value=generator)]
         + [Parameter(k, value=v) for k, v in TRAJECTORY_LIMITS.items()])

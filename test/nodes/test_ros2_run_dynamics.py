@@ -68,11 +68,13 @@ def test_ros2_run_dynamics_node(install, monkeypatch, tmp_path, ros_context, exe
         env=env, cwd=tmp_path, text=True, capture_output=True, timeout=60)
     assert Path(where.stdout.strip()).is_relative_to(prefix), where  # not the source tree
 
-    proc = subprocess.Popen([str(exe), '--ros-args', '--params-file', CONFIG], env=env,
+    ns = f'/ros2_run_test_{os.getpid()}'  # other runs may share the ROS domain
+    proc = subprocess.Popen([str(exe), '--ros-args', '--params-file', CONFIG,
+                             '-r', f'__ns:={ns}'], env=env,
                             cwd=tmp_path, start_new_session=True, text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     try:
-        node = Node('ros2_run_test', context=ros_context)
+        node = Node('ros2_run_test', namespace=ns, context=ros_context)
         out = []
         pub = node.create_publisher(JointState, 'joint_setpoints', 10)
         node.create_subscription(JointState, 'joint_feedforward', out.append, 10)
