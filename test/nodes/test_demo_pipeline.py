@@ -1,0 +1,94 @@
+"""A short run of the demo pipeline: three node processes, two runs, its table and files."""
+
+import os
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import REPO
+
+TIMEOUT = 150   # s: the short demo takes about 20 s
+
+
+def run_demo(*args, env=None):
+    env = dict(os.environ if env is None else env)
+    env['PYTHONPATH'] = os.pathsep.join(filter(None, [REPO, env.get('PYTHONPATH')]))
+    proc = subprocess.run([sys.executable, '-m', 'isoglide_ros.cli.demo', *args], env=env,
+                          cwd=REPO, text=True, capture_output=True, timeout=TIMEOUT,
+                          start_new_session=True)
+    return proc.returncode, proc.stdout, proc.stderr
+
+
+@pytest.fixture(scope='module')
+def short_demo(tmp_path_factory):
+    out = tmp_path_factory.mktemp('demo')
+    code, stdout, stderr = run_demo('--short', '--hold', '0.5', '--nodes', 'source',
+                                    '--output', str(out), '--domain-id',
+                                    os.environ['ROS_DOMAIN_ID'])
+    assert code == 0, f'demo exited {code}:\n{stdout}\n{stderr}'
+    return out, stdout, stderr
+
+
+def table_row(stdout, name):
+    """The numbers of the table row that starts with `name`."""
+    for line in stdout.splitlines():
+        if line.startswith(name):
+            return [float(v) for v in re.findall(r'[-+]?\d+\.\d+', line[len(name):])]
+    raise AssertionError(f'no row {name!r} in:\n{stdout}')
+
+
+def test_prints_the_peak_forces_beside_the_paper(short_demo):
+    _, stdout, _ = short_demo
+    assert 'three processes' in stdout
+    for name, low, high in (('F_Aa peak', 10, 25), ('|F_Ab| peak', 18, 35),
+                            ('F_Ac min', 235, 250), ('F_Ac max', 252, 265)):
+        pipeline, paper = table_row(stdout, name)[:2]
+        assert low < pipeline < high, f'{name}: {pipeline} N'
+        assert paper in (12.0, 22.0, 249.0, 255.0)
+
+
+def test_feedforward_tracks_far_better_than_the_pd_alone(short_demo):
+    _, stdout, _ = short_demo
+    with_ff = table_row(stdout, 'feedforward + PD')    # max [mm] per axis
+    pd_alone = table_row(stdout, 'PD alone')
+    assert max(with_ff) < 10.0, f'with feedforward: {with_ff} mm'
+    assert 50.0 < pd_alone[2] < 200.0, f'PD alone, axis c (gravity): {pd_alone[2]} mm'
+    assert max(pd_alone) > 10 * max(with_ff)
+
+
+def test_writes_plots_csv_and_logs_and_says_where(short_demo):
+    out, stdout, stderr = short_demo
+    for name in ('demo_profiles.png', 'demo_tracking.png', 'demo.csv'):
+        assert (out / name).stat().st_size > 10_000, name
+        assert str(out / name) in stdout
+    with open(out / 'demo.csv', encoding='utf-8') as stream:
+        header = stream.readline().strip().split(',')
+    data = np.loadtxt(out / 'demo.csv', delimiter=',', skiprows=1)
+    assert len(header) == data.shape[1] == 22
+    assert header[0] == 't [s]' and header[-1] == 'error_c PD alone [m]'
+    assert data.shape[0] > 500 and data[-1, 0] > 3.0          # the 3 s move and after
+    np.testing.assert_allclose(data[0, 1:4], (0.7, 0.8, 0.9), atol=1e-6)
+    np.testing.assert_allclose(data[-1, 1:4], (0.95, 1.05, 0.65), atol=1e-6)
+    assert np.isfinite(data).all()
+    logs = sorted(p.name for p in (out / 'logs').iterdir())
+    assert len(logs) == 6, logs
+    for log in (out / 'logs').iterdir():
+        assert 'Traceback' not in log.read_text(), log.name
+    # progress on stderr while it ran, and a clean stop of both runs
+    assert stderr.count('nodes stopped cleanly') == 2
+    assert 'moving, t =' in stderr
+
+
+def test_help_needs_no_ros_graph():
+    code, stdout, _ = run_demo('--help')
+    assert code == 0 and '--short' in stdout and '--nodes' in stdout
+
+
+def test_installed_nodes_missing_is_a_clear_error(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != 'AMENT_PREFIX_PATH'}
+    code, _, stderr = run_demo('--nodes', 'installed', '--output', str(tmp_path), env=env)
+    assert code == 1
+    assert 'not installed where ament_index looks' in stderr
