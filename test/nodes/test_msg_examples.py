@@ -1,0 +1,166 @@
+"""msg_examples/: YAML messages as `ros2 topic pub` takes them, loaded into their message
+types and fed to the nodes."""
+
+import importlib
+import itertools
+import os
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from conftest import CONFIG, REPO, spin_until
+from isoglide_ros.dynamics import gravity_forces, inverse_dynamics
+from isoglide_ros.nodes.convert import fill_message, stamp_ns
+from isoglide_ros.nodes.dynamics_node import DynamicsNode
+from isoglide_ros.paper import P1, P2, paper_move
+from isoglide_ros.params import RobotParams
+
+EXAMPLES = Path(REPO) / 'msg_examples'
+PARAMS = RobotParams.from_yaml(CONFIG)
+EXPECTED = {'setpoint_p1.yaml', 'setpoint_p2.yaml', 'setpoint_full_mid_move.yaml',
+            'goal_p2.yaml'}
+_RUNS = itertools.count()
+
+
+def load_example(path):
+    """(topic, message) of an example: its `# topic:` and `# type:` header, its YAML body."""
+    text = Path(path).read_text(encoding='utf-8')
+    header = dict(re.findall(r'^# (topic|type): (\S+)$', text, flags=re.MULTILINE))
+    package, kind, name = header['type'].split('/')
+    cls = getattr(importlib.import_module(f'{package}.{kind}'), name)
+    return header['topic'], fill_message(cls(), yaml.safe_load(text))
+
+
+def test_the_examples_are_there_and_say_how_to_publish_them():
+    assert {p.name for p in EXAMPLES.glob('*.yaml')} == EXPECTED
+    for path in EXAMPLES.glob('*.yaml'):
+        text = path.read_text(encoding='utf-8')
+        topic, msg = load_example(path)
+        kind = re.search(r'^# type: (\S+)$', text, flags=re.MULTILINE).group(1)
+        line = (f'# ros2 topic pub --once {topic} {kind} '
+                f'"$(cat msg_examples/{path.name})"')
+        assert line in text.splitlines(), f'{path.name}: no `{line}`'
+
+
+@pytest.mark.parametrize('name, topic, kind, fields', [
+    ('setpoint_p1.yaml', '/joint_setpoints', JointState,
+     {'name': ['q_a', 'q_b', 'q_c'], 'position': list(P1), 'velocity': [0.0] * 3}),
+    ('setpoint_p2.yaml', '/joint_setpoints', JointState,
+     {'name': ['q_c', 'q_a', 'q_b'], 'position': [P2[2], P2[0], P2[1]],
+      'velocity': [0.0] * 3}),
+    ('goal_p2.yaml', '/joint_goal', JointState,
+     {'name': ['q_a', 'q_b', 'q_c'], 'position': list(P2), 'velocity': []}),
+])
+def test_joint_state_examples_load(name, topic, kind, fields):
+    got_topic, msg = load_example(EXAMPLES / name)
+    assert got_topic == topic and isinstance(msg, kind)
+    for field, value in fields.items():
+        assert list(getattr(msg, field)) == value, field
+    assert stamp_ns(msg.header.stamp) == 0
+
+
+def test_full_example_is_the_paper_move_at_2_s():
+    topic, msg = load_example(EXAMPLES / 'setpoint_full_mid_move.yaml')
+    assert topic == '/joint_setpoints_full' and isinstance(msg, JointTrajectory)
+    (point,) = msg.points
+    q, qd, qdd = (a[0] for a in paper_move([2.0]))
+    np.testing.assert_allclose(point.positions, q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(point.velocities, qd, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(point.accelerations, qdd, rtol=0, atol=1e-12)
+
+
+def test_fill_message_refuses_what_ros2_topic_pub_would():
+    with pytest.raises(ValueError, match="JointState has no field 'positions'"):
+        fill_message(JointState(), {'positions': [1.0]})
+    with pytest.raises(ValueError, match='JointTrajectory.points: expected a list'):
+        fill_message(JointTrajectory(), {'points': {'positions': [1.0]}})
+    msg = fill_message(JointState(), {'header': {'stamp': {'sec': 3}}, 'position': [1, 2]})
+    assert msg.header.stamp.sec == 3 and list(msg.position) == [1.0, 2.0]
+
+
+def _rig(ros_context, executor, ns, **dynamics_parameters):
+    """A dynamics node in namespace `ns` and a recorder of its feedforward."""
+    node = DynamicsNode(context=ros_context, namespace=ns,
+                        cli_args=['--ros-args', '--params-file', CONFIG],
+                        parameter_overrides=[Parameter(k, value=v)
+                                             for k, v in dynamics_parameters.items()])
+    rig = Node('examples_test', namespace=ns, context=ros_context)
+    out = []
+    rig.create_subscription(JointState, 'joint_feedforward', out.append, 100)
+    executor.add_node(node)
+    executor.add_node(rig)
+    return rig, out
+
+
+def _publisher(rig, executor, topic, msg):
+    pub = rig.create_publisher(type(msg), topic.lstrip('/'), 10)  # in the test's namespace
+    assert spin_until(executor, lambda: pub.get_subscription_count() > 0
+                      and rig.count_publishers('joint_feedforward') > 0), f'nobody on {topic}'
+    spin_until(executor, lambda: False, timeout=0.2)
+    return pub
+
+
+def _ns():
+    return f'/examples_{os.getpid()}_{next(_RUNS)}'
+
+
+def test_setpoint_examples_give_the_holding_forces(ros_context, executor):
+    rig, out = _rig(ros_context, executor, _ns())
+    for name, q in (('setpoint_p1.yaml', P1), ('setpoint_p2.yaml', P2)):
+        topic, msg = load_example(EXAMPLES / name)
+        pub = _publisher(rig, executor, topic, msg)
+        count = len(out)
+        pub.publish(msg)
+        assert spin_until(executor, lambda: len(out) > count), name
+        got = out[-1]
+        assert list(got.name) == list(PARAMS.joint_names)
+        assert got.position.tolist() == list(q)
+        assert stamp_ns(got.header.stamp) > 0  # the receive time stood in for 0
+        np.testing.assert_allclose(got.effort, gravity_forces(PARAMS, np.array(q)), rtol=0,
+                                   atol=1e-9)
+
+
+def test_full_example_gives_the_exact_forces(ros_context, executor):
+    rig, out = _rig(ros_context, executor, _ns(), acceleration_source='trajectory')
+    topic, msg = load_example(EXAMPLES / 'setpoint_full_mid_move.yaml')
+    pub = _publisher(rig, executor, topic, msg)
+    pub.publish(msg)
+    assert spin_until(executor, lambda: out)
+    q, qd, qdd = (a[0] for a in paper_move([2.0]))
+    np.testing.assert_allclose(out[-1].effort, inverse_dynamics(PARAMS, q, qd, qdd), rtol=0,
+                               atol=1e-9)
+
+
+def test_goal_example_moves_the_trajectory_node_and_the_forces_follow(ros_context, executor):
+    """goal_p2 -> trajectory node -> joint_setpoints -> dynamics node -> forces at P2."""
+    from isoglide_ros.nodes.trajectory_node import TrajectoryNode
+    ns = _ns()
+    rig, out = _rig(ros_context, executor, ns)
+    statuses = []
+    rig.create_subscription(DiagnosticStatus, ns + '/trajectory_node/status', statuses.append,
+                            QoSProfile(depth=20, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    executor.add_node(TrajectoryNode(
+        context=ros_context, namespace=ns, cli_args=['--ros-args', '--params-file', CONFIG],
+        parameter_overrides=[Parameter('goals', value=[]), Parameter('rate', value=100.0),
+                             Parameter('max_velocity', value=[1.0] * 3),
+                             Parameter('max_acceleration', value=[10.0] * 3),
+                             Parameter('duration', value=0.5)]))
+    topic, msg = load_example(EXAMPLES / 'goal_p2.yaml')
+    pub = _publisher(rig, executor, topic, msg)
+    assert spin_until(executor, lambda: out and out[-1].position.tolist() == list(P1))
+    pub.publish(msg)
+    assert spin_until(executor, lambda: statuses and statuses[-1].message == 'arrived', 10.0)
+    count = len(out)
+    assert spin_until(executor, lambda: len(out) > count + 3)  # at rest at P2 a while
+    assert out[-1].position.tolist() == pytest.approx(list(P2), abs=1e-12)
+    np.testing.assert_allclose(out[-1].effort, gravity_forces(PARAMS, np.array(P2)), rtol=0,
+                               atol=1e-6)
