@@ -648,3 +648,32 @@ def test_stream_from_the_trajectory_node(ros_context, executor, generator):
             assert error <= m_norm * snap * h2 * (h1 + h2) / 6 + 1e-9, (k, error)
     # Ruckig: at most 7 phases, 8 switches with the start and the end; quintic: 2
     assert 2 <= switch <= (16 if generator == 'ruckig' else 4) and clean > 10
+
+
+# ------------------------------------------------------------------ convert (no nodes)
+
+def test_convert_matches_joints_by_name():
+    from isoglide_ros.nodes.convert import MessageError, joint_state_arrays
+    msg = joint_state(['q_c', 'q_a', 'q_b'], 5, [3.0, 1.0, 2.0], [0.3, 0.1, 0.2], [30, 10, 20])
+    q, qd, f = joint_state_arrays(msg, NAMES, fields=('position', 'velocity', 'effort'))
+    assert (q.tolist(), qd.tolist(), f.tolist()) == ([1, 2, 3], [0.1, 0.2, 0.3], [10, 20, 30])
+    extra = joint_state(NAMES + ['gripper'], 5, [1.0, 2.0, 3.0, 9.0])
+    (q,) = joint_state_arrays(extra, NAMES, fields=('position',), extra_joints=True)
+    assert q.tolist() == [1.0, 2.0, 3.0]
+    with pytest.raises(MessageError, match="unknown joint 'gripper'") as error:
+        joint_state_arrays(extra, NAMES, fields=('position',))
+    assert error.value.reason == 'unknown_joint'
+    nan = joint_state(NAMES + ['gripper'], 5, [1.0, 2.0, 3.0, math.nan])
+    assert joint_state_arrays(nan, NAMES, ('position',), extra_joints=True)[0].tolist() == [
+        1.0, 2.0, 3.0]  # a joint not asked for may be anything
+
+
+def test_convert_trajectory_point_and_times():
+    from isoglide_ros.nodes.convert import trajectory_point_arrays
+    msg = full_setpoint(EPOCH, [1.0, 2.0, 3.0], [0.1, 0.2, 0.3], [0.01, 0.02, 0.03],
+                        order=(1, 2, 0), offset=7)
+    offset, q, qd, qdd = trajectory_point_arrays(msg, NAMES)
+    assert (offset, q.tolist(), qdd.tolist()) == (7, [1.0, 2.0, 3.0], [0.01, 0.02, 0.03])
+    assert stamp_ns(time_msg(EPOCH + 123)) == EPOCH + 123
+    out = joint_state(NAMES, EPOCH + 5, np.array([1.0, 2.0, 3.0]), effort=[1, 2, 3])
+    assert (list(out.name), out.effort.tolist(), list(out.velocity)) == (NAMES, [1, 2, 3], [])
