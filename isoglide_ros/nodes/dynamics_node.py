@@ -47,7 +47,7 @@ from isoglide_ros.acceleration import START_ASSUMED, START_TWO_POINT, Accelerati
 from isoglide_ros.dynamics import gravity_forces, inverse_dynamics
 from isoglide_ros.errors import IsoglideError, OutOfReachError, ParameterError, SingularityError
 from isoglide_ros.nodes.convert import (
-    MessageError, joint_state, joint_state_arrays, stamp_ns, time_msg, trajectory_point_arrays)
+    MessageError, joint_state_arrays, stamp_ns, time_msg, trajectory_point_arrays)
 from isoglide_ros.nodes.robot_parameters import RobotParameterGuard, declare_robot_parameters
 from isoglide_ros.nodes.run import run
 
@@ -137,6 +137,7 @@ class DynamicsNode(Node):
                          durability=DurabilityPolicy.VOLATILE)
         self._qos_text = f'{own["qos_reliability"]}, keep last {own["qos_depth"]}, volatile'
         self._pub = self.create_publisher(JointState, OUTPUT_TOPIC, qos)
+        self._out = JointState()
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         if self._source == 'differentiate':
             self._handle = self._setpoint
@@ -292,7 +293,13 @@ class DynamicsNode(Node):
             return self._refuse('singularity', error)
         except IsoglideError as error:
             return self._refuse('model_error', error)
-        self._pub.publish(joint_state(model.params.joint_names, header_stamp, q, qd, force))
+        out = self._out  # one message, refilled: publish() has serialized the last one
+        out.header.stamp = header_stamp
+        out.name = list(model.params.joint_names)
+        out.position = q.tolist()
+        out.velocity = qd.tolist()
+        out.effort = force.tolist()
+        self._pub.publish(out)
         self._count('published')
         self._latencies.append(time.perf_counter_ns() - start)
 
