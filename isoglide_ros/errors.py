@@ -17,6 +17,11 @@ class StateError(IsoglideError):
     """A state (q, qd, qdd or a force) has the wrong shape or is not finite."""
 
 
+class TrajectoryError(IsoglideError):
+    """A move cannot be planned: bad limits, a start state beyond them, or a duration
+    Ruckig cannot compute."""
+
+
 class WorkspaceError(IsoglideError):
     """A state the robot cannot be in, or must not be driven to."""
 
@@ -30,6 +35,6 @@ class SingularityError(WorkspaceError):
 
 
 __all__ = [
-    'IsoglideError', 'ParameterError', 'StateError', 'WorkspaceError',
+    'IsoglideError', 'ParameterError', 'StateError', 'TrajectoryError', 'WorkspaceError',
     'OutOfReachError', 'SingularityError',
 ]

@@ -26,18 +26,13 @@ import math
 import numpy as np
 import ruckig
 
-from isoglide_ros.errors import IsoglideError, StateError, WorkspaceError
+from isoglide_ros.errors import StateError, TrajectoryError, WorkspaceError
 from isoglide_ros.kinematics import as_states, passive_angles
 
 RUCKIG_MAX_DURATION = 7e3   # s, the longest trajectory Ruckig computes
 QUINTIC_MAX_DURATION = 7e3  # s, the longest quintic the shortest-duration search tries
 DEFAULT_SPACING = 1e-3      # m, the largest path step check_path uses
 _REL = 1e-12                # relative slack on limit checks (rounding of the peaks)
-
-
-class TrajectoryError(IsoglideError):
-    """A move cannot be planned: bad limits, a start state beyond them, or a duration
-    Ruckig cannot compute. (Kept here until isoglide_ros.errors exports it.)"""
 
 
 # Quintic to a goal at rest, in s = t / T: q(s) = q0 + D b1(s) + V b2(s) + A b3(s) with
