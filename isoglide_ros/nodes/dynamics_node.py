@@ -38,6 +38,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (
     FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult)
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -119,8 +120,11 @@ class DynamicsNode(Node):
         super().__init__(NAME, **kwargs)
         params = declare_robot_parameters(self)
         own = {}
-        for name, (default, desc, choices) in PARAMETERS.items():
-            value = self.declare_parameter(name, default, desc).value
+        for name, (default, desc, _) in PARAMETERS.items():
+            try:
+                value = self.declare_parameter(name, default, desc).value
+            except (InvalidParameterTypeException, InvalidParameterValueException) as error:
+                raise ParameterError(f'{name}: {error} (the default is {default!r})') from None
             reason = _refusal(name, value)
             if reason:
                 raise ParameterError(reason)

@@ -479,6 +479,9 @@ def test_best_effort(start):
 @pytest.mark.parametrize('name, value, why', [
     ('model_terms', 'everything', 'model_terms: must be one of full, gravity_only'),
     ('acceleration_source', 'guess', 'acceleration_source: must be one of'),
+    ('qos_depth', 10.0, 'qos_depth: .*the default is 10'),
+    ('qos_depth', 0, 'qos_depth: '),
+    ('stamp_gap_timeout', -1.0, 'stamp_gap_timeout: '),
 ])
 def test_bad_own_parameter_at_start_is_refused(ros_context, name, value, why):
     from isoglide_ros.errors import ParameterError
@@ -677,3 +680,13 @@ def test_convert_trajectory_point_and_times():
     assert stamp_ns(time_msg(EPOCH + 123)) == EPOCH + 123
     out = joint_state(NAMES, EPOCH + 5, np.array([1.0, 2.0, 3.0]), effort=[1, 2, 3])
     assert (list(out.name), out.effort.tolist(), list(out.velocity)) == (NAMES, [1, 2, 3], [])
+
+
+def test_process_with_a_bad_parameter_exits_1_naming_it():
+    from conftest import NodeProcess, module_node
+    argv = module_node('isoglide_ros.nodes.dynamics_node', '-p', 'qos_depth:=0')
+    with NodeProcess(argv) as node:
+        node.process.wait(timeout=30)
+        code, output = node.stop()
+    assert code == 1, output
+    assert 'qos_depth: ' in output and 'Traceback' not in output, output
