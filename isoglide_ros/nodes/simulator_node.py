@@ -130,7 +130,8 @@ class SimulatorNode(Node):
 
         self._pub = self.create_publisher(JointState, STATE_TOPIC, 10)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(JointState, COMMAND_TOPIC, self._on_command, COMMAND_DEPTH)
+        self._sub = self.create_subscription(JointState, COMMAND_TOPIC, self._on_command,
+                                             COMMAND_DEPTH)
         self.create_timer(1.0 / own['publish_rate'], self._on_tick)
         self.create_timer(own['diagnostics_period'], self._publish_diagnostics)
         self.get_logger().info(
@@ -180,6 +181,21 @@ class SimulatorNode(Node):
     # --- commands and steps -----------------------------------------------------------
 
     def _on_command(self, msg):
+        """Take a command, then those queued meanwhile: a wake-up of rclpy's executor costs
+        several times a command, so one wake-up takes them all (as the dynamics node does)."""
+        self._command_in(msg)
+        self._drain()
+
+    def _drain(self):
+        sub = self._sub
+        for _ in range(COMMAND_DEPTH):
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            if taken is None:
+                return
+            self._command_in(taken[0])
+
+    def _command_in(self, msg):
         try:
             position, velocity, effort = joint_state_arrays(
                 msg, self._sim.params.joint_names, fields=('position', 'velocity', 'effort'))
@@ -199,6 +215,7 @@ class SimulatorNode(Node):
             self._command = self._pending.popleft()[1]
 
     def _on_tick(self):
+        self._drain()   # the commands that arrived since the last wake-up
         target = self.get_clock().now().nanoseconds - self._delay
         if not self._fault:
             if self._start_ns is None and self._pending and self._pending[0][0] <= target:
