@@ -233,15 +233,17 @@ def report(recorder, rss, codes, moves):
     print(f'\n{moves} moves; exit codes {codes}')
     print('lost messages (target 0):')
     if dyn:
-        print(f'  joint_setpoints -> dynamics_node:   {seen["joint_setpoints"] - int(dyn["received"])}'
-              f'  (recorder saw {seen["joint_setpoints"]}, dynamics_node received '
-              f'{dyn["received"]}, dropped {dyn["dropped"]}, published {dyn["published"]})')
+        lost = seen['joint_setpoints'] - int(dyn['received'])
+        print(f'  joint_setpoints -> dynamics_node:   {lost}  (recorder saw '
+              f'{seen["joint_setpoints"]}, dynamics_node received {dyn["received"]}, '
+              f'dropped {dyn["dropped"]}, published {dyn["published"]})')
     if dyn and sim:
         commands = int(sim['commands']) + int(sim['dropped'])
         print(f'  joint_feedforward -> simulator_node: {int(dyn["published"]) - commands}'
               f'  (dynamics_node published {dyn["published"]}, simulator_node took '
               f'{commands})')
-        print(f'  joint_feedforward -> recorder:      {int(dyn["published"]) - seen["joint_feedforward"]}')
+        lost = int(dyn['published']) - seen['joint_feedforward']
+        print(f'  joint_feedforward -> recorder:      {lost}')
     print(f'  setpoints seen without their feedforward (by stamp): {len(sp - ff)}')
     if sim:
         print(f'  simulator: {sim.get("slipped_steps", "?")} slipped steps, '
