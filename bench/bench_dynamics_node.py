@@ -272,6 +272,8 @@ def main(argv=None):
     os.environ.pop('ROS_LOCALHOST_ONLY', None)
     import rclpy
     from rclpy.node import Node
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
     from isoglide_ros.nodes.convert import joint_state
 
@@ -287,6 +289,14 @@ def main(argv=None):
     node = Node('bench_sender')
     pubs = {s: node.create_publisher(JointState, NAMESPACES[s] + '/joint_setpoints',
                                      _qos(args.depth)) for s in SUBJECTS}
+    counts = {}   # the dynamics node's own counts, from its diagnostics
+
+    def on_diagnostics(msg):
+        for status in msg.status:
+            if status.hardware_id == NAMESPACES['dynamics_node'] + '/dynamics_node':
+                counts.update({v.key: v.value for v in status.values})
+
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 10)
     with tempfile.TemporaryDirectory() as tmp:
         path = os.path.join(tmp, 'received.npz')
         children = {s: Process(argvs[s], env) for s in SUBJECTS}
@@ -310,6 +320,11 @@ def main(argv=None):
                         phases.append((subject, rate, send(pubs[subject], joint_state, rate,
                                                            args.seconds, start_ns)))
                         time.sleep(SETTLE)
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+            deadline = time.monotonic() + 1.5   # the queued statuses, then a fresh one
+            while time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.05)
         finally:
             receiver.stop()
             for s, p in children.items():
@@ -330,6 +345,12 @@ def main(argv=None):
             print(f'{name:<14}{rate:>6}{r["sent"]:>7}{r["lost"]:>6}{r["loss_bursts"]:>7}'
                   f'{r["longest_burst"]:>8}{r["p50_us"]:>9.0f}{r["p99_us"]:>9.0f}'
                   f'{r["max_us"]:>9.0f}')
+    sent = sum(len(s) for name, _, s in phases if name == 'dynamics_node')
+    warm = sum(int(WARMUP * r) for name, r, _ in phases if name == 'dynamics_node')
+    print(f'dynamics_node itself: received {counts.get("received", "?")}, published '
+          f'{counts.get("published", "?")}, dropped {counts.get("dropped", "?")} of '
+          f'{sent + warm} sent (warm-up included); processing p50 '
+          f'{counts.get("processing latency p50 [us]", "?")} us in its last second')
     ok = True
     for rate in RATES:
         relay = figures['relay'][rate]['p50_us']
