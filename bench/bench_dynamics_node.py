@@ -1,25 +1,30 @@
 """End-to-end latency setpoint -> feedforward of the dynamics node, beside a bare relay.
 
 In one run, a sender publishes JointState setpoints of the paper move (out and back,
-stamped with their send time, CLOCK_REALTIME ns) to two subjects running side by side as
-processes: a bare relay (subscribe, republish the same message, no computation: the floor of
-rclpy's transport) and the dynamics node. A receiver process, standing for the drive, notes
-the arrival time of each answer. Phases alternate (relay 1 kHz, dynamics 1 kHz, relay 2 kHz,
+stamped with their planned times on a grid of 1 / rate, as the trajectory node stamps its
+stream; built before each phase) to two subjects running side by side as processes: a bare
+relay (subscribe, republish the same message, no computation: the floor of rclpy's
+transport) and the dynamics node. A receiver process, standing for the drive, notes the
+arrival time of each answer. Phases alternate (relay 1 kHz, dynamics 1 kHz, relay 2 kHz,
 dynamics 2 kHz, for several rounds) so that both subjects see the same machine load.
-Latency = arrival - send: p50, p99, max; lost = sent - received.
+Latency = arrival - send time: p50, p99, max; lost = sent - received. A sender more than a
+period late skips the setpoints it missed (as the trajectory node does): 'sched.' counts
+the setpoints planned, 'sent' those sent.
 
-QoS on every endpoint: reliable, keep last `--depth` (the node's default is 10), volatile.
+QoS on every endpoint: reliable, keep last `--depth` (the node's default, 100), volatile.
 The dynamics node's forces are checked against inverse_dynamics at the exact states of the
-stream before any figure is printed.
+stream before any figure is printed, and its own counts (from /diagnostics) say whether a
+loss happened before it or after it.
 
     PYTHONPATH=. .venv/bin/python bench/bench_dynamics_node.py [--seconds 2] [--rounds 3]
-        [--depth 10] [--json out.json]
+        [--depth 100] [--json out.json]
 
 Target: the dynamics node adds at most 30 % to the relay's median latency and loses
 nothing at 2 kHz. The exit status is 0 when both hold.
 """
 
 import argparse
+import gc
 import json
 import math
 import os
@@ -39,7 +44,6 @@ SUBJECTS = ('relay', 'dynamics_node')
 NAMESPACES = {'relay': '/bench_relay', 'dynamics_node': '/bench_dynamics'}
 WARMUP = 0.3               # s at the start of each phase, not measured
 SETTLE = 0.3               # s after each phase, for stragglers
-GAP_TIMEOUT = 0.1          # s, the dynamics node's stamp_gap_timeout (default)
 
 
 def _ros_env():
@@ -187,45 +191,69 @@ class Process:
         return out
 
 
-def send(pub, joint_state, rate, seconds, start_ns):
-    """Publish at `rate` for `seconds` on an absolute schedule; return the stamps sent."""
+def prepare(joint_state, rate, seconds, start_ns):
+    """The messages of one phase, built before it starts: stamped with their planned times
+    t0 + k / rate from now on (as the trajectory node stamps its stream)."""
+    t0 = time.time_ns() + 500_000_000   # 0.5 s ahead: time to build them
     period = 1e9 / rate
-    count = int(rate * seconds)
-    sent = np.empty(count, dtype=np.int64)
-    t0 = time.time_ns()
-    last = 0
-    for k in range(count):
-        wait = (t0 + k * period - time.time_ns()) * 1e-9
-        if wait > 0:
-            time.sleep(wait)
-        stamp = max(time.time_ns(), last + 1)
+    stamps = [t0 + round(k * period) for k in range(int(rate * seconds))]
+    msgs = []
+    for stamp in stamps:
         q, qd = paper_state((stamp - start_ns) * 1e-9)
-        pub.publish(joint_state(NAMES, stamp, q, qd))
-        sent[k] = last = stamp
-    return sent
+        msgs.append(joint_state(NAMES, stamp, q, qd))
+    return np.array(stamps, dtype=np.int64), msgs
+
+
+def send(pub, joint_state, rate, seconds, start_ns):
+    """Publish a phase (WARMUP, then `seconds`) at its planned times; return the stamps
+    sent after the warm-up and their send times [ns].
+
+    Like the trajectory node, a sender that wakes up more than a period late skips the
+    setpoints it missed instead of publishing them in a burst (a stalled sender would
+    otherwise flood every queue and count its own stall as the subject's loss).
+    """
+    stamps, msgs = prepare(joint_state, rate, WARMUP + seconds, start_ns)
+    measured = stamps[0] + round(WARMUP * 1e9)
+    period = 1e9 / rate
+    sent, times = [], []
+    clock = time.time_ns
+    gc.collect()
+    gc.disable()   # no collector pause inside the phase (it lasts seconds)
+    for stamp, msg in zip(stamps.tolist(), msgs):
+        now = clock()
+        if now > stamp + period:
+            continue                       # more than a period late: skip it
+        if stamp > now:
+            time.sleep((stamp - now) * 1e-9)
+        times.append(clock())
+        pub.publish(msg)
+        sent.append(stamp)
+    gc.enable()
+    sent, times = np.array(sent, dtype=np.int64), np.array(times, dtype=np.int64)
+    return sent[sent >= measured], times[sent >= measured], len(sent)
 
 
 def check_forces(stamps, efforts, start_ns):
     """The dynamics node's forces equal inverse_dynamics at the exact (q, qd, qdd) of the
-    stream, within 1e-3 N away from each stream's first two samples (start rule); returns
-    the largest error [N]."""
+    stream within 1e-3 N, wherever the received stream is regular (the two spacings before
+    a sample <= 1 ms: then the node differentiated over the same samples; away from the
+    start rule's samples and from long, uneven spacings); returns the largest error [N]."""
     from isoglide_ros.dynamics import inverse_dynamics
     from isoglide_ros.params import RobotParams
     params = RobotParams.from_yaml(CONFIG)
     assert len(stamps) > 100 and np.isfinite(efforts).all(), 'no forces received'
-    restart = np.flatnonzero(np.diff(stamps) > GAP_TIMEOUT * 1e9) + 1
-    start = np.zeros(len(stamps), dtype=bool)
-    for i in np.concatenate([[0], restart]):
-        start[i:i + 2] = True
-    pick = np.arange(0, len(stamps), 7)
-    pick = pick[~start[pick]]
+    spacing = np.diff(stamps, prepend=stamps[0] - 10**9)
+    regular = (spacing <= 1_000_000) & (np.roll(spacing, 1) <= 1_000_000)
+    regular[:2] = False
+    pick = np.flatnonzero(regular)[::7]
+    assert len(pick) > 100, 'too few regular samples to check the forces'
     exact = inverse_dynamics(params, *paper_states((stamps[pick] - start_ns) * 1e-9))
     error = float(np.abs(efforts[pick] - exact).max())
     assert error < 1e-3, f'dynamics_node forces off by {error} N'
     return error
 
 
-def summarize(phases, data):
+def summarize(phases, data, seconds):
     """Latency and losses per subject and rate, over all rounds."""
     figures = {}
     for k, subject in enumerate(SUBJECTS):
@@ -233,19 +261,23 @@ def summarize(phases, data):
         arrival = dict(zip(data['stamps'][mine].tolist(), data['arrivals'][mine].tolist()))
         for rate in RATES:
             latencies, lost, bursts, sent_total = [], 0, [], 0
-            for name, r, sent in phases:
+            for name, r, (sent, times, _) in phases:
                 if name != subject or r != rate:
                     continue
                 sent_total += len(sent)
                 missing = np.array([s not in arrival for s in sent.tolist()])
                 lost += int(missing.sum())
-                latencies += [arrival[s] - s for s in sent.tolist() if s in arrival]
+                latencies += [arrival[s] - t for s, t in zip(sent.tolist(), times.tolist())
+                              if s in arrival]
                 edges = np.diff(np.concatenate([[0], missing.astype(int), [0]]))
                 bursts += (np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)).tolist()
             lat = np.array(latencies) * 1e-3
             p50, p99, top = np.percentile(lat, (50, 99, 100)) if len(lat) else (math.nan,) * 3
+            scheduled = sum(int(rate * seconds) for name, r, _ in phases
+                            if name == subject and r == rate)
             figures.setdefault(subject, {})[rate] = {
-                'sent': sent_total, 'lost': lost, 'loss_bursts': len(bursts),
+                'scheduled': scheduled, 'sent': sent_total, 'lost': lost,
+                'loss_bursts': len(bursts),
                 'longest_burst': max(bursts, default=0),
                 'p50_us': float(p50), 'p99_us': float(p99), 'max_us': float(top)}
     return figures
@@ -256,7 +288,8 @@ def main(argv=None):
     parser.add_argument('--seconds', type=float, default=2.0,
                         help='measured time per subject, rate and round [s]')
     parser.add_argument('--rounds', type=int, default=3)
-    parser.add_argument('--depth', type=int, default=10, help='QoS depth everywhere')
+    parser.add_argument('--depth', type=int, default=100,
+                        help="QoS depth everywhere (the node's default)")
     parser.add_argument('--json', help='also write the figures to this file')
     parser.add_argument('--relay', metavar='NAMESPACE', help=argparse.SUPPRESS)
     parser.add_argument('--receive', metavar='PATH', help=argparse.SUPPRESS)
@@ -316,7 +349,6 @@ def main(argv=None):
             for _ in range(args.rounds):
                 for rate in RATES:
                     for subject in SUBJECTS:
-                        send(pubs[subject], joint_state, rate, WARMUP, start_ns)
                         phases.append((subject, rate, send(pubs[subject], joint_state, rate,
                                                            args.seconds, start_ns)))
                         time.sleep(SETTLE)
@@ -334,23 +366,22 @@ def main(argv=None):
         data = dict(np.load(path))
     mine = data['subject'] == SUBJECTS.index('dynamics_node')
     error = check_forces(data['stamps'][mine], data['efforts'][mine], start_ns)
-    figures = summarize(phases, data)
+    figures = summarize(phases, data, args.seconds)
 
     print(f'QoS reliable, keep last {args.depth}; {args.rounds} rounds of {args.seconds:g} s '
           f'per subject and rate; forces checked (max error {error:.1e} N)')
-    print(f'{"subject":<14}{"rate":>6}{"sent":>7}{"lost":>6}{"bursts":>7}{"longest":>8}'
-          f'{"p50 us":>9}{"p99 us":>9}{"max us":>9}')
+    print(f'{"subject":<14}{"rate":>6}{"sched.":>7}{"sent":>7}{"lost":>6}{"bursts":>7}'
+          f'{"longest":>8}{"p50 us":>9}{"p99 us":>9}{"max us":>9}')
     for name, per_rate in figures.items():
         for rate, r in per_rate.items():
-            print(f'{name:<14}{rate:>6}{r["sent"]:>7}{r["lost"]:>6}{r["loss_bursts"]:>7}'
+            print(f'{name:<14}{rate:>6}{r["scheduled"]:>7}{r["sent"]:>7}{r["lost"]:>6}'
+                  f'{r["loss_bursts"]:>7}'
                   f'{r["longest_burst"]:>8}{r["p50_us"]:>9.0f}{r["p99_us"]:>9.0f}'
                   f'{r["max_us"]:>9.0f}')
-    sent = sum(len(s) for name, _, s in phases if name == 'dynamics_node')
-    warm = sum(int(WARMUP * r) for name, r, _ in phases if name == 'dynamics_node')
+    sent = sum(n for name, _, (_, _, n) in phases if name == 'dynamics_node')
     print(f'dynamics_node itself: received {counts.get("received", "?")}, published '
-          f'{counts.get("published", "?")}, dropped {counts.get("dropped", "?")} of '
-          f'{sent + warm} sent (warm-up included); processing p50 '
-          f'{counts.get("processing latency p50 [us]", "?")} us in its last second')
+          f'{counts.get("published", "?")}, dropped {counts.get("dropped", "?")} '
+          f'of {sent} sent to it (warm-ups included)')
     ok = True
     for rate in RATES:
         relay = figures['relay'][rate]['p50_us']

@@ -31,6 +31,7 @@ Robot parameters changed at runtime are validated as a whole set and swapped in 
 messages (RobotParameterGuard); a refused change keeps the old model.
 """
 
+import gc
 import time
 from typing import NamedTuple
 
@@ -94,9 +95,10 @@ PARAMETERS = {
     'qos_reliability': ('reliable', _choice(
         'reliability of the setpoint subscription and the feedforward publisher [-]',
         RELIABILITY, read_only=True), tuple(RELIABILITY)),
-    'qos_depth': (10, _number('history depth (keep last) of the setpoint subscription and '
-                              'the feedforward publisher [messages]', 1, 1000, read_only=True,
-                              integer=True), None),
+    'qos_depth': (100, _number('history depth (keep last) of the setpoint subscription and '
+                               'the feedforward publisher; 100 rides out a 50 ms stall of '
+                               'the node at 2 kHz [messages]', 1, 1000, read_only=True,
+                               integer=True), None),
     'stamp_gap_timeout': (0.1, _number(
         'longest stamp spacing within one setpoint stream; a longer gap restarts the '
         'acceleration history [s]', 1e-4, 60.0), None),
@@ -399,6 +401,10 @@ def _refusal(name, value):
 
 
 def main():
+    # Objects alive now (rclpy, numpy, the model: ~36k) are never garbage: keep them out of
+    # the cyclic collector, whose full pass over them (5-9 ms) would stall a 2 kHz stream
+    # longer than a queue of 10 lasts.
+    gc.freeze()
     run(DynamicsNode)
 
 
