@@ -16,7 +16,7 @@ The dynamics node's forces are checked against inverse_dynamics at the exact sta
 stream before any figure is printed, and its own counts (from /diagnostics) say whether a
 loss happened before it or after it.
 
-    PYTHONPATH=. .venv/bin/python bench/bench_dynamics_node.py [--seconds 2] [--rounds 3]
+    PYTHONPATH=. .venv/bin/python bench/bench_dynamics_node.py [--seconds 1] [--rounds 6]
         [--depth 100] [--json out.json]
 
 Target: the dynamics node adds at most 30 % to the relay's median latency and loses
@@ -106,6 +106,7 @@ def receive_main(path, depth):
     clock = time.time_ns
     wait_set = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, node.context.handle)
     ready = False
+    gc.freeze()    # no collector pause over the imports' objects while it records
     try:
         while not stop:
             if not ready and all(node.count_publishers(t) for t in topics):
@@ -219,16 +220,18 @@ def send(pub, joint_state, rate, seconds, start_ns):
     clock = time.time_ns
     gc.collect()
     gc.disable()   # no collector pause inside the phase (it lasts seconds)
-    for stamp, msg in zip(stamps.tolist(), msgs):
-        now = clock()
-        if now > stamp + period:
-            continue                       # more than a period late: skip it
-        if stamp > now:
-            time.sleep((stamp - now) * 1e-9)
-        times.append(clock())
-        pub.publish(msg)
-        sent.append(stamp)
-    gc.enable()
+    try:
+        for stamp, msg in zip(stamps.tolist(), msgs):
+            now = clock()
+            if now > stamp + period:
+                continue                       # more than a period late: skip it
+            if stamp > now:
+                time.sleep((stamp - now) * 1e-9)
+            times.append(clock())
+            pub.publish(msg)
+            sent.append(stamp)
+    finally:
+        gc.enable()
     sent, times = np.array(sent, dtype=np.int64), np.array(times, dtype=np.int64)
     return sent[sent >= measured], times[sent >= measured], len(sent)
 
@@ -285,9 +288,10 @@ def summarize(phases, data, seconds):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--seconds', type=float, default=2.0,
+    parser.add_argument('--seconds', type=float, default=1.0,
                         help='measured time per subject, rate and round [s]')
-    parser.add_argument('--rounds', type=int, default=3)
+    parser.add_argument('--rounds', type=int, default=6,
+                        help='alternations of the subjects (more: fairer under load)')
     parser.add_argument('--depth', type=int, default=100,
                         help="QoS depth everywhere (the node's default)")
     parser.add_argument('--json', help='also write the figures to this file')
