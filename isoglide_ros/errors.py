@@ -17,6 +17,17 @@ class StateError(IsoglideError):
     """A state (q, qd, qdd or a force) has the wrong shape or is not finite."""
 
 
+class MessageError(StateError):
+    """A message that cannot become a state; `reason` is one of REASONS."""
+
+    REASONS = ('missing_joint', 'unknown_joint', 'duplicate_joint', 'length_mismatch',
+               'not_finite', 'point_count')
+
+    def __init__(self, reason, message):
+        super().__init__(message)
+        self.reason = reason
+
+
 class TrajectoryError(IsoglideError):
     """A move cannot be planned: bad limits, a start state beyond them, or a duration
     Ruckig cannot compute."""
@@ -35,6 +46,6 @@ class SingularityError(WorkspaceError):
 
 
 __all__ = [
-    'IsoglideError', 'ParameterError', 'StateError', 'TrajectoryError', 'WorkspaceError',
+    'IsoglideError', 'MessageError', 'ParameterError', 'StateError', 'TrajectoryError', 'WorkspaceError',
     'OutOfReachError', 'SingularityError',
 ]

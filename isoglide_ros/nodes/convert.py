@@ -16,20 +16,9 @@ from builtin_interfaces.msg import Time
 from rosidl_parser.definition import AbstractSequence, Array, BasicType, NamespacedType
 from sensor_msgs.msg import JointState
 
-from isoglide_ros.errors import StateError
+from isoglide_ros.errors import MessageError
 
 NS_PER_S = 1_000_000_000
-
-
-class MessageError(StateError):
-    """A message that cannot become a state; `reason` is one of REASONS."""
-
-    REASONS = ('missing_joint', 'unknown_joint', 'duplicate_joint', 'length_mismatch',
-               'not_finite', 'point_count')
-
-    def __init__(self, reason, message):
-        super().__init__(message)
-        self.reason = reason
 
 
 def joint_state_arrays(msg, joint_names, fields=('position', 'velocity'), extra_joints=False):

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import REPO
+from node_helpers import REPO
 
 TIMEOUT = 150   # s: the short demo takes about 20 s
 

@@ -14,7 +14,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from conftest import CONFIG, spin_until
+from node_helpers import CONFIG, spin_until
 from isoglide_ros.dynamics import gravity_forces, inverse_dynamics, mass_matrix
 from isoglide_ros.nodes.convert import joint_state, stamp_ns, time_msg
 from isoglide_ros.nodes.dynamics_node import DIAGNOSTIC_NAME, DynamicsNode
@@ -683,7 +683,7 @@ def test_convert_trajectory_point_and_times():
 
 
 def test_process_with_a_bad_parameter_exits_1_naming_it():
-    from conftest import NodeProcess, module_node
+    from node_helpers import NodeProcess, module_node
     argv = module_node('isoglide_ros.nodes.dynamics_node', '-p', 'qos_depth:=0')
     with NodeProcess(argv) as node:
         node.process.wait(timeout=30)

@@ -20,7 +20,7 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from conftest import CONFIG, NodeProcess, module_node, spin_until
+from node_helpers import CONFIG, NodeProcess, module_node, spin_until
 from isoglide_ros.errors import WorkspaceError
 from isoglide_ros.kinematics import passive_angles
 from isoglide_ros.nodes.convert import joint_state, time_msg

@@ -17,7 +17,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from conftest import CONFIG, REPO, spin_until
+from node_helpers import CONFIG, REPO, spin_until
 from isoglide_ros.dynamics import gravity_forces, inverse_dynamics
 from isoglide_ros.nodes.convert import fill_message, stamp_ns
 from isoglide_ros.nodes.dynamics_node import DynamicsNode

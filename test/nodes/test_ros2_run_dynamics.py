@@ -13,7 +13,7 @@ from ament_index_python.packages import get_package_prefix
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from conftest import CONFIG, REPO, spin_until
+from node_helpers import CONFIG, REPO, spin_until
 from isoglide_ros.dynamics import gravity_forces
 from isoglide_ros.nodes.convert import joint_state, stamp_ns
 from isoglide_ros.paper import P1

@@ -11,7 +11,7 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from conftest import NodeProcess, module_node, spin_until
+from node_helpers import NodeProcess, module_node, spin_until
 from isoglide_ros.dynamics import gravity_forces
 from isoglide_ros.errors import ParameterError
 from isoglide_ros.kinematics import passive_angles

@@ -23,7 +23,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from conftest import CONFIG, NodeProcess, module_node, spin_until
+from node_helpers import CONFIG, NodeProcess, module_node, spin_until
 from isoglide_ros.errors import ParameterError
 from isoglide_ros.kinematics import passive_angles
 from isoglide_ros.nodes.convert import stamp_ns, time_msg

@@ -1,0 +1,63 @@
+"""Helpers for tests that start real ROS 2 nodes (imported as `node_helpers`).
+
+DDS traffic stays on this machine and on a domain of this test run, so parallel runs
+(and other developers' nodes) do not hear each other.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ.setdefault('ROS_DOMAIN_ID', str(20 + os.getpid() % 80))
+os.environ.pop('ROS_LOCALHOST_ONLY', None)  # deprecated in Jazzy
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+CONFIG = os.path.join(REPO, 'config', 'isoglide_t3.yaml')
+
+
+def spin_until(executor, predicate, timeout=10.0):
+    """Spin until predicate() is true; return whether it became true in time."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        executor.spin_once(timeout_sec=0.01)
+    return predicate()
+
+
+class NodeProcess:
+    """A node started as its own process (new session), stopped with SIGINT to its group."""
+
+    def __init__(self, argv, env=None):
+        self.argv = argv
+        self.env = dict(os.environ, **(env or {}))
+        self.env['PYTHONPATH'] = os.pathsep.join(filter(None, [REPO, self.env.get('PYTHONPATH')]))
+        self.process = None
+
+    def __enter__(self):
+        self.process = subprocess.Popen(
+            self.argv, env=self.env, start_new_session=True,
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        return self
+
+    def stop(self, timeout=10.0):
+        """SIGINT the process group; return (returncode, output)."""
+        if self.process.poll() is None:
+            os.killpg(self.process.pid, signal.SIGINT)
+        try:
+            output, _ = self.process.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(self.process.pid, signal.SIGKILL)
+            output, _ = self.process.communicate()
+        return self.process.returncode, output
+
+    def __exit__(self, *exc):
+        self.stop()
+
+
+def module_node(module, *args):
+    """argv that runs a node module of the source tree with the default parameter file."""
+    return [sys.executable, '-m', module, '--ros-args', '--params-file', CONFIG, *args]
