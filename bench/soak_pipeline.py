@@ -47,7 +47,7 @@ def parse_args():
                         default='auto', help='as for the demo (default auto)')
     parser.add_argument('--build-dir', default=str(Path(__file__).resolve().parents[1]
                                                    / 'build' / 'demo_ws'))
-    parser.add_argument('--domain-id', type=int, default=101 + os.getpid() % 100)
+    parser.add_argument('--domain-id', type=int, default=1 + os.getpid() % 100)  # 0-101: safe on Linux
     return parser.parse_args()
 
 
