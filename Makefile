@@ -13,7 +13,7 @@ PYTEST_ARGS ?=
 # stop .venv's python from setting up its own library path.
 unexport _ROS_WHEELS_BOOTSTRAP_COMPLETE
 
-.PHONY: all venv test demo bench clean
+.PHONY: all venv test demo bench soak clean
 
 all: test
 
@@ -33,14 +33,16 @@ test: $(STAMP)
 demo: $(STAMP)
 	$(VPY) -m isoglide_ros.cli.demo
 
-# Run every bench/*.py in turn with the source tree importable.
+# Run every bench/*.py in turn with the source tree importable; the 10-minute soak has
+# its own target.
 bench: $(STAMP)
-	@set -e; found=0; \
-	for f in bench/*.py; do \
-	  [ -e "$$f" ] || continue; found=1; \
+	@set -e; for f in bench/*.py; do \
+	  [ "$$f" = bench/soak_pipeline.py ] && continue; \
 	  echo "== $$f"; PYTHONPATH=.$${PYTHONPATH:+:$$PYTHONPATH} $(VPY) "$$f"; \
-	done; \
-	[ $$found -eq 1 ] || echo "no benchmarks under bench/"
+	done
+
+soak: $(STAMP)
+	PYTHONPATH=. $(VPY) bench/soak_pipeline.py
 
 clean:
 	rm -rf $(VENV) build install log .pytest_cache out *.egg-info
