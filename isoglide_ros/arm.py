@@ -145,6 +145,37 @@ def arm_solve(c, q, qd, qdd, gravity, check):
             force_e, force_u, force_w)
 
 
+def arm_mass(c, arm, q):
+    """Arm c's share of the mass matrix M(q), from its arm_solve result `arm`.
+
+    Returns (m_ee, m_uu, m_ww, m_uw): A0j along the slider, and P^T A P in the arm plane,
+    where A = [[A1j, A3j], [A3j, A2j]] (eq. 10-12) and P (rows 2-3 of J_qj, eq. 19) maps the
+    in-plane active velocities to (phi1_dot, phi2_dot).
+    """
+    cos12, sin12, cos2, sin2 = arm[2], arm[3], arm[4], arm[5]
+    k = 1.0 / (c.l2 * sin2)
+    k3 = k / c.l3
+    p11, p12 = cos12 * k, sin12 * k
+    p21, p22 = -(q[c.u] + c.rho_offset_u) * k3, -(q[c.w] + c.rho_offset_w) * k3
+    hc = c.h * cos2
+    a11, a12, a22 = c.a1_const + 2.0 * hc, c.a2 + hc, c.a2
+    t11, t12 = a11 * p11 + a12 * p21, a11 * p12 + a12 * p22
+    t21, t22 = a12 * p11 + a22 * p21, a12 * p12 + a22 * p22
+    return c.a0, p11 * t11 + p21 * t21, p12 * t12 + p22 * t22, p11 * t12 + p21 * t22
+
+
+def single_check(params, q):
+    """A `check` for arm_solve on one state q (floats): refuse it, or return sin(phi2)^2."""
+    margin_sq = params.singularity_margin ** 2
+
+    def check(c, cos2):
+        sin2sq = 1.0 - cos2 * cos2
+        if not sin2sq >= margin_sq:
+            refuse(params, c, q, cos2)
+        return sin2sq
+    return check
+
+
 def refuse(params, c, q, cos2, index=None):
     """Raise the error for arm c out of reach or inside the singularity margin at q."""
     where = f'q={tuple(round(float(v), 6) for v in q)}'

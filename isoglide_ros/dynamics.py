@@ -13,10 +13,11 @@ import math
 
 import numpy as np
 
-from isoglide_ros.arm import arm_solve, refuse
+from isoglide_ros.arm import arm_mass, arm_solve, single_check
 from isoglide_ros.errors import StateError
 from isoglide_ros.kinematics import as_state_set, as_states, batch_check
 
+_REST = (0.0, 0.0, 0.0)
 CHUNK = 8192  # states per numpy pass (bench/bench_dynamics.py: 4096 to 16384 are best)
 
 
@@ -35,15 +36,7 @@ def _active_forces(params, q, qd, qdd, gravity, check):
 
 def _single(params, q, qd, qdd, gravity):
     """One state given as lists of Python floats."""
-    margin_sq = params.singularity_margin ** 2
-
-    def check(c, cos2):
-        sin2sq = 1.0 - cos2 * cos2
-        if not sin2sq >= margin_sq:
-            refuse(params, c, q, cos2)
-        return sin2sq
-
-    forces = _active_forces(params, q, qd, qdd, gravity, check)
+    forces = _active_forces(params, q, qd, qdd, gravity, single_check(params, q))
     if not all(map(math.isfinite, forces)):
         raise StateError(f'non-finite force (overflow) at q={q}, qd={qd}, qdd={qdd}')
     return np.array(forces)
@@ -112,20 +105,47 @@ def bias_forces(params, q, qd):
     return _forces(params, q, qd, np.zeros_like(q))
 
 
+def _mass_bias(params, q, qd, check):
+    """M(q) as rows [[m00, m01, m02], ...] and h(q, qd) as [h0, h1, h2], for coordinates
+    indexable as q[0], q[1], q[2] (floats or rows); one arm_solve pass per arm."""
+    m4 = params.platform.mass
+    g = params.gravity
+    bias = [-m4 * g[0], -m4 * g[1], -m4 * g[2]]
+    mass = [[m4, 0.0, 0.0], [0.0, m4, 0.0], [0.0, 0.0, m4]]       # eq. 15
+    for c in params.arm_constants:
+        arm = arm_solve(c, q, qd, _REST, True, check)
+        bias[c.e] += arm[10]
+        bias[c.u] += arm[11]
+        bias[c.w] += arm[12]
+        m_ee, m_uu, m_ww, m_uw = arm_mass(c, arm, q)
+        mass[c.e][c.e] += m_ee
+        mass[c.u][c.u] += m_uu
+        mass[c.w][c.w] += m_ww
+        mass[c.u][c.w] += m_uw
+        mass[c.w][c.u] += m_uw
+    return mass, bias
+
+
+def state_mass_bias(params, q, qd):
+    """M(q) (3 lists of 3 floats) and h(q, qd) (3 floats) for one state given as Python
+    floats: the hot path of a simulator. Raises WorkspaceError for a bad pose."""
+    mass, bias = _mass_bias(params, q, qd, single_check(params, q))
+    if not all(map(math.isfinite, bias)):
+        raise StateError(f'non-finite force (overflow) at q={q}, qd={qd}')
+    return mass, bias
+
+
 def mass_matrix(params, q):
     """Mass matrix M(q) of the active joints [kg], shape (3, 3) or (N, 3, 3).
 
-    Column k is the force for a unit acceleration of joint k at rest without gravity
-    (the forces are linear in qdd). Symmetric positive definite.
+    The platform's m4 on every axis, each arm's A0j along its slider and its links' inertia
+    (eq. 10-12) seen through J_qj (eq. 19): symmetric positive definite.
     """
     q = as_states('q', q)
-    zero = np.zeros_like(q)
-    columns = []
-    for k in range(3):
-        unit = np.zeros_like(q)
-        unit[..., k] = 1.0
-        columns.append(_forces(params, q, zero, unit, gravity=False))
-    return np.stack(columns, axis=-1)
+    batch = q.reshape(-1, 3)
+    rows, _ = _mass_bias(params, batch.T, np.zeros((3, 1)), batch_check(params, batch))
+    out = np.stack([np.stack(np.broadcast_arrays(*row), -1) for row in rows], -2)
+    return out.reshape(q.shape[:-1] + (3, 3))
 
 
 def forward_dynamics(params, q, qd, force):

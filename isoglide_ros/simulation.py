@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
-from isoglide_ros.arm import arm_solve, refuse
+from isoglide_ros.dynamics import state_mass_bias
 from isoglide_ros.errors import ParameterError, StateError
 
 DEFAULT_RATE = 2000.0   # Hz, internal integration rate
@@ -100,50 +100,8 @@ class _Model(NamedTuple):
 
 
 def _model(params, q, qd):
-    """M^-1 and h at (q, qd) (lists of floats); raises WorkspaceError for a bad pose.
-
-    One pass of the arm kernel per arm (`arm.arm_solve` at qdd = 0 gives h and the pose);
-    M is assembled from the same pose: the platform m4 on every axis (eq. 15), the arm's
-    A0j along its slider and, for links 2 and 3, P^T A P in the arm plane, where
-    A = [[A1j, A3j], [A3j, A2j]] are the inertia terms of eq. 10-13 and P maps the in-plane
-    active accelerations to (phi1_ddot, phi2_ddot) (eq. 19). This is the mass matrix of
-    `dynamics.mass_matrix` at a quarter of the cost (tests check the two agree).
-    """
-    margin_sq = params.singularity_margin ** 2
-
-    def check(c, cos2):
-        sin2sq = 1.0 - cos2 * cos2
-        if not sin2sq >= margin_sq:
-            refuse(params, c, q, cos2)
-        return sin2sq
-
-    m4 = params.platform.mass
-    g = params.gravity
-    h = [-m4 * g[0], -m4 * g[1], -m4 * g[2]]
-    m = [[m4, 0.0, 0.0], [0.0, m4, 0.0], [0.0, 0.0, m4]]
-    for c in params.arm_constants:
-        pose = arm_solve(c, q, qd, _ZERO, True, check)
-        e, u, w = c.e, c.u, c.w
-        h[e] += pose[10]
-        h[u] += pose[11]
-        h[w] += pose[12]
-        cos12, sin12, cos2, sin2 = pose[2], pose[3], pose[4], pose[5]
-        k = 1.0 / (c.l2 * sin2)
-        k3 = k / c.l3
-        p11, p12 = cos12 * k, sin12 * k
-        p21, p22 = -(q[u] + c.rho_offset_u) * k3, -(q[w] + c.rho_offset_w) * k3
-        hc = c.h * cos2
-        a11, a12, a22 = c.a1_const + 2.0 * hc, c.a2 + hc, c.a2
-        t11, t12 = a11 * p11 + a12 * p21, a11 * p12 + a12 * p22
-        t21, t22 = a12 * p11 + a22 * p21, a12 * p12 + a22 * p22
-        uw = p11 * t12 + p21 * t22
-        m[e][e] += c.a0
-        m[u][u] += p11 * t11 + p21 * t21
-        m[w][w] += p12 * t12 + p22 * t22
-        m[u][w] += uw
-        m[w][u] += uw
-    if not all(map(math.isfinite, h)):
-        raise StateError(f'non-finite force (overflow) at q={q}, qd={qd}')
+    """M^-1 and h at (q, qd) (lists of floats); raises WorkspaceError for a bad pose."""
+    m, h = state_mass_bias(params, q, qd)
     (a, b, c_), (d, e_, f), (g_, h_, i) = m
     co_a, co_b, co_c = e_ * i - f * h_, f * g_ - d * i, d * h_ - e_ * g_
     det = a * co_a + b * co_b + c_ * co_c
