@@ -142,6 +142,8 @@ def mass_matrix(params, q):
     (eq. 10-12) seen through J_qj (eq. 19): symmetric positive definite.
     """
     q = as_states('q', q)
+    if q.ndim == 1:
+        return np.array(state_mass_bias(params, q.tolist(), _REST)[0])
     batch = q.reshape(-1, 3)
     rows, _ = _mass_bias(params, batch.T, np.zeros((3, 1)), batch_check(params, batch))
     out = np.stack([np.stack(np.broadcast_arrays(*row), -1) for row in rows], -2)
@@ -157,5 +159,8 @@ def forward_dynamics(params, q, qd, force):
         force: active forces [N], same shape.
     """
     q, qd, force = as_state_set(q, qd, force, names=('q', 'qd', 'force'))
+    if q.ndim == 1:
+        mass, bias = state_mass_bias(params, q.tolist(), qd.tolist())
+        return np.linalg.solve(mass, force - bias)
     rhs = force - bias_forces(params, q, qd)
     return np.linalg.solve(mass_matrix(params, q), rhs[..., None])[..., 0]
