@@ -31,7 +31,6 @@ Robot parameters changed at runtime are validated as a whole set and swapped in 
 messages (RobotParameterGuard); a refused change keeps the old model.
 """
 
-import gc
 import time
 from typing import NamedTuple
 
@@ -401,10 +400,6 @@ def _refusal(name, value):
 
 
 def main():
-    # Objects alive now (rclpy, numpy, the model: ~36k) are never garbage: keep them out of
-    # the cyclic collector, whose full pass over them (5-9 ms) would stall a 2 kHz stream
-    # longer than a queue of 10 lasts.
-    gc.freeze()
     run(DynamicsNode)
 
 

@@ -1,26 +1,52 @@
 """The `main` shared by the package's nodes: start, spin, always clean up."""
 
+import gc
+import os
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from isoglide_ros.errors import IsoglideError
+
+SPIN_TIMEOUT = 0.1  # s: EventsExecutor.spin() without a timeout busy-waits and runs nothing
+
+
+def _executor():
+    """rclpy's EventsExecutor (a third of the CPU per message of the default executor at
+    1 kHz); ISOGLIDE_EXECUTOR=single_threaded selects the default one."""
+    if os.environ.get('ISOGLIDE_EXECUTOR', 'events') == 'single_threaded':
+        return SingleThreadedExecutor()
+    from rclpy.experimental import EventsExecutor
+    return EventsExecutor()
 
 
 def run(node_class, args=None):
     """Spin one node until Ctrl-C or shutdown; a bad parameter file exits with status 1."""
     rclpy.init(args=args)
     node = None
+    executor = None
     try:
         node = node_class()
-        rclpy.spin(node)
+        # what start-up allocated (~36k objects) stays out of the cyclic collector, whose
+        # full passes over it (5-9 ms) would stall a 2 kHz stream
+        gc.freeze()
+        executor = _executor()
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT)
     except IsoglideError as error:  # refuse to start with an invalid robot
         rclpy.logging.get_logger(node_class.__name__).fatal(str(error))
         sys.exit(1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:  # noqa: BLE001
+        if rclpy.ok():
+            raise
+        # Ctrl-C shut the context down while a callback ran (a publish then fails): a stop
     finally:
+        if executor is not None:
+            executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
