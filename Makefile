@@ -33,11 +33,10 @@ test: $(STAMP)
 demo: $(STAMP)
 	$(VPY) -m isoglide_ros.cli.demo
 
-# Run every bench/*.py in turn with the source tree importable; the 10-minute soak has
-# its own target.
+# Run every bench/bench_*.py in turn with the source tree importable; the 10-minute soak
+# has its own target.
 bench: $(STAMP)
-	@set -e; for f in bench/*.py; do \
-	  [ "$$f" = bench/soak_pipeline.py ] && continue; \
+	@set -e; for f in bench/bench_*.py; do \
 	  echo "== $$f"; PYTHONPATH=.$${PYTHONPATH:+:$$PYTHONPATH} $(VPY) "$$f"; \
 	done
 

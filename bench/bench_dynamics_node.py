@@ -36,7 +36,8 @@ import time
 
 import numpy as np
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from ros_env import REPO, ros_env  # noqa: E402  (bench/ is the script's folder)
+
 CONFIG = os.path.join(REPO, 'config', 'isoglide_t3.yaml')
 NAMES = ['q_a', 'q_b', 'q_c']
 RATES = (1000, 2000)       # Hz
@@ -44,15 +45,6 @@ SUBJECTS = ('relay', 'dynamics_node')
 NAMESPACES = {'relay': '/bench_relay', 'dynamics_node': '/bench_dynamics'}
 WARMUP = 0.3               # s at the start of each phase, not measured
 SETTLE = 0.3               # s after each phase, for stragglers
-
-
-def _ros_env():
-    env = dict(os.environ)
-    env['PYTHONPATH'] = os.pathsep.join(filter(None, [REPO, env.get('PYTHONPATH')]))
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env.setdefault('ROS_DOMAIN_ID', str(101 + os.getpid() % 100))
-    env.pop('ROS_LOCALHOST_ONLY', None)
-    return env
 
 
 def _qos(depth):
@@ -66,22 +58,20 @@ def _qos(depth):
 
 
 def relay_main(namespace, depth):
-    """Subscribe JointState, republish the same message: no computation."""
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
+    """Subscribe JointState, republish the same message: no computation. Spun by the same
+    `run` (executor, gc settings) as the package's nodes, so only the work differs."""
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
-    rclpy.init(args=[])
-    node = Node('relay', namespace=namespace)
-    pub = node.create_publisher(JointState, 'joint_feedforward', _qos(depth))
-    node.create_subscription(JointState, 'joint_setpoints', pub.publish, _qos(depth))
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+
+    from isoglide_ros.nodes.run import run
+
+    def relay():
+        node = Node('relay', namespace=namespace)
+        pub = node.create_publisher(JointState, 'joint_feedforward', _qos(depth))
+        node.create_subscription(JointState, 'joint_setpoints', pub.publish, _qos(depth))
+        return node
+
+    run(relay, args=[])
 
 
 def receive_main(path, depth):
@@ -303,7 +293,7 @@ def main(argv=None):
     if args.receive:
         return receive_main(args.receive, args.depth)
 
-    env = _ros_env()
+    env = ros_env()
     for key in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID'):
         os.environ[key] = env[key]
     os.environ.pop('ROS_LOCALHOST_ONLY', None)

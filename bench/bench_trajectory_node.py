@@ -32,21 +32,13 @@ import timeit
 
 import numpy as np
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from ros_env import REPO, ros_env  # noqa: E402  (bench/ is the script's folder)
+
 CONFIG = os.path.join(REPO, 'config', 'isoglide_t3.yaml')
 RATES = (500, 1000)   # Hz
 WARMUP = 0.5          # s, not measured
 NS = 1_000_000_000
 NAMESPACE = f'/bench_trajectory_{os.getpid()}'   # apart from other runs on the same domain
-
-
-def _ros_env():
-    env = dict(os.environ)
-    env['PYTHONPATH'] = os.pathsep.join(filter(None, [REPO, env.get('PYTHONPATH')]))
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env.setdefault('ROS_DOMAIN_ID', str(101 + os.getpid() % 100))
-    env.pop('ROS_LOCALHOST_ONLY', None)
-    return env
 
 
 def receive(node, seconds):
@@ -197,7 +189,7 @@ def main(argv=None):
     parser.add_argument('--seconds', type=float, default=10.0, help='measured time per rate')
     parser.add_argument('--json', help='also write the figures to this file')
     args = parser.parse_args(argv)
-    env = _ros_env()
+    env = ros_env()
     os.environ.update({k: env[k] for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID')})
     os.environ.pop('ROS_LOCALHOST_ONLY', None)
     import rclpy
