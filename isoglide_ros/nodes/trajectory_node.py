@@ -142,6 +142,9 @@ def _reals(name, values):
     return [_real(name, v) for v in values]
 
 
+SETPOINT_DEPTH = 100
+
+
 class TrajectoryNode(Node):
     """Setpoint stream from goals; `kwargs` go to rclpy's Node (tests: context, overrides)."""
 
@@ -157,9 +160,10 @@ class TrajectoryNode(Node):
         self.add_on_set_parameters_callback(self._on_set)
         self.add_post_set_parameters_callback(self._post_set)
 
-        self._setpoints = self.create_publisher(JointState, 'joint_setpoints', 10)
+        # keep last 100 (as the dynamics node): a reliable reader may stall 100 ms at 1 kHz
+        self._setpoints = self.create_publisher(JointState, 'joint_setpoints', SETPOINT_DEPTH)
         self._setpoints_full = self.create_publisher(JointTrajectory, 'joint_setpoints_full',
-                                                     10)
+                                                     SETPOINT_DEPTH)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._status_pub = self.create_publisher(DiagnosticStatus, '~/status', latched)
         self.create_subscription(JointState, 'joint_goal', self._on_joint_goal, 10)
