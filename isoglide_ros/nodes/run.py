@@ -2,6 +2,7 @@
 
 import gc
 import os
+import signal
 import sys
 
 import rclpy
@@ -10,6 +11,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from isoglide_ros.errors import IsoglideError
 
 SPIN_TIMEOUT = 0.1  # s: EventsExecutor.spin() without a timeout busy-waits and runs nothing
+STOP_TIMEOUT = 5.0  # s: the longest teardown before the process leaves regardless
 
 
 def _executor():
@@ -45,8 +47,20 @@ def run(node_class, args=None):
             raise
         # Ctrl-C shut the context down while a callback ran (a publish then fails): a stop
     finally:
-        if executor is not None:
-            executor.shutdown()
+        _stop(executor, node)
+
+
+def _stop(executor, node):
+    """Tear down after a stop. The EventsExecutor keeps the node's handle in use, and
+    destroy_node() would then spin forever without releasing the GIL: with it, the node is
+    left to the process exit. SIGALRM (its default action ends the process, no Python
+    needed) bounds whatever teardown remains to STOP_TIMEOUT."""
+    signal.alarm(int(STOP_TIMEOUT))
+    events = executor is not None and not isinstance(executor, SingleThreadedExecutor)
+    if executor is not None:
         if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+            executor.remove_node(node)
+        executor.shutdown()
+    if node is not None and not events:
+        node.destroy_node()
+    rclpy.try_shutdown()
