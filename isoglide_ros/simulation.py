@@ -41,14 +41,15 @@ class Command(NamedTuple):
         return cls(tuple(float(v) for v in q), _ZERO, _ZERO)
 
 
-def _triple(name, value, rule):
-    """`value` as a tuple of 3 floats obeying `rule` ('nonnegative' or 'positive')."""
+def _triple(name, value, rule=None, error=ParameterError):
+    """`value` as a tuple of 3 finite floats obeying `rule` (None, 'nonnegative' or
+    'positive'), or `error` naming `name`."""
     try:
         values = tuple(float(v) for v in value)
     except (TypeError, ValueError):
-        raise ParameterError(f'{name}: expected 3 numbers, got {value!r}') from None
+        raise error(f'{name}: expected 3 numbers, got {value!r}') from None
     if len(values) != 3 or not all(map(math.isfinite, values)):
-        raise ParameterError(f'{name}: expected 3 finite numbers, got {value!r}')
+        raise error(f'{name}: expected 3 finite numbers, got {value!r}')
     if rule == 'nonnegative' and min(values) < 0:
         raise ParameterError(f'{name}: must be >= 0, got {value!r}')
     if rule == 'positive' and min(values) <= 0:
@@ -211,10 +212,4 @@ class Simulator:
 
 
 def _state(name, value):
-    try:
-        values = tuple(float(v) for v in value)
-    except (TypeError, ValueError):
-        raise StateError(f'{name}: expected 3 numbers, got {value!r}') from None
-    if len(values) != 3 or not all(map(math.isfinite, values)):
-        raise StateError(f'{name}: expected 3 finite numbers, got {value!r}')
-    return values
+    return _triple(name, value, error=StateError)
