@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -29,33 +30,51 @@ def spin_until(executor, predicate, timeout=10.0):
 
 
 class NodeProcess:
-    """A node started as its own process (new session), stopped with SIGINT to its group."""
+    """A node started as its own process (new session), stopped with SIGINT to its group.
+
+    Its output goes to a temporary file, not a pipe: a chatty node never blocks on a full
+    pipe while nobody reads it.
+    """
 
     def __init__(self, argv, env=None):
         self.argv = argv
         self.env = dict(os.environ, **(env or {}))
         self.env['PYTHONPATH'] = os.pathsep.join(filter(None, [REPO, self.env.get('PYTHONPATH')]))
         self.process = None
+        self._log = None
 
     def __enter__(self):
+        self._log = tempfile.TemporaryFile(mode='w+')
         self.process = subprocess.Popen(
             self.argv, env=self.env, start_new_session=True,
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            stdout=self._log, stderr=subprocess.STDOUT, text=True)
         return self
 
+    def output(self):
+        """What the node has printed so far."""
+        self._log.seek(0)
+        return self._log.read()
+
+    def wait(self, timeout):
+        """Wait for the process to end by itself; return (returncode, output) or raise
+        subprocess.TimeoutExpired."""
+        self.process.wait(timeout=timeout)
+        return self.process.returncode, self.output()
+
     def stop(self, timeout=10.0):
-        """SIGINT the process group; return (returncode, output)."""
+        """SIGINT the process group (once); return (returncode, output)."""
         if self.process.poll() is None:
             os.killpg(self.process.pid, signal.SIGINT)
         try:
-            output, _ = self.process.communicate(timeout=timeout)
+            self.process.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
             os.killpg(self.process.pid, signal.SIGKILL)
-            output, _ = self.process.communicate()
-        return self.process.returncode, output
+            self.process.wait()
+        return self.process.returncode, self.output()
 
     def __exit__(self, *exc):
         self.stop()
+        self._log.close()
 
 
 def module_node(module, *args):

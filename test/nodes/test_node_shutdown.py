@@ -37,11 +37,10 @@ def test_sigint_stops_every_node_of_a_running_pipeline(round_):
         for name, process in zip(NODES, processes):   # one SIGINT each, then wait
             left = max(0.1, started + STOP_WITHIN - time.monotonic())
             try:
-                output, _ = process.process.communicate(timeout=left)
+                code, output = process.wait(timeout=left)
             except subprocess.TimeoutExpired:
                 pytest.fail(f'{name} still running {STOP_WITHIN} s after SIGINT')
-            code = process.process.returncode
             assert code == 0, f'{name} exited {code}:\n{output[-2000:]}'
     finally:
         for process in processes:
-            process.stop(timeout=1.0)
+            process.__exit__()
