@@ -77,9 +77,10 @@ class Recorder:
         self.stamps = {'joint_setpoints': [], 'joint_feedforward': [], 'joint_states': []}
         self.arrivals = {k: [] for k in self.stamps}
         deep = QoSProfile(depth=1000)
+        self._subs = {}
         for topic in self.stamps:
-            self.node.create_subscription(JointState, topic, self._taker(topic), deep,
-                                          raw=True)
+            self._subs[topic] = self.node.create_subscription(
+                JointState, topic, self._taker(topic), deep, raw=True)
         self.diagnostics = {}
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
                                       50)
@@ -93,8 +94,15 @@ class Recorder:
         stamps, arrivals, now = self.stamps[topic], self.arrivals[topic], time.time_ns
 
         def take(raw):
-            arrivals.append(now())
-            stamps.append(stamp_of(raw))
+            # then drain the queue, as the nodes do: the EventsExecutor may announce several
+            # messages with one event, and would leave the rest waiting until they overflow
+            sub = self._subs[topic]
+            while raw is not None:
+                arrivals.append(now())
+                stamps.append(stamp_of(raw))
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                raw = taken[0] if taken else None
         return take
 
     def _on_diagnostics(self, msg):
@@ -115,13 +123,13 @@ def main():
     executables.env.update(ROS_DOMAIN_ID=str(args.domain_id),
                            ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.experimental import EventsExecutor  # as the nodes: the recorder stays light
 
     from isoglide_ros.nodes.convert import joint_state
 
     rclpy.init(signal_handler_options=rclpy.SignalHandlerOptions.NO)
     recorder = Recorder(None)
-    executor = SingleThreadedExecutor()
+    executor = EventsExecutor()
     executor.add_node(recorder.node)
     extra = {'trajectory_node': ['-p', 'goals:=[]', '-p', f'rate:={args.rate}',
                                  '-p', f'duration:={MOVE_DURATION}'],
@@ -143,7 +151,7 @@ def main():
     def spin(seconds):
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.01)
+            executor.spin_once(timeout_sec=0.1)   # runs what came in, then back here
             dead = [n for n, p in processes.items() if p.poll() is not None]
             if dead:
                 raise SystemExit(f'soak: {dead[0]} died, see {logs / (dead[0] + ".log")}')
@@ -212,8 +220,8 @@ def main():
             except subprocess.TimeoutExpired:
                 os.killpg(process.pid, signal.SIGKILL)
                 codes[name] = 'killed'
+        executor.remove_node(recorder.node)   # destroy_node would wait for the executor
         executor.shutdown()
-        recorder.node.destroy_node()
         rclpy.try_shutdown()
     report(recorder, rss, codes, moves)
 
