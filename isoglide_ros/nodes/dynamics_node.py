@@ -49,6 +49,7 @@ from isoglide_ros.dynamics import gravity_forces, inverse_dynamics
 from isoglide_ros.errors import IsoglideError, OutOfReachError, ParameterError, SingularityError
 from isoglide_ros.nodes.convert import (
     MessageError, joint_state_arrays, stamp_ns, time_msg, trajectory_point_arrays)
+from isoglide_ros.nodes.draining import create_draining_subscription
 from isoglide_ros.nodes.robot_parameters import RobotParameterGuard, declare_robot_parameters
 from isoglide_ros.nodes.run import run
 
@@ -146,13 +147,12 @@ class DynamicsNode(Node):
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         if self._source == 'differentiate':
             self._handle = self._setpoint
-            self._sub = self.create_subscription(
-                JointState, INPUT_TOPICS['differentiate'], self._on_message, qos)
+            self._sub = create_draining_subscription(
+                self, JointState, INPUT_TOPICS['differentiate'], self._guarded, qos)
         else:
             self._handle = self._setpoint_full
-            self._sub = self.create_subscription(
-                JointTrajectory, INPUT_TOPICS['trajectory'], self._on_message, qos)
-        self._drain = own['qos_depth']
+            self._sub = create_draining_subscription(
+                self, JointTrajectory, INPUT_TOPICS['trajectory'], self._guarded, qos)
         self._last_full_stamp = None
 
         self._counts = dict.fromkeys(DROP_REASONS + REFUSE_REASONS + (
@@ -190,23 +190,6 @@ class DynamicsNode(Node):
         self._model = Model(params, m.terms, m.revision + 1)
 
     # --- setpoints ------------------------------------------------------------------
-
-    def _on_message(self, msg):
-        """Handle a setpoint, then those that queued meanwhile (at most a queue's depth).
-
-        Each wake-up of rclpy's executor costs ~150 us of Python, several times the ~35 us
-        of a setpoint: taking the queued ones here, as rclpy.wait_for_message takes its
-        message, keeps a stream at 2 kHz from overrunning the queue when the node falls
-        behind. Parameter changes still apply between two messages.
-        """
-        self._guarded(msg)
-        sub = self._sub
-        for _ in range(self._drain):
-            with sub.handle:
-                taken = sub.handle.take_message(sub.msg_type, sub.raw)
-            if taken is None:
-                return
-            self._guarded(taken[0])
 
     def _guarded(self, msg):
         """The last line of defence: a bug met by one message must not stop the stream."""

@@ -42,6 +42,7 @@ from sensor_msgs.msg import JointState
 
 from isoglide_ros.errors import IsoglideError, ParameterError
 from isoglide_ros.nodes.convert import MessageError, joint_state, joint_state_arrays, stamp_ns
+from isoglide_ros.nodes.draining import create_draining_subscription, drain
 from isoglide_ros.nodes.robot_parameters import RobotParameterGuard, declare_robot_parameters
 from isoglide_ros.nodes.run import run
 from isoglide_ros.paper import P1
@@ -130,8 +131,8 @@ class SimulatorNode(Node):
 
         self._pub = self.create_publisher(JointState, STATE_TOPIC, 10)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self._sub = self.create_subscription(JointState, COMMAND_TOPIC, self._on_command,
-                                             COMMAND_DEPTH)
+        self._sub = create_draining_subscription(self, JointState, COMMAND_TOPIC,
+                                                 self._command_in, COMMAND_DEPTH)
         self.create_timer(1.0 / own['publish_rate'], self._on_tick)
         self.create_timer(own['diagnostics_period'], self._publish_diagnostics)
         self.get_logger().info(
@@ -180,21 +181,6 @@ class SimulatorNode(Node):
 
     # --- commands and steps -----------------------------------------------------------
 
-    def _on_command(self, msg):
-        """Take a command, then those queued meanwhile: a wake-up of rclpy's executor costs
-        several times a command, so one wake-up takes them all (as the dynamics node does)."""
-        self._command_in(msg)
-        self._drain()
-
-    def _drain(self):
-        sub = self._sub
-        for _ in range(COMMAND_DEPTH):
-            with sub.handle:
-                taken = sub.handle.take_message(sub.msg_type, sub.raw)
-            if taken is None:
-                return
-            self._command_in(taken[0])
-
     def _command_in(self, msg):
         try:
             position, velocity, effort = joint_state_arrays(
@@ -215,7 +201,7 @@ class SimulatorNode(Node):
             self._command = self._pending.popleft()[1]
 
     def _on_tick(self):
-        self._drain()   # the commands that arrived since the last wake-up
+        drain(self._sub, self._command_in, COMMAND_DEPTH)   # what arrived since the last wake-up
         target = self.get_clock().now().nanoseconds - self._delay
         if not self._fault:
             if self._start_ns is None and self._pending and self._pending[0][0] <= target:

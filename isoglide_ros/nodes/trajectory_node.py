@@ -49,6 +49,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from isoglide_ros.errors import IsoglideError, ParameterError, WorkspaceError
 from isoglide_ros.kinematics import inverse_geometry, passive_angles
 from isoglide_ros.nodes.convert import joint_state, joint_state_arrays, time_msg
+from isoglide_ros.nodes.draining import create_draining_subscription
 from isoglide_ros.nodes.robot_parameters import RobotParameterGuard, declare_robot_parameters
 from isoglide_ros.nodes.run import run
 from isoglide_ros.paper import DURATION, P1, P2
@@ -166,8 +167,9 @@ class TrajectoryNode(Node):
                                                      SETPOINT_DEPTH)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._status_pub = self.create_publisher(DiagnosticStatus, '~/status', latched)
-        self.create_subscription(JointState, 'joint_goal', self._on_joint_goal, 10)
-        self.create_subscription(PointStamped, 'cartesian_goal', self._on_cartesian_goal, 10)
+        create_draining_subscription(self, JointState, 'joint_goal', self._on_joint_goal, 10)
+        create_draining_subscription(self, PointStamped, 'cartesian_goal',
+                                     self._on_cartesian_goal, 10)
 
         self._t0 = None            # ns, planned time of setpoint 0 (first tick)
         self._k = 0                # index of the last setpoint
