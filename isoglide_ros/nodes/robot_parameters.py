@@ -8,7 +8,7 @@ partly valid set.
 
 from rcl_interfaces.msg import (
     FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult)
-from rclpy.exceptions import InvalidParameterTypeException
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
 from isoglide_ros.errors import IsoglideError, ParameterError
 from isoglide_ros.params import RobotParams, parameter_specs
@@ -48,15 +48,24 @@ _RULES = {'positive': '> 0', 'nonnegative': '>= 0', 'finite': 'finite',
 def declare_robot_parameters(node):
     """Declare every robot parameter on `node` and return the RobotParams they make.
 
+    The values given to the node (parameter file, `-p`) are first checked against the
+    schema as a whole: ROS would silently ignore a misspelt name (`arm_a.slider_mas`), and
+    its range check names no rule.
+
     Raises:
-        ParameterError: a value from the parameter file has the wrong type or is invalid.
+        ParameterError: a value given to the node is unknown inside a robot section, has
+            the wrong type or is invalid; the message names it.
     """
+    given = getattr(node, '_parameter_overrides', {})  # rclpy keeps no public accessor
+    RobotParams.from_flat({name: p.value for name, p in given.items()})
     for spec in SPECS:
         try:
             node.declare_parameter(spec.name, spec.default, descriptor(spec))
         except InvalidParameterTypeException as error:
             raise ParameterError(f'{spec.name}: wrong type ({error}); '
                                  f'the default is {spec.default!r}') from None
+        except InvalidParameterValueException as error:
+            raise ParameterError(f'{spec.name}: {error}') from None
     return robot_params_of(node)
 
 
