@@ -29,8 +29,11 @@
     named after rosdep's `python3-<name>-pip` convention.
   -->
   <exec_depend>python3-ruckig-pip</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-toppra-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -14,6 +14,8 @@
       rail_offset: [0.0, 0.0]           # B_j in the arm's (u, w) plane [m]
       joint_offset: [0.0, 0.0]          # D_j minus E in the arm's (u, w) plane [m]
       elbow: -1                         # sign of phi2
+      drive: {force_limit: 600.0, velocity_limit: 2.0}   # N, m/s: peak force, top speed
+      friction: {coulomb: 0.0, viscous: 0.0, velocity_band: 0.001}   # N, N*s/m, m/s
     arm_b:
       slider_mass: 0.98
       link2: {length: 0.63, mass: 6.17, com: 0.315, inertia: 0.204}
@@ -21,6 +23,8 @@
       rail_offset: [0.0, 0.0]
       joint_offset: [0.0, 0.0]
       elbow: 1
+      drive: {force_limit: 600.0, velocity_limit: 2.0}
+      friction: {coulomb: 0.0, viscous: 0.0, velocity_band: 0.001}
     arm_c:
       slider_mass: 0.98
       link2: {length: 0.63, mass: 6.17, com: 0.315, inertia: 0.204}
@@ -28,3 +32,5 @@
       rail_offset: [0.0, 0.0]
       joint_offset: [0.0, 0.0]
       elbow: 1
+      drive: {force_limit: 600.0, velocity_limit: 2.0}
+      friction: {coulomb: 0.0, viscous: 0.0, velocity_band: 0.001}

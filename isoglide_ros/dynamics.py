@@ -34,15 +34,24 @@ def _active_forces(params, q, qd, qdd, gravity, check):
     return forces
 
 
-def _single(params, q, qd, qdd, gravity):
-    """One state given as lists of Python floats."""
+def state_forces(params, q, qd, qdd, gravity=True, friction=False):
+    """Forces [N] for one state given as lists of 3 Python floats, as a list of 3 floats:
+    the hot path of the nodes (no numpy call). With `friction`, drive_forces; without,
+    inverse_dynamics. Raises WorkspaceError for a bad pose, StateError on overflow."""
     forces = _active_forces(params, q, qd, qdd, gravity, single_check(params, q))
+    if friction:
+        forces = [f + r for f, r in zip(forces, state_friction(params, qd))]
     if not all(map(math.isfinite, forces)):
         raise StateError(f'non-finite force (overflow) at q={q}, qd={qd}, qdd={qdd}')
-    return np.array(forces)
+    return forces
 
 
-def _batch(params, q, qd, qdd, gravity, chunk=CHUNK):
+def _single(params, q, qd, qdd, gravity, friction):
+    """One state given as lists of Python floats."""
+    return np.array(state_forces(params, q, qd, qdd, gravity, friction))
+
+
+def _batch(params, q, qd, qdd, gravity, friction, chunk=CHUNK):
     """(N, 3) arrays, chunk by chunk, transposed so that each coordinate is contiguous."""
     out = np.empty_like(q)
     for start in range(0, len(q), chunk):
@@ -52,6 +61,8 @@ def _batch(params, q, qd, qdd, gravity, chunk=CHUNK):
         forces = _active_forces(params, *columns, gravity, check)
         for k in range(3):
             out[rows, k] = forces[k]
+    if friction:
+        out += friction_forces(params, qd)
     if not np.isfinite(out).all():
         i = int(np.argwhere(~np.isfinite(out))[0, 0])
         raise StateError(f'non-finite force (overflow) at state {i}: '
@@ -59,22 +70,23 @@ def _batch(params, q, qd, qdd, gravity, chunk=CHUNK):
     return out
 
 
-def _forces(params, q, qd, qdd, gravity=True):
+def _forces(params, q, qd, qdd, gravity=True, friction=False):
     """Validate (3,) or (N, 3) inputs and take the single-state or the batch path."""
     if (type(q) is np.ndarray and type(qd) is np.ndarray and type(qdd) is np.ndarray
             and q.shape == qd.shape == qdd.shape == (3,)
             and q.dtype.kind == qd.dtype.kind == qdd.dtype.kind == 'f'):
         values = q.tolist(), qd.tolist(), qdd.tolist()
         if all(map(math.isfinite, values[0] + values[1] + values[2])):
-            return _single(params, *values, gravity)
+            return _single(params, *values, gravity, friction)
     q, qd, qdd = as_state_set(q, qd, qdd)
     if q.ndim == 1:
-        return _single(params, q.tolist(), qd.tolist(), qdd.tolist(), gravity)
-    return _batch(params, q, qd, qdd, gravity)
+        return _single(params, q.tolist(), qd.tolist(), qdd.tolist(), gravity, friction)
+    return _batch(params, q, qd, qdd, gravity, friction)
 
 
 def inverse_dynamics(params, q, qd, qdd):
-    """Active forces (F_Aa, F_Ab, F_Ac) that produce the motion (eq. 21).
+    """Active forces (F_Aa, F_Ab, F_Ac) that produce the motion (eq. 21): the rigid body,
+    without friction (drive_forces adds it).
 
     Args:
         params: RobotParams.
@@ -91,6 +103,39 @@ def inverse_dynamics(params, q, qd, qdd):
             params.singularity_margin of a stretched or folded configuration.
     """
     return _forces(params, q, qd, qdd)
+
+
+def friction_forces(params, qd):
+    """The force each drive spends on its slider's friction [N], shape of qd.
+
+    coulomb tanh(qd / velocity_band) + viscous qd per axis (params.arm_X.friction): the
+    friction on the slider is its negative, against the motion. Smooth in qd.
+
+    Args:
+        params: RobotParams.
+        qd: active joint velocities [m/s], shape (3,) or (N, 3).
+    """
+    if type(qd) is np.ndarray and qd.shape == (3,) and qd.dtype.kind == 'f':
+        values = qd.tolist()
+        if all(map(math.isfinite, values)):
+            return np.array(state_friction(params, values))
+    qd = as_states('qd', qd)
+    coulomb, viscous, band = (np.array(c) for c in params.friction_constants)
+    return coulomb * np.tanh(qd / band) + viscous * qd
+
+
+def state_friction(params, qd):
+    """friction_forces for one state given as 3 Python floats: a list of 3 floats."""
+    coulomb, viscous, band = params.friction_constants
+    return [coulomb[j] * math.tanh(qd[j] / band[j]) + viscous[j] * qd[j] for j in range(3)]
+
+
+def drive_forces(params, q, qd, qdd):
+    """What the drives must deliver along the sliders [N]: inverse_dynamics + friction_forces.
+
+    Args and Raises: as inverse_dynamics (shapes (3,) or (N, 3)).
+    """
+    return _forces(params, q, qd, qdd, friction=True)
 
 
 def gravity_forces(params, q):

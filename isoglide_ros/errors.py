@@ -28,6 +28,11 @@ class MessageError(StateError):
         self.reason = reason
 
 
+class ImplausibleStateError(StateError):
+    """A state that no real stream can have: an acceleration beyond what the drives can
+    produce (a stamp glitch, wrong units)."""
+
+
 class TrajectoryError(IsoglideError):
     """A move cannot be planned: bad limits, a start state beyond them, or a duration
     Ruckig cannot compute."""
@@ -45,7 +50,27 @@ class SingularityError(WorkspaceError):
     """An arm is stretched or folded: |sin phi2| below the singularity margin."""
 
 
+class DriveLimitError(IsoglideError):
+    """A state or a move needs more than a drive is rated for: a force beyond its
+    force_limit, or a speed beyond its velocity_limit.
+
+    Attributes:
+        kind: 'force' or 'velocity'.
+        axis: index of the axis (0, 1, 2 for a, b, c).
+        value: the force [N] or velocity [m/s] needed.
+        limit: the drive's rating [N or m/s].
+        index: the first failing state of a batch (None for one state).
+        time: where a move is checked, its first failing time [s] (else None).
+        q: the first failing state's q (3,) [m] (else None).
+    """
+
+    def __init__(self, message, kind, axis, value, limit, index=None, time=None, q=None):
+        super().__init__(message)
+        self.kind, self.axis, self.value, self.limit = kind, axis, value, limit
+        self.index, self.time, self.q = index, time, q
+
+
 __all__ = [
-    'IsoglideError', 'MessageError', 'ParameterError', 'StateError', 'TrajectoryError', 'WorkspaceError',
-    'OutOfReachError', 'SingularityError',
+    'DriveLimitError', 'ImplausibleStateError', 'IsoglideError', 'MessageError', 'OutOfReachError', 'ParameterError',
+    'SingularityError', 'StateError', 'TrajectoryError', 'WorkspaceError',
 ]

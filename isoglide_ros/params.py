@@ -63,8 +63,40 @@ class PlatformParams:
 
 
 @dataclass(frozen=True)
+class DriveParams:
+    """The ratings of one slider's drive (README: where the defaults come from)."""
+
+    force_limit: float = _spec(600.0, 'N', 'peak force of the drive along its slider: no '
+                               'effort beyond it is published or planned for, the simulator '
+                               'saturates at it', 'positive', limits=(0.0, 1e6))
+    velocity_limit: float = _spec(2.0, 'm/s', 'top speed of the slider: no setpoint beyond '
+                                  'it is planned or given a force', 'positive',
+                                  limits=(0.0, 100.0))
+
+    def __post_init__(self):
+        _validate(self)
+
+
+@dataclass(frozen=True)
+class FrictionParams:
+    """Friction of one slider: coulomb tanh(qd / velocity_band) + viscous qd, against the
+    motion (the drive delivers it on top of the rigid-body force)."""
+
+    coulomb: float = _spec(0.0, 'N', 'Coulomb (dry) friction force', 'nonnegative',
+                           limits=(0.0, 1e5))
+    viscous: float = _spec(0.0, 'N*s/m', 'viscous friction coefficient', 'nonnegative',
+                           limits=(0.0, 1e6))
+    velocity_band: float = _spec(0.001, 'm/s', 'speed over which the Coulomb term rises '
+                                 '(tanh smoothing: 76 % of coulomb at this speed)', 'positive',
+                                 limits=(0.0, 10.0))
+
+    def __post_init__(self):
+        _validate(self)
+
+
+@dataclass(frozen=True)
 class ArmParams:
-    """One P-R-R arm: slider (link 1), link 2 and link 3."""
+    """One P-R-R arm: slider (link 1), link 2 and link 3, and the slider's drive."""
 
     slider_mass: float = _spec(0.98, 'kg', 'slider (link 1) mass', 'positive',
                                limits=(0.0, 1000.0))
@@ -76,6 +108,8 @@ class ArmParams:
                                 'finite', size=2)
     elbow: int = _spec(1, '-', 'elbow branch: sign of phi2 (-1 or 1)', 'elbow',
                        limits=(-1, 1))
+    drive: DriveParams = field(default_factory=DriveParams)
+    friction: FrictionParams = field(default_factory=FrictionParams)
 
     def __post_init__(self):
         _validate(self)
@@ -104,6 +138,23 @@ class RobotParams:
     def arms(self):
         """The arms in the order a, b, c."""
         return (self.arm_a, self.arm_b, self.arm_c)
+
+    @functools.cached_property
+    def force_limits(self):
+        """Drive force limits of axes a, b, c [N]."""
+        return tuple(arm.drive.force_limit for arm in self.arms)
+
+    @functools.cached_property
+    def velocity_limits(self):
+        """Drive velocity limits of axes a, b, c [m/s]."""
+        return tuple(arm.drive.velocity_limit for arm in self.arms)
+
+    @functools.cached_property
+    def friction_constants(self):
+        """(coulomb, viscous, velocity_band) of axes a, b, c, each a tuple of 3."""
+        frictions = [arm.friction for arm in self.arms]
+        return (tuple(f.coulomb for f in frictions), tuple(f.viscous for f in frictions),
+                tuple(f.velocity_band for f in frictions))
 
     @functools.cached_property
     def arm_constants(self):

@@ -4,8 +4,10 @@ Each slider has a drive that turns a command (position, velocity, effort) into a
 
     F_j = sat(effort_j + Kp_j (position_j - q_j) + Kd_j (velocity_j - qd_j), +-limit_j)
 
-(the effort is left out with feedforward off), and the robot answers with the direct
-dynamics qdd = M(q)^-1 (F - h(q, qd)) of `isoglide_ros.dynamics`. `Simulator.step`
+(the effort is left out with feedforward off; limit_j is the robot's
+arm_j.drive.force_limit, the same rating the nodes respect), and the robot answers with the
+direct dynamics qdd = M(q)^-1 (F - friction(qd) - h(q, qd)) of `isoglide_ros.dynamics`: the
+sliders' friction (arm_j.friction) acts against the drive. `Simulator.step`
 advances one fixed step with the classical fourth-order Runge-Kutta scheme.
 
 The command is either a `Command`, held over the whole step (zero-order hold, what the
@@ -21,7 +23,7 @@ import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
-from isoglide_ros.dynamics import state_mass_bias
+from isoglide_ros.dynamics import state_friction, state_mass_bias
 from isoglide_ros.errors import ParameterError, StateError
 
 DEFAULT_RATE = 2000.0   # Hz, internal integration rate
@@ -64,31 +66,31 @@ class Drive:
     Attributes:
         kp: position gains [N/m], 3 values >= 0.
         kd: velocity gains [N*s/m], 3 values >= 0.
-        force_limit: saturation [N], 3 values > 0: |F_j| <= force_limit[j].
         feedforward: add the command's effort (False: the PD alone).
+
+    The saturation is the robot's (RobotParams.force_limits), not the drive's own setting:
+    one rating for the simulator and the nodes.
     """
 
     kp: tuple = (2000.0, 2000.0, 2000.0)
     kd: tuple = (200.0, 200.0, 200.0)
-    force_limit: tuple = (1000.0, 1000.0, 1000.0)
     feedforward: bool = True
 
     def __post_init__(self):
         object.__setattr__(self, 'kp', _triple('kp', self.kp, 'nonnegative'))
         object.__setattr__(self, 'kd', _triple('kd', self.kd, 'nonnegative'))
-        object.__setattr__(self, 'force_limit',
-                           _triple('force_limit', self.force_limit, 'positive'))
         if not isinstance(self.feedforward, bool):
             raise ParameterError(f'feedforward: expected a bool, got {self.feedforward!r}')
 
-    def force(self, command, q, qd):
-        """The saturated drive forces [N] (list of 3) for `command` at the state (q, qd)."""
+    def force(self, command, q, qd, limits):
+        """The drive forces [N] (list of 3) for `command` at the state (q, qd), saturated
+        at `limits` (3 values > 0 [N])."""
         effort = command.effort if self.feedforward else _ZERO
         forces = []
         for j in range(3):
             f = (effort[j] + self.kp[j] * (command.position[j] - q[j])
                  + self.kd[j] * (command.velocity[j] - qd[j]))
-            limit = self.force_limit[j]
+            limit = limits[j]
             forces.append(limit if f > limit else -limit if f < -limit else f)
         return forces
 
@@ -143,7 +145,8 @@ class Simulator:
     Attributes:
         params: RobotParams; drive: Drive; rate: steps per second [Hz].
         t: simulated time [s]; q, qd: positions [m] and velocities [m/s] (tuples of 3);
-        force: the drive forces [N] at (t, q, qd) under the last command (tuple of 3).
+        force: the drive forces [N] at (t, q, qd) under the last command (tuple of 3),
+            saturated at params.force_limits.
     """
 
     params: object
@@ -180,6 +183,7 @@ class Simulator:
                 is left unchanged.
         """
         params, drive, dt = self.params, self.drive, self.dt
+        limits = params.force_limits
         at = command if callable(command) else (lambda _t: command)
         t, q, qd = self.t, self.q, self.qd
         half = 0.5 * dt
@@ -188,7 +192,9 @@ class Simulator:
             qs = [q[j] + scale * dq[j] for j in range(3)]
             qds = [qd[j] + scale * dqd[j] for j in range(3)]
             model = model or _model(params, qs, qds)
-            return qds, _qdd(model, drive.force(at(time), qs, qds))
+            force = drive.force(at(time), qs, qds, limits)
+            friction = state_friction(params, qds)
+            return qds, _qdd(model, [force[j] - friction[j] for j in range(3)])
 
         v1, a1 = stage(t, _ZERO, _ZERO, 0.0, self._model)
         v2, a2 = stage(t + half, v1, a1, half)
@@ -203,12 +209,13 @@ class Simulator:
                              f'qd={qd_new}')
         model = _model(params, list(q_new), list(qd_new))  # refuses stepping into a bad pose
         self.t, self.q, self.qd, self._model = t + dt, q_new, qd_new, model
-        self.force = tuple(drive.force(at(self.t), q_new, qd_new))
+        self.force = tuple(drive.force(at(self.t), q_new, qd_new, limits))
 
     def applied_force(self, command):
-        """The drive forces [N] at the current state under `command` (tuple of 3)."""
+        """The drive forces [N] at the current state under `command` (tuple of 3): what
+        the drives deliver (friction takes its share of it)."""
         at = command if callable(command) else (lambda _t: command)
-        return tuple(self.drive.force(at(self.t), self.q, self.qd))
+        return tuple(self.drive.force(at(self.t), self.q, self.qd, self.params.force_limits))
 
 
 def _state(name, value):

@@ -38,7 +38,6 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (
     FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult)
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -50,7 +49,8 @@ from isoglide_ros.errors import IsoglideError, OutOfReachError, ParameterError, 
 from isoglide_ros.nodes.convert import (
     MessageError, joint_state_arrays, stamp_ns, time_msg, trajectory_point_arrays)
 from isoglide_ros.nodes.draining import create_draining_subscription
-from isoglide_ros.nodes.robot_parameters import RobotParameterGuard, declare_robot_parameters
+from isoglide_ros.nodes.robot_parameters import (
+    RobotParameterGuard, declare_parameter, declare_robot_parameters)
 from isoglide_ros.nodes.run import run
 
 NAME = 'dynamics_node'
@@ -123,10 +123,7 @@ class DynamicsNode(Node):
         params = declare_robot_parameters(self)
         own = {}
         for name, (default, desc, _) in PARAMETERS.items():
-            try:
-                value = self.declare_parameter(name, default, desc).value
-            except (InvalidParameterTypeException, InvalidParameterValueException) as error:
-                raise ParameterError(f'{name}: {error} (the default is {default!r})') from None
+            value = declare_parameter(self, name, default, desc)
             reason = _refusal(name, value)
             if reason:
                 raise ParameterError(reason)

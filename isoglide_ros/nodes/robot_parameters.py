@@ -9,6 +9,7 @@ partly valid set.
 from rcl_interfaces.msg import (
     FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult)
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.parameter import Parameter
 
 from isoglide_ros.errors import IsoglideError, ParameterError
 from isoglide_ros.params import RobotParams, parameter_specs
@@ -45,8 +46,63 @@ _RULES = {'positive': '> 0', 'nonnegative': '>= 0', 'finite': 'finite',
           'names': 'distinct, non-empty', 'fraction': 'in (0, 1)'}
 
 
+def _as_double(value, array):
+    """An integer (array) as a double (array); anything else unchanged (refused later)."""
+    if array:
+        if (isinstance(value, (list, tuple)) or hasattr(value, 'tolist')) and all(
+                isinstance(v, int) and not isinstance(v, bool) for v in value):
+            return [float(v) for v in value]
+        return value
+    return float(value) if isinstance(value, int) and not isinstance(value, bool) else value
+
+
+_DOUBLES = {ParameterType.PARAMETER_DOUBLE: False, ParameterType.PARAMETER_DOUBLE_ARRAY: True}
+_INTEGERS = (Parameter.Type.INTEGER, Parameter.Type.INTEGER_ARRAY)
+
+
+def accept_integers(node):
+    """Let an integer stand for a declared double, as users write them: `mass: 6` in the file,
+    `-p mass:=6`, `ros2 param set /node platform.mass 6` (lists too). ROS 2 types a
+    parameter by its default and would refuse the integer; here it becomes that double.
+
+    Call before declaring: it rewrites the file and `-p` values of double parameters as they
+    are declared (declare_parameter below), and converts runtime requests in a pre-set
+    callback (rclpy runs those before its type check). Strings and booleans stay refused.
+    """
+    def convert(parameters):
+        out = []
+        for p in parameters:
+            kind = node.describe_parameter(p.name).type if node.has_parameter(p.name) else None
+            if kind in _DOUBLES and p.type_ in _INTEGERS:
+                p = Parameter(p.name, value=_as_double(p.value, _DOUBLES[kind]))
+            out.append(p)
+        return out
+
+    node.add_pre_set_parameters_callback(convert)
+
+
+def declare_parameter(node, name, default, desc):
+    """node.declare_parameter, with an integer given for a double taken as that double, and
+    a wrongly typed or refused value raised as a ParameterError naming it. Returns the
+    value."""
+    given = getattr(node, '_parameter_overrides', {})   # rclpy keeps no public accessor
+    if name in given and isinstance(default, (float, list)):
+        array = isinstance(default, list)
+        if not array or (default and isinstance(default[0], float)):
+            value = _as_double(given[name].value, array)
+            given[name] = Parameter(name, value=value)
+    try:
+        return node.declare_parameter(name, default, desc).value
+    except InvalidParameterTypeException as error:
+        raise ParameterError(f'{name}: wrong type ({error}); '
+                             f'the default is {default!r}') from None
+    except InvalidParameterValueException as error:
+        raise ParameterError(f'{name}: {error}') from None
+
+
 def declare_robot_parameters(node):
-    """Declare every robot parameter on `node` and return the RobotParams they make.
+    """Declare every robot parameter on `node` and return the RobotParams they make; from
+    now on an integer given for any double parameter of the node is taken as that double.
 
     The values given to the node (parameter file, `-p`) are first checked against the
     schema as a whole: ROS would silently ignore a misspelt name (`arm_a.slider_mas`), and
@@ -58,14 +114,9 @@ def declare_robot_parameters(node):
     """
     given = getattr(node, '_parameter_overrides', {})  # rclpy keeps no public accessor
     RobotParams.from_flat({name: p.value for name, p in given.items()})
+    accept_integers(node)
     for spec in SPECS:
-        try:
-            node.declare_parameter(spec.name, spec.default, descriptor(spec))
-        except InvalidParameterTypeException as error:
-            raise ParameterError(f'{spec.name}: wrong type ({error}); '
-                                 f'the default is {spec.default!r}') from None
-        except InvalidParameterValueException as error:
-            raise ParameterError(f'{spec.name}: {error}') from None
+        declare_parameter(node, spec.name, spec.default, descriptor(spec))
     return robot_params_of(node)
 
 

@@ -27,8 +27,9 @@ Start and stop:
   ``/diagnostics`` reports the fault. Setting ``initial_position`` resets the robot to it, at
   rest and braked until the next command, and clears the fault.
 
-Gains, force limits and ``feedforward`` can be changed at runtime (validated first); the robot
-parameters too (RobotParameterGuard), the state is kept.
+Gains and ``feedforward`` can be changed at runtime (validated first); the robot parameters
+too (RobotParameterGuard), the state is kept. The drives saturate at the robot's
+``arm_X.drive.force_limit``, the rating every node of the package respects.
 """
 
 import collections
@@ -36,14 +37,14 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from isoglide_ros.errors import IsoglideError, ParameterError
 from isoglide_ros.nodes.convert import MessageError, joint_state, joint_state_arrays, stamp_ns
 from isoglide_ros.nodes.draining import create_draining_subscription, drain
-from isoglide_ros.nodes.robot_parameters import RobotParameterGuard, declare_robot_parameters
+from isoglide_ros.nodes.robot_parameters import (
+    RobotParameterGuard, declare_parameter, declare_robot_parameters)
 from isoglide_ros.nodes.run import run
 from isoglide_ros.paper import P1
 from isoglide_ros.simulation import Command, Drive, Simulator
@@ -82,7 +83,6 @@ PARAMETERS = {
                            read_only=True)),
     'kp': ([2000.0] * 3, _array('drive position gains Kp [N/m]', '>= 0')),
     'kd': ([200.0] * 3, _array('drive velocity gains Kd [N*s/m]', '>= 0')),
-    'force_limit': ([1000.0] * 3, _array('drive force saturation |F| <= limit [N]', '> 0')),
     'initial_position': (list(P1), _array(
         'start position q [m]; setting it resets the robot there, at rest', 'reachable')),
     'feedforward': (True, ParameterDescriptor(
@@ -90,7 +90,7 @@ PARAMETERS = {
     'diagnostics_period': (1.0, _range('period of the /diagnostics status [s]', 0.1, 60.0,
                                        read_only=True)),
 }
-DRIVE_PARAMETERS = ('kp', 'kd', 'force_limit', 'feedforward')
+DRIVE_PARAMETERS = ('kp', 'kd', 'feedforward')  # the saturation: arm_X.drive.force_limit
 
 
 class SimulatorNode(Node):
@@ -101,13 +101,7 @@ class SimulatorNode(Node):
         params = declare_robot_parameters(self)
         own = {}
         for name, (default, desc) in PARAMETERS.items():
-            try:
-                own[name] = self.declare_parameter(name, default, desc).value
-            except InvalidParameterTypeException as error:
-                raise ParameterError(f'{name}: wrong type ({error}); '
-                                     f'the default is {default!r}') from None
-            except InvalidParameterValueException as error:
-                raise ParameterError(f'{name}: {error}') from None
+            own[name] = declare_parameter(self, name, default, desc)
         self._rate = own['rate']
         if own['publish_rate'] > self._rate:
             raise ParameterError(f'publish_rate: must be <= rate = {self._rate} Hz, '
@@ -295,7 +289,7 @@ class SimulatorNode(Node):
 def _drive(values):
     """A Drive from the parameter values (ParameterError names the bad one)."""
     return Drive(kp=tuple(values['kp']), kd=tuple(values['kd']),
-                 force_limit=tuple(values['force_limit']), feedforward=values['feedforward'])
+                 feedforward=values['feedforward'])
 
 
 def _simulator(params, drive, initial_position, rate):

@@ -50,7 +50,8 @@ from isoglide_ros.errors import IsoglideError, ParameterError, WorkspaceError
 from isoglide_ros.kinematics import inverse_geometry, passive_angles
 from isoglide_ros.nodes.convert import joint_state, joint_state_arrays, time_msg
 from isoglide_ros.nodes.draining import create_draining_subscription
-from isoglide_ros.nodes.robot_parameters import RobotParameterGuard, declare_robot_parameters
+from isoglide_ros.nodes.robot_parameters import (
+    RobotParameterGuard, declare_parameter, declare_robot_parameters)
 from isoglide_ros.nodes.run import run
 from isoglide_ros.paper import DURATION, P1, P2
 from isoglide_ros.trajectory import check_path, plan_quintic, plan_ruckig
@@ -152,7 +153,7 @@ class TrajectoryNode(Node):
     def __init__(self, **kwargs):
         super().__init__(NAME, **kwargs)
         for name, (default, desc) in PARAMETERS.items():
-            self.declare_parameter(name, default, desc)
+            declare_parameter(self, name, default, desc)
         self._robot = declare_robot_parameters(self)
         self._settings = settings_of(self._own_values())
         self._hold = self._initial_position()

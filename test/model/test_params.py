@@ -87,10 +87,29 @@ def test_integers_are_accepted_as_numbers(tmp_path):
     ('    platform: {mass: heavy}', r'platform\.mass: expected a number'),
     ('    joint_names: [x, x, y]', r'joint_names: expected 3 distinct'),
     ('    singularity_margin: 0.0', r'singularity_margin: must be in \(0, 1\)'),
+    ('    arm_a: {drive: {force_limit: 0.0}}', r'arm_a\.drive\.force_limit: must be > 0'),
+    ('    arm_b: {drive: {velocity_limit: -2.0}}', r'arm_b\.drive\.velocity_limit: must be > 0'),
+    ('    arm_c: {drive: {force_limt: 600.0}}', r'arm_c\.drive\.force_limt: unknown parameter'),
+    ('    arm_a: {drive: {force_limit: .inf}}', r'arm_a\.drive\.force_limit: must be finite'),
+    ('    arm_b: {friction: {coulomb: -1.0}}', r'arm_b\.friction\.coulomb: must be >= 0'),
+    ('    arm_c: {friction: {viscous: -0.1}}', r'arm_c\.friction\.viscous: must be >= 0'),
+    ('    arm_a: {friction: {velocity_band: 0.0}}',
+     r'arm_a\.friction\.velocity_band: must be > 0'),
+    ('    arm_a: {friction: 3.0}', r'arm_a\.friction: expected a mapping'),
 ])
 def test_invalid_values_are_refused_naming_the_parameter(tmp_path, text, match):
     with pytest.raises(ParameterError, match=match):
         RobotParams.from_yaml(write(tmp_path, P + text + '\n'))
+
+
+def test_drive_and_friction_sections(tmp_path):
+    p = RobotParams.from_yaml(write(tmp_path, P + '    arm_b: {drive: {force_limit: 450}, '
+                                    'friction: {coulomb: 8, viscous: 40.5}}\n'))
+    assert p.force_limits == (600.0, 450.0, 600.0)
+    assert p.velocity_limits == (2.0, 2.0, 2.0)
+    assert p.arm_b.friction.coulomb == 8.0 and p.arm_b.friction.velocity_band == 0.001
+    assert p.friction_constants == ((0.0, 8.0, 0.0), (0.0, 40.5, 0.0), (1e-3,) * 3)
+    assert p.arm_b.elbow == 1 and p.arm_a.elbow == -1   # the rest keeps its defaults
 
 
 def test_unreadable_files_are_refused(tmp_path):

@@ -6,7 +6,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from isoglide_ros.dynamics import forward_dynamics, inverse_dynamics, mass_matrix
+from isoglide_ros.dynamics import (
+    drive_forces, forward_dynamics, friction_forces, inverse_dynamics, mass_matrix)
 from isoglide_ros.errors import OutOfReachError, ParameterError, WorkspaceError
 from isoglide_ros.paper import DURATION, P1, P2, paper_move
 from isoglide_ros.params import RobotParams
@@ -15,6 +16,23 @@ from isoglide_ros.simulation import Command, Drive, Simulator, accelerations
 RATE = 2000.0   # Hz, the simulator's default
 NO_GRAVITY = dataclasses.replace(RobotParams(), gravity=(0.0, 0.0, 0.0))
 MIDDLE = tuple((np.add(P1, P2) / 2).tolist())   # m
+
+
+def with_arms(params, **fields):
+    """`params` with arm sections replaced per axis: field=(value_a, value_b, value_c),
+    where field is 'drive' or 'friction' and each value a dict of its keys."""
+    arms = {}
+    for k, name in enumerate(('arm_a', 'arm_b', 'arm_c')):
+        arm = getattr(params, name)
+        for section, values in fields.items():
+            arm = dataclasses.replace(
+                arm, **{section: dataclasses.replace(getattr(arm, section), **values[k])})
+        arms[name] = arm
+    return dataclasses.replace(params, **arms)
+
+
+def with_drives(params, force_limit):
+    return with_arms(params, drive=[{'force_limit': f} for f in force_limit])
 
 
 def kinetic_energy(params, q, qd):
@@ -52,7 +70,7 @@ def test_kinetic_energy_is_conserved_without_gravity_and_force(rng):
     assert drift < 1e-9, f'relative kinetic energy drift {drift:.2e}'
 
 
-def paper_commands(params, rate, feedforward):
+def paper_commands(params, rate, feedforward, model=inverse_dynamics):
     """The exact command of the paper's move at every RK4 stage time: a function t -> Command.
 
     The stage times of step k are k dt, (k + 1/2) dt and (k + 1) dt: a grid of dt/2.
@@ -60,17 +78,17 @@ def paper_commands(params, rate, feedforward):
     half = 0.5 / rate
     t = np.arange(int(round(DURATION / half)) + 1) * half
     q, qd, qdd = paper_move(t)
-    effort = inverse_dynamics(params, q, qd, qdd) if feedforward else np.zeros_like(q)
+    effort = model(params, q, qd, qdd) if feedforward else np.zeros_like(q)
     commands = [Command(*row) for row in zip(map(tuple, q.tolist()), map(tuple, qd.tolist()),
                                               map(tuple, effort.tolist()))]
     return lambda time: commands[int(round(time / half))]
 
 
-def track_paper_move(feedforward):
-    """Largest |q - q_planned| [m] per axis over the paper's move at 2 kHz, Kp 2000, Kd 200."""
-    params = RobotParams()
+def track_paper_move(feedforward, params=RobotParams(), model=inverse_dynamics):
+    """Largest |q - q_planned| [m] per axis over the paper's move at 2 kHz, Kp 2000, Kd 200,
+    with the feedforward `model(params, q, qd, qdd)`."""
     drive = Drive(kp=(2000.0,) * 3, kd=(200.0,) * 3, feedforward=feedforward)
-    command = paper_commands(params, RATE, feedforward=True)   # the PD ignores the effort
+    command = paper_commands(params, RATE, True, model)   # the PD ignores the effort
     sim = Simulator(params, drive, P1, rate=RATE)
     steps = int(round(DURATION * RATE))
     q = np.empty((steps, 3))
@@ -84,6 +102,42 @@ def track_paper_move(feedforward):
 def test_exact_feedforward_tracks_the_paper_move():
     error = track_paper_move(feedforward=True)
     assert error.max() < 1e-6, f'tracking error {error} m'
+
+
+FRICTION = [{'coulomb': 10.0, 'viscous': 50.0, 'velocity_band': 1e-3},
+            {'coulomb': 5.0, 'viscous': 20.0, 'velocity_band': 2e-3},
+            {'coulomb': 15.0, 'viscous': 80.0, 'velocity_band': 1e-3}]
+
+
+def test_friction_acts_against_the_drive_and_drive_forces_pay_for_it():
+    """With friction, the feedforward of drive_forces tracks the paper's move exactly;
+    inverse_dynamics (rigid body only) leaves the friction to the PD: about (coulomb +
+    viscous |qd|) / Kp of error at top speed."""
+    params = with_arms(RobotParams(), friction=FRICTION)
+    exact = track_paper_move(True, params, drive_forces)
+    assert exact.max() < 1e-6, f'tracking error {exact} m'
+    rigid = track_paper_move(True, params, inverse_dynamics)
+    top = 1.875 * 0.25 / DURATION                       # m/s, every axis
+    expected = [(f['coulomb'] + f['viscous'] * top) / 2000.0 for f in FRICTION]
+    np.testing.assert_allclose(rigid, expected, rtol=0.15)
+
+
+def test_friction_dissipates_the_energy_it_should():
+    """No gravity, no drive force: the kinetic energy falls by the work of friction,
+    the integral of friction_forces . qd over time (trapezoid on a fine grid)."""
+    params = with_arms(NO_GRAVITY, friction=FRICTION)
+    sim = Simulator(params, Drive(kp=(0, 0, 0), kd=(0, 0, 0)), MIDDLE, (0.02, -0.015, 0.01),
+                    rate=20000.0)
+    command = Command.hold(MIDDLE)
+    energy0 = kinetic_energy(params, sim.q, sim.qd)
+    power = [float(friction_forces(params, np.array(sim.qd)) @ np.array(sim.qd))]
+    for _ in range(2000):                                 # 0.1 s
+        sim.step(command)
+        power.append(float(friction_forces(params, np.array(sim.qd)) @ np.array(sim.qd)))
+    work = np.trapezoid(power, dx=sim.dt)
+    lost = energy0 - kinetic_energy(params, sim.q, sim.qd)
+    assert work > 0.5 * energy0                            # friction did most of the braking
+    assert lost == pytest.approx(work, rel=1e-4)
 
 
 def test_pd_alone_is_off_by_millimetres_to_centimetres():
@@ -113,8 +167,9 @@ def test_held_command_lags_by_half_a_step():
 
 def test_force_limit_saturates_as_configured():
     limit = (20.0, 30.0, 40.0)                   # N
-    drive = Drive(kp=(5000.0,) * 3, kd=(0.0,) * 3, force_limit=limit)
-    sim = Simulator(NO_GRAVITY, drive, MIDDLE, rate=RATE)
+    drive = Drive(kp=(5000.0,) * 3, kd=(0.0,) * 3)
+    robot = with_drives(NO_GRAVITY, force_limit=limit)
+    sim = Simulator(robot, drive, MIDDLE, rate=RATE)
     goal = np.add(MIDDLE, (0.05, -0.05, 0.05))   # m: Kp * 0.05 = 250 N wanted
     command = Command.hold(goal)
     for _ in range(20):
@@ -122,7 +177,7 @@ def test_force_limit_saturates_as_configured():
         sim.step(command)
         np.testing.assert_array_equal(sim.force, (20.0, -30.0, 40.0))
     # the motion is the direct dynamics under the limited force
-    qdd = forward_dynamics(NO_GRAVITY, np.array(sim.q), np.array(sim.qd),
+    qdd = forward_dynamics(robot, np.array(sim.q), np.array(sim.qd),
                            np.array(limit) * (1, -1, 1))
     np.testing.assert_allclose((np.array(sim.qd) - before) * RATE, qdd, rtol=1e-2)
     # unsaturated once close: the PD's own value
@@ -160,8 +215,6 @@ def test_refuses_a_bad_start():
 @pytest.mark.parametrize('field, value, match', [
     ('kp', (1.0, -1.0, 1.0), 'kp: must be >= 0'),
     ('kd', (1.0, 1.0), 'kd: expected 3 finite numbers'),
-    ('force_limit', (1.0, 0.0, 1.0), 'force_limit: must be > 0'),
-    ('force_limit', (1.0, float('nan'), 1.0), 'force_limit: expected 3 finite'),
     ('feedforward', 1, 'feedforward: expected a bool'),
 ])
 def test_drive_is_validated(field, value, match):

@@ -92,7 +92,7 @@ def test_feedforward_off_leaves_gravity_to_the_pd(ros_context, executor):
 
 
 def test_force_limit_saturates(ros_context, executor):
-    rig = Rig(ros_context, executor, force_limit=[1000.0, 1000.0, 200.0])
+    rig = Rig(ros_context, executor, **{'arm_c.drive.force_limit': 200.0})   # the robot's
     rig.command(P1, effort=gravity_forces(PARAMS, np.array(P1)))   # F_Ac ~ 250 N wanted
     q, _, effort = rig.settle(0.5)
     assert effort[2] == pytest.approx(200.0)
@@ -138,7 +138,7 @@ def test_bad_commands_are_dropped(rig, names, position, effort):
 
 @pytest.mark.parametrize('name, value, reason', [
     ('kp', [1.0, -1.0, 1.0], 'kp: must be >= 0'),
-    ('force_limit', [1.0, 0.0, 1.0], 'force_limit: must be > 0'),
+    ('arm_b.drive.force_limit', 0.0, r'arm_b\.drive\.force_limit: must be > 0'),
     ('kd', [1.0, 1.0], 'kd: expected 3 finite'),
     ('initial_position', [3.0, 3.0, 3.0], 'initial_position: .*out of reach'),
 ])
@@ -147,7 +147,7 @@ def test_bad_parameters_are_refused(rig, name, value, reason):
     result = rig.sim.set_parameters([Parameter(name, value=value)])
     assert not result[0].successful
     assert re.search(reason, result[0].reason), result[0].reason
-    assert list(rig.sim.get_parameter(name).value) == list(before)
+    assert np.array_equal(rig.sim.get_parameter(name).value, before)
 
 
 def test_gains_change_at_runtime(rig):

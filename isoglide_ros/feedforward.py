@@ -1,0 +1,194 @@
+"""What a drive gets for a state: the model's force, within the drive's ratings (no ROS).
+
+The one code path from a state to a drive command, shared by the dynamics node (setpoint
+streams and whole trajectories), the trajectory node's own feedforward and the checks of a
+move before it is accepted:
+
+- MODEL_TERMS, which forces: ``full`` (drive_forces: rigid body plus friction),
+  ``rigid_body`` (inverse_dynamics) or ``gravity_only`` (gravity_forces: static holding).
+- :func:`acceleration_bound`: the largest |qdd| the drives can produce at all. A stream
+  beyond it is not a motion of this robot (a stamp glitch, wrong units): refused before the
+  model is called.
+- :func:`state_command` for one state on Python floats (a stream's hot path): the forces
+  saturated at the drives' force_limit, and which axes were saturated.
+- :func:`check_drive_limits` and :func:`check_move` for batches and whole moves: the first
+  sample over a rating, refused as a whole.
+"""
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from isoglide_ros.dynamics import drive_forces, gravity_forces, inverse_dynamics, state_forces
+from isoglide_ros.errors import DriveLimitError, ImplausibleStateError, ParameterError
+
+MODEL_TERMS = ('full', 'rigid_body', 'gravity_only')
+ACCELERATION_MARGIN = 2.0   # the velocity terms' share of the bound (see acceleration_bound)
+LIMIT_TOLERANCE = 1e-9      # relative: rounding of a value planned exactly at a limit
+AXES = 'abc'
+_REST = [0.0, 0.0, 0.0]
+
+
+def model_forces(params, terms, q, qd, qdd):
+    """The forces of `terms` [N] for (3,) or (N, 3) states, as the dynamics functions."""
+    if terms == 'full':
+        return drive_forces(params, q, qd, qdd)
+    if terms == 'rigid_body':
+        return inverse_dynamics(params, q, qd, qdd)
+    if terms == 'gravity_only':
+        return gravity_forces(params, q)
+    raise ParameterError(f'model_terms: expected one of {", ".join(MODEL_TERMS)}, '
+                         f'got {terms!r}')
+
+
+def acceleration_bound(params):
+    """The largest |qdd_j| [m/s^2] a stream of this robot can plausibly have.
+
+    M(q) = m4 I + diag(A0j) + sum_j P_j^T A_j P_j (eq. 10-19) is at least
+    m_lo = m4 + min_j A0j in every direction, so the drives (|F_j| <= force_limit_j) add at
+    most |F_limit| / m_lo to |qdd|. Gravity alone gives at most |g| sqrt(m_total / m_lo)
+    (Cauchy-Schwarz in the kinetic-energy metric, m_total the mass of every body). The
+    velocity terms are left to ACCELERATION_MARGIN = 2: the bound is twice the sum. Default
+    robot: 2 (1039 / 18.98 + 9.81 sqrt(45.6 / 18.98)) = 140 m/s^2; a stamp glitch of 1 us
+    between velocities 1 mm/s apart reads as 1000 m/s^2.
+    """
+    m4 = params.platform.mass
+    a0 = [c.a0 for c in params.arm_constants]
+    low = m4 + min(a0)
+    total = m4 + sum(a0)
+    drives = math.sqrt(sum(f * f for f in params.force_limits)) / low
+    gravity = math.sqrt(sum(g * g for g in params.gravity)) * math.sqrt(total / low)
+    return ACCELERATION_MARGIN * (drives + gravity)
+
+
+class Feedforward(NamedTuple):
+    """What turns a state into a drive command; swapped as a whole, read once per message.
+
+    Attributes:
+        params: RobotParams (its drives' ratings included).
+        terms: one of MODEL_TERMS.
+        max_acceleration: |qdd| beyond it is implausible [m/s^2].
+        revision: 0 at start, +1 for each applied change (for diagnostics).
+    """
+
+    params: object
+    terms: str
+    max_acceleration: float
+    revision: int = 0
+
+    @classmethod
+    def of(cls, params, terms, max_acceleration=0.0, revision=0):
+        """A Feedforward; max_acceleration 0 takes acceleration_bound(params)."""
+        if terms not in MODEL_TERMS:
+            raise ParameterError(f'model_terms: expected one of {", ".join(MODEL_TERMS)}, '
+                                 f'got {terms!r}')
+        return cls(params, terms, max_acceleration or acceleration_bound(params), revision)
+
+
+def state_command(feedforward, q, qd, qdd):
+    """The drive forces for one state, within the drives' force_limit.
+
+    Args:
+        feedforward: Feedforward.
+        q, qd, qdd: lists of 3 Python floats [m, m/s, m/s^2] (finite).
+
+    Returns:
+        (forces, saturated): 3 floats [N], each within +-force_limit; the indices of the
+        axes whose model force was beyond it and was clipped to it (empty: none).
+
+    Raises:
+        DriveLimitError: a velocity beyond the drive's velocity_limit (kind 'velocity').
+        ImplausibleStateError: an |qdd| beyond feedforward.max_acceleration.
+        OutOfReachError, SingularityError, StateError: from the model.
+    """
+    params = feedforward.params
+    for j, limit in enumerate(params.velocity_limits):
+        if abs(qd[j]) > limit * (1.0 + LIMIT_TOLERANCE):
+            raise DriveLimitError(
+                f'axis {AXES[j]}: velocity {qd[j]:.6g} m/s beyond the drive\'s velocity_limit '
+                f'{limit:g} m/s', 'velocity', j, qd[j], limit)
+    bound = feedforward.max_acceleration
+    for j in range(3):
+        if not abs(qdd[j]) <= bound:
+            raise ImplausibleStateError(
+                f'axis {AXES[j]}: acceleration {qdd[j]:.6g} m/s^2 beyond {bound:.4g} m/s^2, '
+                f'more than the drives can produce')
+    terms = feedforward.terms
+    if terms == 'gravity_only':
+        forces = state_forces(params, q, _REST, _REST)
+    else:
+        forces = state_forces(params, q, qd, qdd, friction=terms == 'full')
+    saturated = ()
+    for j, limit in enumerate(params.force_limits):
+        f = forces[j]
+        if f > limit or f < -limit:
+            forces[j] = limit if f > 0 else -limit
+            saturated += (j,)
+    return forces, saturated
+
+
+def check_drive_limits(params, qd, forces, times=None, q=None, tolerance=LIMIT_TOLERANCE):
+    """Refuse a batch whose velocities or forces break a drive's rating.
+
+    Args:
+        params: RobotParams.
+        qd: velocities [m/s], (N, 3); forces: the forces they need [N], (N, 3).
+        times: the samples' times [s], (N,), for the message (optional); q: (N, 3), ditto.
+        tolerance: relative slack on the limits.
+
+    Raises:
+        DriveLimitError: at the first failing sample (velocity first where both fail), with
+            its index, time, q, axis, value and limit.
+    """
+    checks = (('velocity', np.asarray(qd), np.array(params.velocity_limits), 'm/s'),
+              ('force', np.asarray(forces), np.array(params.force_limits), 'N'))
+    first = None
+    for kind, values, limits, unit in checks:
+        over = np.abs(values) > limits * (1.0 + tolerance)
+        rows = np.flatnonzero(over.any(axis=-1))
+        if rows.size and (first is None or rows[0] < first[0]):
+            first = (int(rows[0]), kind, values, limits, unit, over)
+    if first is None:
+        return
+    i, kind, values, limits, unit, over = first
+    axis = int(np.argmax(over[i]))
+    value, limit = float(values[i, axis]), float(limits[axis])
+    where = f'sample {i}'
+    if times is not None:
+        where = f't={float(times[i]):.4f} s'
+    state = None if q is None else np.asarray(q)[i].copy()
+    if state is not None:
+        where += f', q={tuple(round(float(v), 6) for v in state)}'
+    raise DriveLimitError(
+        f'{kind} limit at {where}: axis {AXES[axis]} needs {value:.6g} {unit}, beyond the '
+        f'drive\'s {kind}_limit {limit:g} {unit}', kind, axis, value, limit, index=i,
+        time=None if times is None else float(times[i]), q=state)
+
+
+def check_move(params, trajectory, terms='full', spacing=None):
+    """A whole move against the workspace and the drives' ratings, in one batch.
+
+    The path is sampled as trajectory.check_path samples it (at least every path_spacing);
+    at each sample the forces of `terms` (full: what the drives deliver, friction included)
+    must be within force_limit and the velocities within velocity_limit.
+
+    Returns:
+        (times [s] (N,), forces [N] (N, 3)).
+
+    Raises:
+        OutOfReachError, SingularityError: as check_path (with .time and .q).
+        DriveLimitError: the first sample over a rating (message names the time, axis and
+            force; the error carries .time, .q, .axis, .value, .limit).
+    """
+    from isoglide_ros.trajectory import check_path   # trajectory imports ruckig
+
+    times = check_path(params, trajectory, spacing)
+    q, qd, qdd = trajectory.at(times)
+    forces = model_forces(params, terms, q, qd, qdd)
+    try:
+        check_drive_limits(params, qd, forces, times, q)
+    except DriveLimitError as error:
+        error.args = (f'path of {trajectory.duration:.4f} s: {error}',)
+        raise
+    return times, forces
