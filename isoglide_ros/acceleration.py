@@ -67,6 +67,14 @@ class AccelerationEstimator:
         """Forget the history: the next sample starts a stream."""
         self._stamps = []
         self._velocities = []
+        self._before = None
+
+    def undo(self):
+        """Take back the last update, as if its sample had never come (a sample refused
+        after its acceleration was seen must not become history)."""
+        if self._before is not None:
+            self._stamps, self._velocities, self.restarts = self._before
+            self._before = None
 
     @property
     def last_stamp(self):
@@ -92,6 +100,7 @@ class AccelerationEstimator:
         if len(velocity) != self.size or not all(map(math.isfinite, velocity)):
             raise StateError(f'velocity: expected {self.size} finite numbers, got {velocity}')
         last = self.last_stamp
+        before = (self._stamps[:], self._velocities[:], self.restarts)
         if last is not None:
             if stamp_ns == last:
                 raise StateError(f'stamp {stamp_ns} ns repeats the last one: nothing to '
@@ -99,6 +108,7 @@ class AccelerationEstimator:
             if stamp_ns < last or stamp_ns - last > self.gap_timeout_ns:
                 self.restarts += 1
                 self.reset()
+        self._before = before
         stamps, velocities = self._stamps, self._velocities
         stamps.append(stamp_ns)
         velocities.append(velocity)

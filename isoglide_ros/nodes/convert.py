@@ -21,7 +21,8 @@ from isoglide_ros.errors import MessageError
 NS_PER_S = 1_000_000_000
 
 
-def joint_state_arrays(msg, joint_names, fields=('position', 'velocity'), extra_joints=False):
+def joint_state_arrays(msg, joint_names, fields=('position', 'velocity'), extra_joints=False,
+                       lists=False):
     """Fields of a sensor_msgs/JointState as arrays in the order of `joint_names`.
 
     Args:
@@ -30,6 +31,7 @@ def joint_state_arrays(msg, joint_names, fields=('position', 'velocity'), extra_
         fields: 'position', 'velocity' and/or 'effort'; each must hold one finite value
             per name of the message.
         extra_joints: whether joints outside `joint_names` are ignored (else refused).
+        lists: lists of Python floats instead of arrays (cheaper for three joints).
 
     Returns:
         One float array of shape (len(joint_names),) per field, as a tuple.
@@ -39,11 +41,12 @@ def joint_state_arrays(msg, joint_names, fields=('position', 'velocity'), extra_
             length differs from the names', or a wanted value is NaN or inf.
     """
     index = _indices(tuple(msg.name), tuple(joint_names), extra_joints)
-    return tuple(_pick(getattr(msg, f), f, msg.name, index) for f in fields)
+    picked = tuple(_pick(getattr(msg, f), f, msg.name, index) for f in fields)
+    return picked if lists else tuple(np.array(p) for p in picked)
 
 
 def trajectory_point_arrays(msg, joint_names, index=0,
-                            fields=('positions', 'velocities', 'accelerations')):
+                            fields=('positions', 'velocities', 'accelerations'), lists=False):
     """Fields of one point of a trajectory_msgs/JointTrajectory, in `joint_names` order.
 
     Args:
@@ -51,6 +54,7 @@ def trajectory_point_arrays(msg, joint_names, index=0,
         joint_names: as for joint_state_arrays (no extra joints).
         index: which point.
         fields: of trajectory_msgs/JointTrajectoryPoint.
+        lists: lists of Python floats instead of arrays.
 
     Returns:
         (time_from_start [ns], arrays...): the point's time after header.stamp and one
@@ -66,6 +70,8 @@ def trajectory_point_arrays(msg, joint_names, index=0,
     names = tuple(msg.joint_names)
     order = _indices(names, tuple(joint_names), False)
     arrays = tuple(_pick(getattr(point, f), f, names, order) for f in fields)
+    if not lists:
+        arrays = tuple(np.array(a) for a in arrays)
     return (duration_ns(point.time_from_start),) + arrays
 
 
@@ -166,7 +172,7 @@ def _pick(values, field, names, index):
         k = next(i for i, v in enumerate(picked) if not math.isfinite(v))
         name = names[k if index is None else index[k]]
         raise MessageError('not_finite', f'{field} of {name!r} is {picked[k]}')
-    return np.array(picked)
+    return picked
 
 
 def _floats(values):

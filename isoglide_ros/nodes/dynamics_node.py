@@ -22,18 +22,24 @@ Treatment of bad input (never a crash; counted by reason in the diagnostics):
   acceleration history restarts with the next message) or equal to it (``stamp_repeated``),
   a planned time outside (0, 2^31 s) (``stamp_out_of_range``);
 - stamped: a stamp of zero gets the receive time (node clock), as ROS tools do;
-- refused: a setpoint out of reach or within the singularity margin gets no force (nothing
-  is published), the error is logged (throttled) and counted; so does one whose force
-  overflows (``model_error``) and, as a last line of defence, one that meets a bug
-  (``internal_error``, logged with the exception).
+- dropped as implausible, before the model: a stamp closer to the last than
+  ``min_stamp_spacing`` (``stamp_too_close``: a stamp glitch, two publishers on one topic);
+- refused (no force, nothing published, logged and counted): a velocity beyond the drive's
+  ``velocity_limit`` (``velocity_over_limit``), an acceleration beyond what the drives can
+  produce (``acceleration_implausible``, bound: feedforward.acceleration_bound or
+  ``max_acceleration``), a setpoint out of reach or within the singularity margin, one whose
+  force overflows (``model_error``) and, as a last line of defence, one that meets a bug
+  (``internal_error``, logged with the exception). A refused setpoint never enters the
+  acceleration history: the next good one gets the acceleration it would have had;
+- saturated: a force beyond the drive's ``force_limit`` is published clipped to it, counted
+  (``force_saturated``) and logged (the README says why clipping, not refusing).
 
 Robot parameters changed at runtime are validated as a whole set and swapped in between two
-messages (RobotParameterGuard); a refused change keeps the old model.
+messages (RobotParameterGuard); a change under which the last setpoint would get no force is
+refused with the reason; a refused change keeps the old model.
 """
 
 import time
-from typing import NamedTuple
-
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (
@@ -44,8 +50,10 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from isoglide_ros.acceleration import START_ASSUMED, START_TWO_POINT, AccelerationEstimator
-from isoglide_ros.dynamics import gravity_forces, inverse_dynamics
-from isoglide_ros.errors import IsoglideError, OutOfReachError, ParameterError, SingularityError
+from isoglide_ros.errors import (
+    DriveLimitError, ImplausibleStateError, IsoglideError, OutOfReachError, ParameterError,
+    SingularityError)
+from isoglide_ros.feedforward import MODEL_TERMS, Feedforward, state_command
 from isoglide_ros.nodes.convert import (
     MessageError, joint_state_arrays, stamp_ns, time_msg, trajectory_point_arrays)
 from isoglide_ros.nodes.draining import create_draining_subscription
@@ -57,12 +65,14 @@ NAME = 'dynamics_node'
 DIAGNOSTIC_NAME = 'isoglide_ros: dynamics_node'
 INPUT_TOPICS = {'differentiate': 'joint_setpoints', 'trajectory': 'joint_setpoints_full'}
 OUTPUT_TOPIC = 'joint_feedforward'
-MODEL_TERMS = ('full', 'gravity_only')
 RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
                'best_effort': ReliabilityPolicy.BEST_EFFORT}
 DROP_REASONS = MessageError.REASONS + ('stamp_backwards', 'stamp_repeated',
-                                       'stamp_out_of_range')
-REFUSE_REASONS = ('out_of_reach', 'singularity', 'model_error', 'internal_error')
+                                       'stamp_out_of_range', 'stamp_too_close')
+REFUSE_REASONS = ('velocity_over_limit', 'acceleration_implausible', 'out_of_reach',
+                  'singularity', 'model_error', 'internal_error')
+FLAG_REASONS = ('force_saturated',)   # published, clipped to the drive's force_limit
+AXES = 'abc'
 TIME_LIMIT_NS = 2**31 * 10**9   # builtin_interfaces/Time: sec is an int32
 WARN_PERIOD = 1.0  # s, per reason
 
@@ -89,9 +99,18 @@ PARAMETERS = {
         'velocities; trajectory: subscribe joint_setpoints_full (JointTrajectory with '
         'accelerations, exact) [-]', INPUT_TOPICS, read_only=True), tuple(INPUT_TOPICS)),
     'model_terms': ('full', _choice(
-        'full: inverse dynamics at (q, qd, qdd); gravity_only: the forces that hold the robot '
+        'full: what the drives deliver at (q, qd, qdd), rigid body plus friction; rigid_body: '
+        'inverse dynamics without friction; gravity_only: the forces that hold the robot '
         'still at q (static holding, velocity and acceleration ignored) [-]', MODEL_TERMS),
         MODEL_TERMS),
+    'max_acceleration': (0.0, _number(
+        'largest plausible |qdd| of an axis; a setpoint beyond is refused '
+        '(acceleration_implausible); 0: the bound the drives\' force limits give (README) '
+        '[m/s^2]', 0.0, 1e5), None),
+    'min_stamp_spacing': (1e-4, _number(
+        'closest spacing of two setpoints; a setpoint closer to the last is dropped '
+        '(stamp_too_close: a stamp glitch, two publishers on one topic) [s]', 0.0, 1.0),
+        None),
     'qos_reliability': ('reliable', _choice(
         'reliability of the setpoint subscription and the feedforward publisher [-]',
         RELIABILITY, read_only=True), tuple(RELIABILITY)),
@@ -107,14 +126,6 @@ PARAMETERS = {
 }
 
 
-class Model(NamedTuple):
-    """What computes the forces: swapped as a whole, read once per message."""
-
-    params: object   # RobotParams
-    terms: str       # one of MODEL_TERMS
-    revision: int    # 0 at start, +1 for each applied change
-
-
 class DynamicsNode(Node):
     """Feedforward forces for a stream of joint setpoints; `kwargs` go to rclpy's Node."""
 
@@ -128,10 +139,12 @@ class DynamicsNode(Node):
             if reason:
                 raise ParameterError(reason)
             own[name] = value
-        self._model = Model(params, own['model_terms'], 0)
+        self._model = Feedforward.of(params, own['model_terms'], own['max_acceleration'])
         self._estimator = AccelerationEstimator(own['stamp_gap_timeout'])
+        self._min_spacing = round(own['min_stamp_spacing'] * 1e9)   # ns
         self._source = own['acceleration_source']
-        RobotParameterGuard(self, self._apply_robot)
+        self._last_state = None    # (q, qd, qdd) of the last setpoint given a force
+        RobotParameterGuard(self, self._apply_robot, check=self._check_robot)
         self.add_on_set_parameters_callback(self._on_set)
         self.add_post_set_parameters_callback(self._post_set)
 
@@ -151,8 +164,10 @@ class DynamicsNode(Node):
             self._sub = create_draining_subscription(
                 self, JointTrajectory, INPUT_TOPICS['trajectory'], self._guarded, qos)
         self._last_full_stamp = None
+        self._last_stamp = None    # of the last setpoint that reached the model (ordering)
 
-        self._counts = dict.fromkeys(DROP_REASONS + REFUSE_REASONS + (
+        self._counts = dict.fromkeys(DROP_REASONS + REFUSE_REASONS + FLAG_REASONS + tuple(
+            f'force_saturated_{a}' for a in AXES) + (
             'received', 'published', 'stamp_zero', 'start_samples'), 0)
         self._window_counts = dict(self._counts)
         self._latencies = []
@@ -176,15 +191,32 @@ class DynamicsNode(Node):
 
     def _post_set(self, parameters):
         for p in parameters:
-            if p.name == 'model_terms':
-                m = self._model
-                self._model = Model(m.params, p.value, m.revision + 1)
+            if p.name in ('model_terms', 'max_acceleration'):
+                self._model = self._feedforward(self._model.params)
             elif p.name == 'stamp_gap_timeout':
                 self._estimator = AccelerationEstimator(p.value)  # restarts the history
+            elif p.name == 'min_stamp_spacing':
+                self._min_spacing = round(p.value * 1e9)
+
+    def _feedforward(self, params):
+        """A Feedforward of `params` with the node's current terms and bound."""
+        return Feedforward.of(params, self.get_parameter('model_terms').value,
+                              self.get_parameter('max_acceleration').value,
+                              self._model.revision + 1)
+
+    def _check_robot(self, params):
+        """Refuse a robot under which the last setpoint would get no force."""
+        if self._last_state is None:
+            return
+        q, qd, qdd = self._last_state
+        try:
+            state_command(self._feedforward(params), q, qd, qdd)
+        except IsoglideError as error:
+            raise ParameterError(f'the last setpoint q={_text(q)} would get no force under '
+                                 f'the new robot: {error}') from None
 
     def _apply_robot(self, params):
-        m = self._model
-        self._model = Model(params, m.terms, m.revision + 1)
+        self._model = self._feedforward(params)
 
     # --- setpoints ------------------------------------------------------------------
 
@@ -201,25 +233,30 @@ class DynamicsNode(Node):
         self._count('received')
         model = self._model
         try:
-            q, qd = joint_state_arrays(msg, model.params.joint_names)
+            q, qd = joint_state_arrays(msg, model.params.joint_names, lists=True)
         except MessageError as error:
             return self._drop(error.reason, f'setpoint dropped: {error}')
         stamp, header_stamp = self._stamp(msg.header.stamp, 0)
         if stamp is None:
             return
-        last = self._estimator.last_stamp
+        last = self._last_stamp
         if last is not None and stamp <= last:
             if stamp < last:
                 self._estimator.reset()
+                self._last_stamp = None
                 return self._drop('stamp_backwards', f'setpoint dropped: stamp {stamp} ns is '
                                   f'older than the last ({last} ns); the acceleration history '
                                   'restarts with the next setpoint')
             return self._drop('stamp_repeated', f'setpoint dropped: stamp {stamp} ns repeats '
                               'the last one')
+        if last is not None and stamp - last < self._min_spacing:
+            return self._too_close(stamp, last)
+        self._last_stamp = stamp
         qdd, order = self._estimator.update(stamp, qd)
         if order in (START_ASSUMED, START_TWO_POINT):
             self._count('start_samples')
-        self._publish(model, header_stamp, q, qd, np.array(qdd), start)
+        if not self._publish(model, header_stamp, q, qd, qdd, start):
+            self._estimator.undo()   # a refused setpoint never becomes history
 
     def _setpoint_full(self, msg):
         """trajectory_msgs/JointTrajectory with one point: exact (q, qd, qdd)."""
@@ -229,7 +266,8 @@ class DynamicsNode(Node):
         try:
             if len(msg.points) != 1:
                 raise MessageError('point_count', f'{len(msg.points)} points, expected 1')
-            offset, q, qd, qdd = trajectory_point_arrays(msg, model.params.joint_names)
+            offset, q, qd, qdd = trajectory_point_arrays(msg, model.params.joint_names,
+                                                         lists=True)
         except MessageError as error:
             return self._drop(error.reason, f'setpoint dropped: {error}')
         stamp, header_stamp = self._stamp(msg.header.stamp, offset)
@@ -244,8 +282,16 @@ class DynamicsNode(Node):
                                   'starts a new stream')
             return self._drop('stamp_repeated', f'setpoint dropped: planned time {stamp} ns '
                               'repeats the last one')
+        if last is not None and stamp - last < self._min_spacing:
+            return self._too_close(stamp, last)
         self._last_full_stamp = stamp
         self._publish(model, header_stamp, q, qd, qdd, start)
+
+    def _too_close(self, stamp, last):
+        self._drop('stamp_too_close', f'setpoint dropped: stamp {stamp} ns is '
+                   f'{(stamp - last) * 1e-3:.3f} us after the last, closer than '
+                   f'min_stamp_spacing {self._min_spacing * 1e-3:g} us (a stamp glitch, or '
+                   'two publishers on one topic)')
 
     def _stamp(self, header_stamp, offset):
         """(planned time [ns], its Time message): header stamp + offset; a zero header
@@ -267,26 +313,42 @@ class DynamicsNode(Node):
         return planned, time_msg(planned) if offset_or_zero else header_stamp
 
     def _publish(self, model, header_stamp, q, qd, qdd, start):
+        """Publish the command of one state (lists of floats); whether it got a force."""
         try:
-            if model.terms == 'full':
-                force = inverse_dynamics(model.params, q, qd, qdd)
-            else:
-                force = gravity_forces(model.params, q)
+            force, saturated = state_command(model, q, qd, qdd)
+        except DriveLimitError as error:
+            return self._refuse('velocity_over_limit', error)
+        except ImplausibleStateError as error:
+            return self._refuse('acceleration_implausible', error)
         except OutOfReachError as error:
             return self._refuse('out_of_reach', error)
         except SingularityError as error:
             return self._refuse('singularity', error)
         except IsoglideError as error:
             return self._refuse('model_error', error)
+        if saturated:
+            self._saturated(model, q, saturated, force)
         out = self._out  # one message, refilled: publish() has serialized the last one
         out.header.stamp = header_stamp
         out.name = list(model.params.joint_names)
-        out.position = q.tolist()
-        out.velocity = qd.tolist()
-        out.effort = force.tolist()
+        out.position = q
+        out.velocity = qd
+        out.effort = force
         self._pub.publish(out)
+        self._last_state = (q, qd, qdd)
         self._count('published')
         self._latencies.append(time.perf_counter_ns() - start)
+        return True
+
+    def _saturated(self, model, q, axes, force):
+        self._count('force_saturated')
+        for j in axes:
+            self._count(f'force_saturated_{AXES[j]}')
+        limits = ', '.join(f'axis {AXES[j]} at {force[j]:+g} N' for j in axes)
+        text = (f'effort clipped to the drive\'s force_limit ({limits}) at q={_text(q)}: the '
+                'model needs more than the drive can give')
+        self._last_error = f'force_saturated: {text}'
+        self._warn('force_saturated', text)
 
     # --- bookkeeping ----------------------------------------------------------------
 
@@ -303,6 +365,7 @@ class DynamicsNode(Node):
         self._count(reason)
         self._last_error = f'{reason}: {error}'
         self._warn(reason, f'no force for this setpoint: {error}', error=True)
+        return False
 
     def _warn(self, key, text, error=False):
         """Log at most once per WARN_PERIOD per key, with the count so far."""
@@ -326,12 +389,16 @@ class DynamicsNode(Node):
         model = self._model
         dropped = sum(window[r] for r in DROP_REASONS)
         refused = sum(window[r] for r in REFUSE_REASONS)
+        saturated = window['force_saturated']
         if refused:
             level = DiagnosticStatus.ERROR
             message = f'{refused} setpoints without force in the last {elapsed:.1f} s'
-        elif dropped:
+        elif dropped or saturated:
             level = DiagnosticStatus.WARN
-            message = f'{dropped} setpoints dropped in the last {elapsed:.1f} s'
+            message = '; '.join(filter(None, [
+                dropped and f'{dropped} setpoints dropped',
+                saturated and f'{saturated} efforts clipped to the force limit'])) + \
+                f' in the last {elapsed:.1f} s'
         else:
             level = DiagnosticStatus.OK
             message = 'ok' if window['received'] else 'no setpoints'
@@ -353,6 +420,8 @@ class DynamicsNode(Node):
             'dropped': sum(self._counts[r] for r in DROP_REASONS),
             **{f'dropped {r}': self._counts[r] for r in DROP_REASONS},
             **{f'refused {r}': self._counts[r] for r in REFUSE_REASONS},
+            'force_saturated': self._counts['force_saturated'],
+            **{f'force_saturated axis {a}': self._counts[f'force_saturated_{a}'] for a in AXES},
             'stamped with receive time': self._counts['stamp_zero'],
             'acceleration start samples': self._counts['start_samples'],
             'last error': self._last_error,
@@ -361,6 +430,10 @@ class DynamicsNode(Node):
             'model': (f'joints {", ".join(params.joint_names)}; platform '
                       f'{params.platform.mass} kg; gravity {list(params.gravity)} m/s^2; '
                       f'singularity margin {params.singularity_margin}'),
+            'force limits [N]': list(params.force_limits),
+            'velocity limits [m/s]': list(params.velocity_limits),
+            'acceleration bound [m/s^2]': f'{model.max_acceleration:.4g}',
+            'min stamp spacing [us]': f'{self._min_spacing * 1e-3:g}',
         }
         status = DiagnosticStatus(level=level, name=DIAGNOSTIC_NAME, message=message,
                                   hardware_id=self.get_fully_qualified_name(),
@@ -369,6 +442,10 @@ class DynamicsNode(Node):
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self._diagnostics.publish(array)
+
+
+def _text(q):
+    return '(' + ', '.join(f'{float(v):.6g}' for v in q) + ')'
 
 
 def _refusal(name, value):

@@ -131,14 +131,17 @@ def robot_params_of(node, changes=()):
 class RobotParameterGuard:
     """Validate robot parameter changes as a whole set, then swap the model in.
 
-    `on_set` (an on-set-parameters callback) refuses an invalid set with the reason;
-    `post_set` builds the new RobotParams and hands it to `apply` in one assignment, so
-    a message sees either the old model or the new one.
+    `on_set` (an on-set-parameters callback) refuses an invalid set with the reason, and a
+    valid one that `check(params)` refuses (it raises an IsoglideError: e.g. the node's
+    current state would be out of reach under the new robot); `post_set` builds the new
+    RobotParams and hands it to `apply` in one assignment, so a message sees either the old
+    model or the new one.
     """
 
-    def __init__(self, node, apply):
+    def __init__(self, node, apply, check=None):
         self._node = node
         self._apply = apply
+        self._check = check
         node.add_on_set_parameters_callback(self.on_set)
         node.add_post_set_parameters_callback(self.post_set)
 
@@ -146,7 +149,9 @@ class RobotParameterGuard:
         if not any(p.name in NAMES for p in parameters):
             return SetParametersResult(successful=True)
         try:
-            robot_params_of(self._node, parameters)
+            params = robot_params_of(self._node, parameters)
+            if self._check is not None:
+                self._check(params)
         except IsoglideError as error:
             self._node.get_logger().warn(f'refused parameter change: {error}')
             return SetParametersResult(successful=False, reason=str(error))

@@ -159,3 +159,20 @@ def test_nanosecond_stamps_keep_precision_at_ros_epoch():
     near_zero, _ = differentiate(stamps, qd)
     at_epoch, _ = differentiate(stamps + 1_700_000_000_123_456_789, qd)
     np.testing.assert_array_equal(near_zero, at_epoch)
+
+
+def test_undo_takes_back_a_sample_as_if_it_never_came():
+    """A glitch sample (1 us after the last, another velocity) is taken back: the next good
+    sample gets the same acceleration as in a stream that never had the glitch."""
+    t = np.array([0.0, 0.002, 0.004, 0.006]) * 1e9   # ns
+    v = np.array([[0.0, 0.0, 0.0], [0.004, 0.0, 0.0], [0.016, 0.0, 0.0], [0.036, 0.0, 0.0]])
+    clean = AccelerationEstimator(1.0)
+    glitched = AccelerationEstimator(1.0)
+    for i in range(3):
+        clean.update(int(t[i]), v[i])
+        glitched.update(int(t[i]), v[i])
+    qdd, _ = glitched.update(int(t[2]) + 1000, [0.5, 0.0, 0.0])
+    assert abs(qdd[0]) > 1e4            # what the glitch reads as
+    glitched.undo()
+    assert glitched.last_stamp == int(t[2])
+    assert glitched.update(int(t[3]), v[3]) == clean.update(int(t[3]), v[3])

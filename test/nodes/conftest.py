@@ -27,3 +27,10 @@ def executor(ros_context):
         ex.remove_node(node)
         node.destroy_node()
     ex.shutdown()
+
+
+@pytest.fixture
+def start(ros_context, executor):
+    """start(**parameters) -> a dynamics_harness.Harness on a fresh DynamicsNode."""
+    from dynamics_harness import starter
+    return starter(ros_context, executor)

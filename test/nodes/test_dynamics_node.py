@@ -1,129 +1,28 @@
 """The dynamics node with real rclpy nodes exchanging real messages (one process)."""
 
-import itertools
 import math
-import os
 
 import numpy as np
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 
 from node_helpers import CONFIG, spin_until
+from dynamics_harness import NAMES, PARAMS, full_setpoint, namespace, setpoint
 from isoglide_ros.dynamics import gravity_forces, inverse_dynamics, mass_matrix
 from isoglide_ros.nodes.convert import joint_state, stamp_ns, time_msg
 from isoglide_ros.nodes.dynamics_node import DIAGNOSTIC_NAME, DynamicsNode
 from isoglide_ros.paper import DURATION, P1, P2, paper_move
 from isoglide_ros.params import RobotParams
 
-PARAMS = RobotParams.from_yaml(CONFIG)
-NAMES = list(PARAMS.joint_names)
 EPOCH = 1_700_000_000 * 10**9  # ns: stamps like ROS time, to exercise their precision
 Q_SINGULAR = [0.4, 0.5, 1.4227]  # m: arm a stretched, |sin phi2| = 0.081 < 0.1
 Q_OUT = [0.4, 0.5, 1.43]         # m: arm a cannot reach
-_RUNS = itertools.count()
-
-
-def namespace():
-    """A namespace of this test run: other runs may share the ROS domain."""
-    return f'/dyn_test_{os.getpid()}_{next(_RUNS)}'
-
-
-class Harness:
-    """A test node: publishes setpoints, collects feedforward and diagnostics."""
-
-    def __init__(self, context, executor, ns, qos=10):
-        self.node = Node('dynamics_test', namespace=ns, context=context)
-        self.hardware_id = ns + '/dynamics_node'
-        self.executor = executor
-        self.setpoints = self.node.create_publisher(JointState, 'joint_setpoints', qos)
-        self.full = self.node.create_publisher(JointTrajectory, 'joint_setpoints_full', qos)
-        self.out = []
-        self.diagnostics = []
-        self.node.create_subscription(JointState, 'joint_feedforward', self.out.append, qos)
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 10)
-        executor.add_node(self.node)
-
-    def _on_diag(self, msg):
-        self.diagnostics += [s for s in msg.status if s.name == DIAGNOSTIC_NAME
-                             and s.hardware_id == self.hardware_id]
-
-    def connect(self, publisher):
-        assert spin_until(self.executor, lambda: publisher.get_subscription_count() > 0
-                          and self.node.count_publishers('joint_feedforward') > 0), \
-            'the dynamics node did not connect'
-        spin_until(self.executor, lambda: False, timeout=0.2)  # let both sides match
-
-    def send(self, publisher, msg, expect=True, timeout=2.0):
-        """Publish one message; return its feedforward, or None if none (as `expect`)."""
-        count = len(self.out)
-        publisher.publish(msg)
-        if expect:
-            assert spin_until(self.executor, lambda: len(self.out) > count, timeout), \
-                f'no feedforward for {msg}'
-            return self.out[-1]
-        spin_until(self.executor, lambda: len(self.out) > count, timeout=0.2)
-        assert len(self.out) == count, f'unexpected feedforward {self.out[-1]}'
-        return None
-
-    def status(self):
-        """The next diagnostics status published after now."""
-        count = len(self.diagnostics)
-        assert spin_until(self.executor, lambda: len(self.diagnostics) > count, 3.0)
-        return self.diagnostics[-1]
-
-    def set_parameters(self, parameters, atomically=False):
-        client = AsyncParameterClient(self.node, 'dynamics_node')
-        assert client.wait_for_services(timeout_sec=5.0)
-        call = client.set_parameters_atomically if atomically else client.set_parameters
-        future = call(parameters)
-        assert spin_until(self.executor, future.done, 5.0)
-        return future.result().result if atomically else future.result().results
-
-
-@pytest.fixture
-def start(ros_context, executor):
-    """start(**parameters) -> Harness connected to a fresh DynamicsNode with those
-    parameters over the shipped parameter file."""
-    def make(qos=10, **parameters):
-        parameters.setdefault('diagnostics_period', 0.2)
-        ns = namespace()
-        node = DynamicsNode(context=ros_context, namespace=ns,
-                            cli_args=['--ros-args', '--params-file', CONFIG],
-                            parameter_overrides=[Parameter(k, value=v)
-                                                 for k, v in parameters.items()])
-        executor.add_node(node)
-        harness = Harness(ros_context, executor, ns, qos)
-        source = parameters.get('acceleration_source', 'differentiate')
-        harness.connect(harness.setpoints if source == 'differentiate' else harness.full)
-        harness.dynamics = node
-        return harness
-    return make
-
-
-def setpoint(stamp, q, qd, names=NAMES, order=(0, 1, 2)):
-    """A JointState with joints listed in `order` (indices into a, b, c)."""
-    return joint_state([names[i] for i in order], stamp, [q[i] for i in order],
-                       [qd[i] for i in order])
-
-
-def full_setpoint(stamp, q, qd, qdd, names=NAMES, order=(0, 1, 2), offset=0):
-    msg = JointTrajectory()
-    msg.header.stamp = time_msg(stamp)
-    msg.joint_names = [names[i] for i in order]
-    point = JointTrajectoryPoint(positions=[float(q[i]) for i in order],
-                                 velocities=[float(qd[i]) for i in order],
-                                 accelerations=[float(qdd[i]) for i in order])
-    point.time_from_start.nanosec = offset
-    msg.points = [point]
-    return msg
-
-
 # A rest-to-rest profile of constant-jerk phases from P1 (s, m/s^3 per joint).
 PHASES = [(0.2, (1.0, -2.0, 0.5)), (0.3, (0.0, 0.0, 0.0)), (0.2, (-1.0, 2.0, -0.5)),
           (0.25, (-1.5, 0.7, 0.0)), (0.25, (1.5, -0.7, 0.0))]
@@ -477,7 +376,7 @@ def test_best_effort(start):
 
 
 @pytest.mark.parametrize('name, value, why', [
-    ('model_terms', 'everything', 'model_terms: must be one of full, gravity_only'),
+    ('model_terms', 'everything', 'model_terms: must be one of full, rigid_body, gravity_only'),
     ('acceleration_source', 'guess', 'acceleration_source: must be one of'),
     ('qos_depth', 10.0, 'qos_depth: .*the default is 100'),
     ('qos_depth', 0, 'qos_depth: '),
@@ -497,9 +396,9 @@ def test_warnings_and_errors_mix_and_the_node_goes_on(start):
     stamp = h.dynamics.get_clock().now().nanoseconds + 10**12  # after the receive times
     for _ in range(2):
         for msg in (joint_state(NAMES[:2], 0, [0.7, 0.8], [0.0] * 2),
-                    setpoint(stamp + 1, Q_OUT, [0.0] * 3),
-                    setpoint(stamp + 2, Q_SINGULAR, [0.0] * 3),
-                    setpoint(stamp + 1, P1, [0.0] * 3)):
+                    setpoint(stamp + 10**6, Q_OUT, [0.0] * 3),
+                    setpoint(stamp + 2 * 10**6, Q_SINGULAR, [0.0] * 3),
+                    setpoint(stamp + 10**6, P1, [0.0] * 3)):
             h.send(h.setpoints, msg, expect=False)
         h.send(h.setpoints, setpoint(0, P1, [0.0] * 3))
         stamp += 10**9
@@ -529,7 +428,7 @@ def test_planned_time_out_of_range_is_dropped(start):
 def test_a_bug_met_by_one_setpoint_does_not_stop_the_stream(start, monkeypatch):
     from isoglide_ros.nodes import dynamics_node
     h = start()
-    real = dynamics_node.inverse_dynamics
+    real = dynamics_node.state_command
     calls = []
 
     def flaky(*args):
@@ -538,7 +437,7 @@ def test_a_bug_met_by_one_setpoint_does_not_stop_the_stream(start, monkeypatch):
             raise RuntimeError('simulated bug')
         return real(*args)
 
-    monkeypatch.setattr(dynamics_node, 'inverse_dynamics', flaky)
+    monkeypatch.setattr(dynamics_node, 'state_command', flaky)
     h.send(h.setpoints, setpoint(EPOCH, P1, [0.0] * 3), expect=False)
     h.send(h.setpoints, setpoint(EPOCH + 10**6, P1, [0.0] * 3))
     status = h.status()
