@@ -422,6 +422,33 @@ def _along_line(delta, limit):
     return np.where(moving, np.minimum(ratio * np.abs(delta), limit), limit)
 
 
+class Remainder:
+    """The rest of a move from its time `t0` [s] on, as a move of its own (time from 0):
+    what a check of the rest of a running move samples."""
+
+    def __init__(self, move, t0):
+        self._move = move
+        self._t0 = min(max(float(t0), 0.0), move.duration)
+        self.duration = move.duration - self._t0
+        self.goal = move.goal
+        self.start = move.at(self._t0)
+
+    def at(self, t):
+        if isinstance(t, (int, float)):
+            return self._move.at(self._t0 + t)
+        return self._move.at(self._t0 + np.asarray(t, dtype=float))
+
+    @property
+    def speed_bound(self):
+        return self._move.speed_bound
+
+
+def holding(q):
+    """A move of duration 0 that holds q at rest (for the checks of a held position)."""
+    q = _vector('q', q)
+    return QuinticTrajectory(q, np.zeros(3), np.zeros(3), q, 0.0)
+
+
 def path_spacing(params):
     """The largest path step [m] that check_path may take for this robot.
 

@@ -18,10 +18,16 @@ Goals (``joint_goal``: sensor_msgs/JointState, positions matched by name;
 ``cartesian_goal``: geometry_msgs/PointStamped, the platform point E in the base frame,
 q = E + l4) are planned from the state of the last published setpoint (a goal during a
 move replans without a jump in q, qd or qdd) with the ``generator`` (quintic or ruckig),
-and the whole path is checked against the workspace (isoglide_ros.trajectory.check_path)
-before it is accepted. A refused goal (NaN, a joint missing, unknown or repeated, lengths
-that differ, out of reach, in the singularity margin, beyond the limits) is logged with
-its reason and the node goes on with what it was doing.
+and the whole path is checked before it is accepted (isoglide_ros.feedforward.check_move):
+against the workspace, and the model's drive forces and the velocities along it against the
+drives' ``force_limit`` and ``velocity_limit``. A refused goal (NaN, a joint missing,
+unknown or repeated, lengths that differ, out of reach, in the singularity margin, beyond
+the kinematic limits or the drives' ratings) is logged with its reason and first failing
+point and the node goes on with what it was doing.
+
+A robot-parameter change under which the held position, or the rest of the running move,
+would be out of reach, in the singularity margin or beyond a drive's rating is refused with
+the reason (the old robot stays).
 
 ``~/status`` (diagnostic_msgs/DiagnosticStatus, transient local: a late subscriber gets the
 last one) says what the node does: ``message`` is ``holding`` (at the initial position, no
@@ -54,7 +60,8 @@ from isoglide_ros.nodes.robot_parameters import (
     RobotParameterGuard, declare_parameter, declare_robot_parameters)
 from isoglide_ros.nodes.run import run
 from isoglide_ros.paper import DURATION, P1, P2
-from isoglide_ros.trajectory import check_path, plan_quintic, plan_ruckig
+from isoglide_ros.feedforward import AXES, check_move
+from isoglide_ros.trajectory import Remainder, holding, plan_quintic, plan_ruckig
 
 NAME = 'trajectory_node'
 GENERATORS = ('quintic', 'ruckig')
@@ -62,7 +69,7 @@ NS = 1_000_000_000
 WARN_PERIOD = 1.0          # s
 JUMP_BACK = NS             # ns: the clock going back further re-anchors the stamps
 STATUS_KEYS = ('state', 'motion', 'reason', 'goal', 'start_time', 'duration', 'generator',
-               'failing_time', 'failing_q')
+               'failing_time', 'failing_q', 'failing_axis', 'failing_value')
 
 
 def _described(description, constraints='', low=None, high=None, read_only=False,
@@ -158,7 +165,7 @@ class TrajectoryNode(Node):
         self._settings = settings_of(self._own_values())
         self._hold = self._initial_position()
         self._queue = self._startup_goals()
-        RobotParameterGuard(self, self._set_robot)
+        RobotParameterGuard(self, self._set_robot, check=self._check_robot)
         self.add_on_set_parameters_callback(self._on_set)
         self.add_post_set_parameters_callback(self._post_set)
 
@@ -237,6 +244,21 @@ class TrajectoryNode(Node):
     def _set_robot(self, params):
         self._robot = params
 
+    def _check_robot(self, params):
+        """Refuse a robot under which the current setpoint, or the rest of the current
+        move, would be out of reach, in the singularity margin or over a drive limit."""
+        if self._move is None:
+            what, move = f'the held position q={_text(self._hold)}', holding(self._hold)
+        else:
+            now = 0.0 if self._last is None else (self._last - self._move_start) / NS
+            what = f'the rest of the current move (from t={now:.4f} s)'
+            move = Remainder(self._move, now)
+        try:
+            check_move(params, move)
+        except IsoglideError as error:
+            raise ParameterError(f'{what} would not be safe under the new robot: '
+                                 f'{error}') from None
+
     # --- goals ----------------------------------------------------------------------
 
     def _on_joint_goal(self, msg):
@@ -273,7 +295,7 @@ class TrajectoryNode(Node):
                 move = plan_quintic(*state, goal, duration=s.duration or None,
                                     max_velocity=s.max_velocity,
                                     max_acceleration=s.max_acceleration)
-            check_path(self._robot, move)
+            check_move(self._robot, move)   # workspace and drive ratings, whole path
         except IsoglideError as error:
             if self._queue:
                 self.get_logger().warn(f'{len(self._queue)} later start-up goal(s) dropped')
@@ -282,16 +304,21 @@ class TrajectoryNode(Node):
         self._move, self._move_start = move, start
         self._set_status(state='moving', motion='moving', reason='', goal=_text(goal),
                          start_time=str(start), duration=f'{move.duration:.9g}',
-                         generator=s.generator, failing_time='', failing_q='')
+                         generator=s.generator, failing_time='', failing_q='',
+                         failing_axis='', failing_value='')
         self.get_logger().info(f'{source} q={_text(goal)} accepted: {s.generator}, '
                                f'{move.duration:.4g} s')
 
     def _refuse(self, reason, error=None):
         self.get_logger().warn(f'goal refused: {reason}', throttle_duration_sec=WARN_PERIOD)
         failing = getattr(error, 'time', None)
+        axis = getattr(error, 'axis', None)
+        unit = {'force': 'N', 'velocity': 'm/s'}.get(getattr(error, 'kind', None), '')
         self._set_status(state='refused', reason=reason,
                          failing_time='' if failing is None else f'{failing:.9g}',
-                         failing_q='' if failing is None else _text(error.q))
+                         failing_q='' if failing is None else _text(error.q),
+                         failing_axis='' if axis is None else AXES[axis],
+                         failing_value='' if axis is None else f'{error.value:.6g} {unit}')
 
     def _state_at(self, t):
         """(q, qd, qdd) at planned time t [ns]: on the move, or at rest where it holds."""
