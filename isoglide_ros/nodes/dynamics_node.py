@@ -50,10 +50,10 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from isoglide_ros.acceleration import START_ASSUMED, START_TWO_POINT, AccelerationEstimator
-from isoglide_ros.errors import (
-    DriveLimitError, ImplausibleStateError, IsoglideError, OutOfReachError, ParameterError,
-    SingularityError)
-from isoglide_ros.feedforward import MODEL_TERMS, Feedforward, state_command
+from isoglide_ros.errors import ParameterError
+from isoglide_ros.feedforward import MODEL_TERMS, Feedforward
+from isoglide_ros.nodes.feedforward_output import (
+    FLAG_REASONS, REFUSE_REASONS, Counters, FeedforwardOutput)
 from isoglide_ros.nodes.convert import (
     MessageError, joint_state_arrays, stamp_ns, time_msg, trajectory_point_arrays)
 from isoglide_ros.nodes.draining import create_draining_subscription
@@ -69,12 +69,8 @@ RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
                'best_effort': ReliabilityPolicy.BEST_EFFORT}
 DROP_REASONS = MessageError.REASONS + ('stamp_backwards', 'stamp_repeated',
                                        'stamp_out_of_range', 'stamp_too_close')
-REFUSE_REASONS = ('velocity_over_limit', 'acceleration_implausible', 'out_of_reach',
-                  'singularity', 'model_error', 'internal_error')
-FLAG_REASONS = ('force_saturated',)   # published, clipped to the drive's force_limit
-AXES = 'abc'
+INTERNAL_ERROR = 'internal_error'   # a bug met by one message: counted, the node goes on
 TIME_LIMIT_NS = 2**31 * 10**9   # builtin_interfaces/Time: sec is an int32
-WARN_PERIOD = 1.0  # s, per reason
 
 
 def _choice(description, choices, read_only=False):
@@ -139,12 +135,13 @@ class DynamicsNode(Node):
             if reason:
                 raise ParameterError(reason)
             own[name] = value
-        self._model = Feedforward.of(params, own['model_terms'], own['max_acceleration'])
+        self._counters = Counters(self.get_logger(), DROP_REASONS + REFUSE_REASONS + (
+            INTERNAL_ERROR,) + FLAG_REASONS + ('received', 'published', 'stamp_zero',
+                                               'start_samples'))
         self._estimator = AccelerationEstimator(own['stamp_gap_timeout'])
         self._min_spacing = round(own['min_stamp_spacing'] * 1e9)   # ns
         self._source = own['acceleration_source']
-        self._last_state = None    # (q, qd, qdd) of the last setpoint given a force
-        RobotParameterGuard(self, self._apply_robot, check=self._check_robot)
+        model = Feedforward.of(params, own['model_terms'], own['max_acceleration'])
         self.add_on_set_parameters_callback(self._on_set)
         self.add_post_set_parameters_callback(self._post_set)
 
@@ -152,8 +149,8 @@ class DynamicsNode(Node):
                          reliability=RELIABILITY[own['qos_reliability']],
                          durability=DurabilityPolicy.VOLATILE)
         self._qos_text = f'{own["qos_reliability"]}, keep last {own["qos_depth"]}, volatile'
-        self._pub = self.create_publisher(JointState, OUTPUT_TOPIC, qos)
-        self._out = JointState()
+        self._output = FeedforwardOutput(self, OUTPUT_TOPIC, qos, model, self._counters)
+        RobotParameterGuard(self, self._apply_robot, check=self._check_robot)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         if self._source == 'differentiate':
             self._handle = self._setpoint
@@ -166,13 +163,7 @@ class DynamicsNode(Node):
         self._last_full_stamp = None
         self._last_stamp = None    # of the last setpoint that reached the model (ordering)
 
-        self._counts = dict.fromkeys(DROP_REASONS + REFUSE_REASONS + FLAG_REASONS + tuple(
-            f'force_saturated_{a}' for a in AXES) + (
-            'received', 'published', 'stamp_zero', 'start_samples'), 0)
-        self._window_counts = dict(self._counts)
         self._latencies = []
-        self._last_error = ''
-        self._last_warn = {}
         self._window_start = time.monotonic()
         self.create_timer(own['diagnostics_period'], self._publish_diagnostics)
         self.get_logger().info(
@@ -192,7 +183,7 @@ class DynamicsNode(Node):
     def _post_set(self, parameters):
         for p in parameters:
             if p.name in ('model_terms', 'max_acceleration'):
-                self._model = self._feedforward(self._model.params)
+                self._output.model = self._feedforward(self._output.model.params)
             elif p.name == 'stamp_gap_timeout':
                 self._estimator = AccelerationEstimator(p.value)  # restarts the history
             elif p.name == 'min_stamp_spacing':
@@ -202,21 +193,14 @@ class DynamicsNode(Node):
         """A Feedforward of `params` with the node's current terms and bound."""
         return Feedforward.of(params, self.get_parameter('model_terms').value,
                               self.get_parameter('max_acceleration').value,
-                              self._model.revision + 1)
+                              self._output.model.revision + 1)
 
     def _check_robot(self, params):
         """Refuse a robot under which the last setpoint would get no force."""
-        if self._last_state is None:
-            return
-        q, qd, qdd = self._last_state
-        try:
-            state_command(self._feedforward(params), q, qd, qdd)
-        except IsoglideError as error:
-            raise ParameterError(f'the last setpoint q={_text(q)} would get no force under '
-                                 f'the new robot: {error}') from None
+        self._output.check(self._feedforward(params))
 
     def _apply_robot(self, params):
-        self._model = self._feedforward(params)
+        self._output.model = self._feedforward(params)
 
     # --- setpoints ------------------------------------------------------------------
 
@@ -225,15 +209,15 @@ class DynamicsNode(Node):
         try:
             self._handle(msg)
         except Exception as error:  # noqa: BLE001 (counted, logged, the node goes on)
-            self._refuse('internal_error', f'{type(error).__name__}: {error}')
+            self._counters.problem(INTERNAL_ERROR, f'no force for this setpoint: '
+                                   f'{type(error).__name__}: {error}', error=True)
 
     def _setpoint(self, msg):
         """sensor_msgs/JointState: position, velocity; qdd from the velocity history."""
         start = time.perf_counter_ns()
-        self._count('received')
-        model = self._model
+        self._counters.count('received')
         try:
-            q, qd = joint_state_arrays(msg, model.params.joint_names, lists=True)
+            q, qd = joint_state_arrays(msg, self._output.model.params.joint_names, lists=True)
         except MessageError as error:
             return self._drop(error.reason, f'setpoint dropped: {error}')
         stamp, header_stamp = self._stamp(msg.header.stamp, 0)
@@ -254,20 +238,19 @@ class DynamicsNode(Node):
         self._last_stamp = stamp
         qdd, order = self._estimator.update(stamp, qd)
         if order in (START_ASSUMED, START_TWO_POINT):
-            self._count('start_samples')
-        if not self._publish(model, header_stamp, q, qd, qdd, start):
+            self._counters.count('start_samples')
+        if not self._publish(header_stamp, q, qd, qdd, start):
             self._estimator.undo()   # a refused setpoint never becomes history
 
     def _setpoint_full(self, msg):
         """trajectory_msgs/JointTrajectory with one point: exact (q, qd, qdd)."""
         start = time.perf_counter_ns()
-        self._count('received')
-        model = self._model
+        self._counters.count('received')
         try:
             if len(msg.points) != 1:
                 raise MessageError('point_count', f'{len(msg.points)} points, expected 1')
-            offset, q, qd, qdd = trajectory_point_arrays(msg, model.params.joint_names,
-                                                         lists=True)
+            offset, q, qd, qdd = trajectory_point_arrays(
+                msg, self._output.model.params.joint_names, lists=True)
         except MessageError as error:
             return self._drop(error.reason, f'setpoint dropped: {error}')
         stamp, header_stamp = self._stamp(msg.header.stamp, offset)
@@ -285,7 +268,7 @@ class DynamicsNode(Node):
         if last is not None and stamp - last < self._min_spacing:
             return self._too_close(stamp, last)
         self._last_full_stamp = stamp
-        self._publish(model, header_stamp, q, qd, qdd, start)
+        self._publish(header_stamp, q, qd, qdd, start)
 
     def _too_close(self, stamp, last):
         self._drop('stamp_too_close', f'setpoint dropped: stamp {stamp} ns is '
@@ -300,8 +283,8 @@ class DynamicsNode(Node):
         stamp = stamp_ns(header_stamp)
         if stamp == 0:
             stamp = self.get_clock().now().nanoseconds
-            self._count('stamp_zero')
-            self._warn('stamp_zero', 'setpoint stamp is 0: the receive time stands in')
+            self._counters.count('stamp_zero')
+            self._counters.warn('stamp_zero', 'setpoint stamp is 0: the receive time stands in')
             offset_or_zero = True
         else:
             offset_or_zero = offset != 0
@@ -312,83 +295,25 @@ class DynamicsNode(Node):
             return None, None
         return planned, time_msg(planned) if offset_or_zero else header_stamp
 
-    def _publish(self, model, header_stamp, q, qd, qdd, start):
-        """Publish the command of one state (lists of floats); whether it got a force."""
-        try:
-            force, saturated = state_command(model, q, qd, qdd)
-        except DriveLimitError as error:
-            return self._refuse('velocity_over_limit', error)
-        except ImplausibleStateError as error:
-            return self._refuse('acceleration_implausible', error)
-        except OutOfReachError as error:
-            return self._refuse('out_of_reach', error)
-        except SingularityError as error:
-            return self._refuse('singularity', error)
-        except IsoglideError as error:
-            return self._refuse('model_error', error)
-        if saturated:
-            self._saturated(model, q, saturated, force)
-        out = self._out  # one message, refilled: publish() has serialized the last one
-        out.header.stamp = header_stamp
-        out.name = list(model.params.joint_names)
-        out.position = q
-        out.velocity = qd
-        out.effort = force
-        self._pub.publish(out)
-        self._last_state = (q, qd, qdd)
-        self._count('published')
+    def _publish(self, header_stamp, q, qd, qdd, start):
+        """Publish the command of one state; whether it got a force."""
+        if not self._output.send(header_stamp, q, qd, qdd):
+            return False
+        self._counters.count('published')
         self._latencies.append(time.perf_counter_ns() - start)
         return True
 
-    def _saturated(self, model, q, axes, force):
-        self._count('force_saturated')
-        for j in axes:
-            self._count(f'force_saturated_{AXES[j]}')
-        limits = ', '.join(f'axis {AXES[j]} at {force[j]:+g} N' for j in axes)
-        text = (f'effort clipped to the drive\'s force_limit ({limits}) at q={_text(q)}: the '
-                'model needs more than the drive can give')
-        self._last_error = f'force_saturated: {text}'
-        self._warn('force_saturated', text)
-
-    # --- bookkeeping ----------------------------------------------------------------
-
-    def _count(self, key):
-        self._counts[key] += 1
-        self._window_counts[key] += 1
-
     def _drop(self, reason, text):
-        self._count(reason)
-        self._last_error = f'{reason}: {text}'
-        self._warn(reason, text)
-
-    def _refuse(self, reason, error):
-        self._count(reason)
-        self._last_error = f'{reason}: {error}'
-        self._warn(reason, f'no force for this setpoint: {error}', error=True)
-        return False
-
-    def _warn(self, key, text, error=False):
-        """Log at most once per WARN_PERIOD per key, with the count so far."""
-        now = time.monotonic()
-        if now - self._last_warn.get(key, -WARN_PERIOD) < WARN_PERIOD:
-            return
-        self._last_warn[key] = now
-        text = f'{text} [{key}: {self._counts[key]} so far]'
-        # one call site per severity: rclpy refuses a severity change at a call site
-        if error:
-            self.get_logger().error(text)
-        else:
-            self.get_logger().warn(text)
+        self._counters.problem(reason, text)
 
     def _publish_diagnostics(self):
         now = time.monotonic()
         elapsed = max(now - self._window_start, 1e-9)
-        window, self._window_counts = self._window_counts, dict.fromkeys(self._counts, 0)
+        window, total = self._counters.take_window(), self._counters.total
         latencies, self._latencies = self._latencies, []
         self._window_start = now
-        model = self._model
         dropped = sum(window[r] for r in DROP_REASONS)
-        refused = sum(window[r] for r in REFUSE_REASONS)
+        refused = sum(window[r] for r in REFUSE_REASONS + (INTERNAL_ERROR,))
         saturated = window['force_saturated']
         if refused:
             level = DiagnosticStatus.ERROR
@@ -406,7 +331,6 @@ class DynamicsNode(Node):
             p50, p99, top = np.percentile(np.array(latencies) * 1e-3, (50, 99, 100))
         else:
             p50 = p99 = top = 0.0
-        params = model.params
         values = {
             'input topic': INPUT_TOPICS[self._source],
             'acceleration source': self._source,
@@ -415,24 +339,15 @@ class DynamicsNode(Node):
             'processing latency p50 [us]': f'{p50:.1f}',
             'processing latency p99 [us]': f'{p99:.1f}',
             'processing latency max [us]': f'{top:.1f}',
-            'received': self._counts['received'],
-            'published': self._counts['published'],
-            'dropped': sum(self._counts[r] for r in DROP_REASONS),
-            **{f'dropped {r}': self._counts[r] for r in DROP_REASONS},
-            **{f'refused {r}': self._counts[r] for r in REFUSE_REASONS},
-            'force_saturated': self._counts['force_saturated'],
-            **{f'force_saturated axis {a}': self._counts[f'force_saturated_{a}'] for a in AXES},
-            'stamped with receive time': self._counts['stamp_zero'],
-            'acceleration start samples': self._counts['start_samples'],
-            'last error': self._last_error,
-            'model terms': model.terms,
-            'model revision': model.revision,
-            'model': (f'joints {", ".join(params.joint_names)}; platform '
-                      f'{params.platform.mass} kg; gravity {list(params.gravity)} m/s^2; '
-                      f'singularity margin {params.singularity_margin}'),
-            'force limits [N]': list(params.force_limits),
-            'velocity limits [m/s]': list(params.velocity_limits),
-            'acceleration bound [m/s^2]': f'{model.max_acceleration:.4g}',
+            'received': total['received'],
+            'published': total['published'],
+            'dropped': sum(total[r] for r in DROP_REASONS),
+            **{f'dropped {r}': total[r] for r in DROP_REASONS},
+            f'refused {INTERNAL_ERROR}': total[INTERNAL_ERROR],
+            **self._output.diagnostics(),
+            'stamped with receive time': total['stamp_zero'],
+            'acceleration start samples': total['start_samples'],
+            'last error': self._counters.last_error,
             'min stamp spacing [us]': f'{self._min_spacing * 1e-3:g}',
         }
         status = DiagnosticStatus(level=level, name=DIAGNOSTIC_NAME, message=message,
@@ -442,10 +357,6 @@ class DynamicsNode(Node):
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self._diagnostics.publish(array)
-
-
-def _text(q):
-    return '(' + ', '.join(f'{float(v):.6g}' for v in q) + ')'
 
 
 def _refusal(name, value):

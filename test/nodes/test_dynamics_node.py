@@ -426,9 +426,9 @@ def test_planned_time_out_of_range_is_dropped(start):
 
 
 def test_a_bug_met_by_one_setpoint_does_not_stop_the_stream(start, monkeypatch):
-    from isoglide_ros.nodes import dynamics_node
+    from isoglide_ros.nodes import feedforward_output
     h = start()
-    real = dynamics_node.state_command
+    real = feedforward_output.state_command
     calls = []
 
     def flaky(*args):
@@ -437,7 +437,7 @@ def test_a_bug_met_by_one_setpoint_does_not_stop_the_stream(start, monkeypatch):
             raise RuntimeError('simulated bug')
         return real(*args)
 
-    monkeypatch.setattr(dynamics_node, 'state_command', flaky)
+    monkeypatch.setattr(feedforward_output, 'state_command', flaky)
     h.send(h.setpoints, setpoint(EPOCH, P1, [0.0] * 3), expect=False)
     h.send(h.setpoints, setpoint(EPOCH + 10**6, P1, [0.0] * 3))
     status = h.status()

@@ -1,0 +1,155 @@
+"""The one way a node of the package turns a state into a ``joint_feedforward`` command.
+
+The dynamics node (setpoints from any planner) and the trajectory node with
+``publish_feedforward`` (its own exact setpoints) both publish through FeedforwardOutput:
+the same model (isoglide_ros.feedforward.state_command: model terms, friction, the drives'
+ratings), the same refusals and clipping, the same counts on /diagnostics.
+"""
+
+import time
+
+from sensor_msgs.msg import JointState
+
+from isoglide_ros.errors import (
+    DriveLimitError, ImplausibleStateError, IsoglideError, OutOfReachError, ParameterError,
+    SingularityError)
+from isoglide_ros.feedforward import AXES, state_command
+
+REFUSE_REASONS = ('velocity_over_limit', 'acceleration_implausible', 'out_of_reach',
+                  'singularity', 'model_error')
+FLAG_REASONS = ('force_saturated',) + tuple(f'force_saturated_{a}' for a in AXES)
+WARN_PERIOD = 1.0  # s, per reason
+
+
+class Counters:
+    """Counts per key since start and since the last report, throttled logging per key, and
+    the last error: what a node's /diagnostics shows."""
+
+    def __init__(self, logger, keys):
+        self._logger = logger
+        self.total = dict.fromkeys(keys, 0)
+        self._window = dict(self.total)
+        self._last_warn = {}
+        self.last_error = ''
+
+    def count(self, key, n=1):
+        self.total[key] += n
+        self._window[key] += n
+
+    def take_window(self):
+        """The counts since the last call (and start a new window)."""
+        window, self._window = self._window, dict.fromkeys(self.total, 0)
+        return window
+
+    def problem(self, key, text, error=False):
+        """Count `key`, keep `text` as the last error and log it (throttled)."""
+        self.count(key)
+        self.last_error = f'{key}: {text}'
+        self.warn(key, text, error)
+
+    def warn(self, key, text, error=False):
+        """Log at most once per WARN_PERIOD per key, with the count so far."""
+        now = time.monotonic()
+        if now - self._last_warn.get(key, -WARN_PERIOD) < WARN_PERIOD:
+            return
+        self._last_warn[key] = now
+        text = f'{text} [{key}: {self.total.get(key, 0)} so far]'
+        # one call site per severity: rclpy refuses a severity change at a call site
+        if error:
+            self._logger.error(text)
+        else:
+            self._logger.warn(text)
+
+
+class FeedforwardOutput:
+    """Publishes joint_feedforward (JointState: the setpoint's stamp, joint_names order,
+    position and velocity copied, effort = the drive forces [N]) for states.
+
+    `model` (an isoglide_ros.feedforward.Feedforward) is swapped as a whole between two
+    messages; `last_state` is the last state given a force (for retune checks).
+    """
+
+    def __init__(self, node, topic, qos, model, counters):
+        self.model = model
+        self.last_state = None
+        self._counters = counters
+        self._pub = node.create_publisher(JointState, topic, qos)
+        self._out = JointState()
+
+    def send(self, header_stamp, q, qd, qdd):
+        """Publish the command of one state (lists of 3 floats); whether it got a force.
+
+        Refused (nothing published, counted, logged as an error): a velocity beyond a
+        drive's rating, an implausible acceleration, a pose out of reach or in the
+        singularity margin, a force that overflows. Clipped to the force limit and flagged:
+        a force beyond a drive's rating.
+        """
+        model = self.model
+        try:
+            force, saturated = state_command(model, q, qd, qdd)
+        except DriveLimitError as error:
+            return self._refuse('velocity_over_limit', error)
+        except ImplausibleStateError as error:
+            return self._refuse('acceleration_implausible', error)
+        except OutOfReachError as error:
+            return self._refuse('out_of_reach', error)
+        except SingularityError as error:
+            return self._refuse('singularity', error)
+        except IsoglideError as error:
+            return self._refuse('model_error', error)
+        if saturated:
+            self._saturated(q, saturated, force)
+        out = self._out  # one message, refilled: publish() has serialized the last one
+        out.header.stamp = header_stamp
+        out.name = model.params.joint_names
+        out.position = q
+        out.velocity = qd
+        out.effort = force
+        self._pub.publish(out)
+        self.last_state = (q, qd, qdd)
+        return True
+
+    def check(self, model):
+        """Raise ParameterError if the last state would get no force under `model`."""
+        if self.last_state is None:
+            return
+        q, qd, qdd = self.last_state
+        try:
+            state_command(model, q, qd, qdd)
+        except IsoglideError as error:
+            raise ParameterError(f'the last setpoint q={text(q)} would get no force under '
+                                 f'the new robot: {error}') from None
+
+    def _refuse(self, reason, error):
+        self._counters.problem(reason, f'no force for this setpoint: {error}', error=True)
+        return False
+
+    def _saturated(self, q, axes, force):
+        for j in axes:
+            self._counters.count(f'force_saturated_{AXES[j]}')
+        limits = ', '.join(f'axis {AXES[j]} at {force[j]:+g} N' for j in axes)
+        self._counters.problem('force_saturated', f'effort clipped to the drive\'s force_limit '
+                               f'({limits}) at q={text(q)}: the model needs more than the '
+                               'drive can give')
+
+    def diagnostics(self):
+        """The output's counts and model, as /diagnostics values."""
+        total, model = self._counters.total, self.model
+        params = model.params
+        return {
+            **{f'refused {r}': total[r] for r in REFUSE_REASONS},
+            'force_saturated': total['force_saturated'],
+            **{f'force_saturated axis {a}': total[f'force_saturated_{a}'] for a in AXES},
+            'model terms': model.terms,
+            'model revision': model.revision,
+            'model': (f'joints {", ".join(params.joint_names)}; platform '
+                      f'{params.platform.mass} kg; gravity {list(params.gravity)} m/s^2; '
+                      f'singularity margin {params.singularity_margin}'),
+            'force limits [N]': list(params.force_limits),
+            'velocity limits [m/s]': list(params.velocity_limits),
+            'acceleration bound [m/s^2]': f'{model.max_acceleration:.4g}',
+        }
+
+
+def text(q):
+    return '(' + ', '.join(f'{float(v):.6g}' for v in q) + ')'
