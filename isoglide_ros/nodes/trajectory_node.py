@@ -43,7 +43,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import (
     FloatingPointRange, ParameterDescriptor, SetParametersResult)
@@ -54,16 +54,19 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from isoglide_ros.errors import IsoglideError, ParameterError, WorkspaceError
 from isoglide_ros.kinematics import inverse_geometry, passive_angles
-from isoglide_ros.nodes.convert import joint_state, joint_state_arrays, time_msg
+from isoglide_ros.nodes.convert import joint_state_arrays, time_msg
 from isoglide_ros.nodes.draining import create_draining_subscription
 from isoglide_ros.nodes.robot_parameters import (
     RobotParameterGuard, declare_parameter, declare_robot_parameters)
 from isoglide_ros.nodes.run import run
 from isoglide_ros.paper import DURATION, P1, P2
-from isoglide_ros.feedforward import AXES, check_move
+from isoglide_ros.feedforward import AXES, MODEL_TERMS, Feedforward, check_move
+from isoglide_ros.nodes.feedforward_output import (
+    FLAG_REASONS, REFUSE_REASONS, Counters, FeedforwardOutput)
 from isoglide_ros.trajectory import Remainder, holding, plan_quintic, plan_ruckig
 
 NAME = 'trajectory_node'
+DIAGNOSTIC_NAME = 'isoglide_ros: trajectory_node'
 GENERATORS = ('quintic', 'ruckig')
 NS = 1_000_000_000
 WARN_PERIOD = 1.0          # s
@@ -102,6 +105,16 @@ PARAMETERS = {
     'goals': (list(P2), _described(
         'start-up joint goals, run once in order: a flat list q1a, q1b, q1c, q2a, ... '
         '(empty: none) [m]', 'a multiple of 3 numbers', read_only=True, dynamic=True)),
+    'publish_feedforward': (False, _described(
+        'also publish joint_feedforward (position, velocity, effort = the drive forces) for '
+        'each setpoint, from its exact planned qdd, as the dynamics node would: one process '
+        'and one tick for setpoints and forces [-]', read_only=True)),
+    'model_terms': ('full', _described(
+        'forces of joint_feedforward (with publish_feedforward): full (rigid body and '
+        'friction), rigid_body or gravity_only, as the dynamics node [-]',
+        'one of ' + ', '.join(MODEL_TERMS))),
+    'diagnostics_period': (1.0, _described('period of the /diagnostics status [s]',
+                                           'from 0.1 to 60', 0.1, 60.0, read_only=True)),
 }
 
 
@@ -114,11 +127,15 @@ class Settings(NamedTuple):
     max_acceleration: np.ndarray  # (3,) m/s^2
     max_jerk: np.ndarray         # (3,) m/s^3
     duration: float              # s, 0: shortest
+    model_terms: str             # of joint_feedforward
 
 
 def settings_of(values):
     """Settings from a dict of parameter values; ParameterError names the first bad one."""
     generator = values['generator']
+    if values['model_terms'] not in MODEL_TERMS:
+        raise ParameterError(f'model_terms: expected one of {", ".join(MODEL_TERMS)}, '
+                             f'got {values["model_terms"]!r}')
     if generator not in GENERATORS:
         raise ParameterError(f'generator: expected one of {", ".join(GENERATORS)}, '
                              f'got {generator!r}')
@@ -135,7 +152,7 @@ def settings_of(values):
             raise ParameterError(f'{name}: expected 3 values > 0 (axes a, b, c), '
                                  f'got {list(values[name])!r}')
         limits.append(np.array(limit))
-    return Settings(generator, rate, *limits, duration)
+    return Settings(generator, rate, *limits, duration, values['model_terms'])
 
 
 def _real(name, value):
@@ -173,8 +190,18 @@ class TrajectoryNode(Node):
         self._setpoints = self.create_publisher(JointState, 'joint_setpoints', SETPOINT_DEPTH)
         self._setpoints_full = self.create_publisher(JointTrajectory, 'joint_setpoints_full',
                                                      SETPOINT_DEPTH)
+        self._setpoint_msg = JointState()
+        self._full_msg = JointTrajectory(points=[JointTrajectoryPoint()])
+        self._counters = Counters(self.get_logger(), REFUSE_REASONS + FLAG_REASONS + (
+            'ticks', 'skipped_ticks', 'feedforward_published'))
+        self._output = None
+        if self.get_parameter('publish_feedforward').value:
+            self._output = FeedforwardOutput(
+                self, 'joint_feedforward', SETPOINT_DEPTH,
+                Feedforward.of(self._robot, self._settings.model_terms), self._counters)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._status_pub = self.create_publisher(DiagnosticStatus, '~/status', latched)
+        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         create_draining_subscription(self, JointState, 'joint_goal', self._on_joint_goal, 10)
         create_draining_subscription(self, PointStamped, 'cartesian_goal',
                                      self._on_cartesian_goal, 10)
@@ -187,8 +214,12 @@ class TrajectoryNode(Node):
         self._status = {}
         self._set_status(state='holding', motion='at rest', goal=_text(self._hold))
         self._timer = self.create_timer(1.0 / self._settings.rate, self._tick)
+        self._window_start = self.get_clock().now().nanoseconds
+        self.create_timer(self.get_parameter('diagnostics_period').value,
+                          self._publish_diagnostics)
+        fused = ', joint_feedforward' if self._output else ''
         self.get_logger().info(
-            f'joint_setpoints, joint_setpoints_full at {self._settings.rate:g} Hz, '
+            f'joint_setpoints, joint_setpoints_full{fused} at {self._settings.rate:g} Hz, '
             f'{self._settings.generator}, holding q={_text(self._hold)}, '
             f'{len(self._queue)} start-up goal(s)')
 
@@ -232,6 +263,8 @@ class TrajectoryNode(Node):
         if not any(p.name in PARAMETERS for p in parameters):
             return
         old, self._settings = self._settings, settings_of(self._own_values())
+        if self._output is not None and self._settings.model_terms != old.model_terms:
+            self._output.model = self._feedforward(self._robot)
         if self._settings.rate != old.rate:
             self._timer.cancel()
             self.destroy_timer(self._timer)
@@ -243,6 +276,12 @@ class TrajectoryNode(Node):
 
     def _set_robot(self, params):
         self._robot = params
+        if self._output is not None:
+            self._output.model = self._feedforward(params)
+
+    def _feedforward(self, params):
+        revision = self._output.model.revision + 1
+        return Feedforward.of(params, self._settings.model_terms, revision=revision)
 
     def _check_robot(self, params):
         """Refuse a robot under which the current setpoint, or the rest of the current
@@ -340,7 +379,11 @@ class TrajectoryNode(Node):
         elif now < self._last:  # a second tick within one period, or a small step back:
             return              # the stamps never repeat nor run ahead of the clock
         else:
-            self._k = max(self._k + 1, int((now - self._t0) * rate // NS))
+            k = max(self._k + 1, int((now - self._t0) * rate // NS))
+            if k > self._k + 1:   # woke up too late for those: skipped, never sent late
+                self._counters.count('skipped_ticks', k - self._k - 1)
+            self._k = k
+        self._counters.count('ticks')
         t = self._t0 + round(self._k * NS / rate)
         start = t              # of a queued goal: now, or where the last move ended
         if self._move is not None and t >= self._move_start + round(self._move.duration * NS):
@@ -372,14 +415,59 @@ class TrajectoryNode(Node):
         return end
 
     def _publish(self, t, q, qd, qdd):
+        """The setpoint of planned time t [ns] on each output; the messages are refilled
+        (publish() has serialized the last ones)."""
         stamp = time_msg(t)
         names = self._robot.joint_names
-        self._setpoints.publish(joint_state(names, stamp, q, qd))
-        full = JointTrajectory(joint_names=list(names))
-        full.header.stamp = stamp
-        full.points = [JointTrajectoryPoint(positions=q.tolist(), velocities=qd.tolist(),
-                                            accelerations=qdd.tolist())]
+        q, qd, qdd = q.tolist(), qd.tolist(), qdd.tolist()
+        msg = self._setpoint_msg
+        msg.header.stamp, msg.name, msg.position, msg.velocity = stamp, names, q, qd
+        self._setpoints.publish(msg)
+        full = self._full_msg
+        point = full.points[0]
+        full.header.stamp, full.joint_names = stamp, names
+        point.positions, point.velocities, point.accelerations = q, qd, qdd
         self._setpoints_full.publish(full)
+        if self._output is not None and self._output.send(stamp, q, qd, qdd):
+            self._counters.count('feedforward_published')
+
+    def _publish_diagnostics(self):
+        now = self.get_clock().now().nanoseconds
+        elapsed = max((now - self._window_start) / NS, 1e-9)
+        self._window_start = now
+        window, total = self._counters.take_window(), self._counters.total
+        refused = sum(window[r] for r in REFUSE_REASONS)
+        if refused:
+            level, message = DiagnosticStatus.ERROR, f'{refused} setpoints without force'
+        elif window['skipped_ticks'] or window['force_saturated']:
+            level = DiagnosticStatus.WARN
+            message = '; '.join(filter(None, [
+                window['skipped_ticks'] and f'{window["skipped_ticks"]} ticks skipped (late)',
+                window['force_saturated'] and
+                f'{window["force_saturated"]} efforts clipped to the force limit']))
+        else:
+            level, message = DiagnosticStatus.OK, self._status.get('state', '')
+        values = {
+            'state': self._status.get('state', ''),
+            'generator': self._settings.generator,
+            'rate [Hz]': f'{self._settings.rate:g}',
+            'achieved rate [Hz]': f'{window["ticks"] / elapsed:.1f}',
+            'ticks': total['ticks'],
+            'skipped ticks': total['skipped_ticks'],
+            'skipped ticks in the period': window['skipped_ticks'],
+            'publish_feedforward': self._output is not None,
+        }
+        if self._output is not None:
+            values.update({'feedforward published': total['feedforward_published'],
+                           **self._output.diagnostics(),
+                           'last error': self._counters.last_error})
+        status = DiagnosticStatus(level=level, name=DIAGNOSTIC_NAME, message=message,
+                                  hardware_id=self.get_fully_qualified_name(),
+                                  values=[KeyValue(key=k, value=str(v))
+                                          for k, v in values.items()])
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics.publish(array)
 
     def _set_status(self, **fields):
         status = {**self._status, **fields}
