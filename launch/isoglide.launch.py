@@ -1,18 +1,21 @@
 """The Isoglide T3 pipeline: trajectory, dynamics and (by default) simulator nodes.
 
     ros2 launch isoglide_ros isoglide.launch.py [params_file:=<yaml>] [namespace:=<ns>]
-        [use_simulator:=false]
+        [use_simulator:=false] [publish_feedforward:=true]
 
 Goals go to joint_goal / cartesian_goal; joint_setpoints -> dynamics_node ->
-joint_feedforward -> simulator_node -> joint_states. Without the simulator, a drive
-subscribes joint_feedforward instead.
+joint_feedforward -> simulator_node -> joint_states. With publish_feedforward:=true the
+trajectory node publishes joint_feedforward itself (exact planned accelerations, one process
+less) and the dynamics node is not started. Without the simulator, a drive subscribes
+joint_feedforward instead.
 """
 
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
-from launch.conditions import IfCondition
+from launch.conditions import IfCondition, UnlessCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
 
 PACKAGE = 'isoglide_ros'
@@ -21,11 +24,12 @@ PACKAGE = 'isoglide_ros'
 def generate_launch_description():
     params_file = LaunchConfiguration('params_file')
     namespace = LaunchConfiguration('namespace')
+    fused = LaunchConfiguration('publish_feedforward')
 
-    def node(executable, **kwargs):
+    def node(executable, parameters=(), **kwargs):
         return Node(package=PACKAGE, executable=executable, name=executable,
-                    namespace=namespace, parameters=[params_file], output='screen',
-                    emulate_tty=True, **kwargs)
+                    namespace=namespace, parameters=[params_file, *parameters],
+                    output='screen', emulate_tty=True, **kwargs)
 
     return LaunchDescription([
         DeclareLaunchArgument(
@@ -37,8 +41,12 @@ def generate_launch_description():
                               description='namespace of the three nodes and their topics'),
         DeclareLaunchArgument('use_simulator', default_value='true', choices=['true', 'false'],
                               description='start simulator_node (false: a real drive)'),
-        node(executable='trajectory_node'),
-        node(executable='dynamics_node'),
-        node(executable='simulator_node',
-             condition=IfCondition(LaunchConfiguration('use_simulator'))),
+        DeclareLaunchArgument(
+            'publish_feedforward', default_value='false', choices=['true', 'false'],
+            description='the trajectory node publishes joint_feedforward itself (exact, one '
+            'process less) instead of the dynamics node'),
+        node('trajectory_node', parameters=[
+            {'publish_feedforward': ParameterValue(fused, value_type=bool)}]),
+        node('dynamics_node', condition=UnlessCondition(fused)),
+        node('simulator_node', condition=IfCondition(LaunchConfiguration('use_simulator'))),
     ])

@@ -29,6 +29,7 @@ API = {
         'remappings', 'ros_arguments', 'arguments', 'output', 'emulate_tty', 'condition',
         'respawn', 'respawn_delay', 'sigterm_timeout', 'sigkill_timeout')},
     'launch_ros.substitutions': {'FindPackageShare': ('package',)},
+    'launch_ros.parameter_descriptions': {'ParameterValue': ('value', 'value_type')},
 }
 
 
@@ -99,21 +100,37 @@ def test_starts_the_three_nodes_with_the_params_file(description):
     assert set(executables) <= entry_points(), 'an executable that setup.py does not install'
     for node in nodes:
         assert node['package'] == PACKAGE
-        assert [p['variable_name'] for p in node['parameters']] == ['params_file']
+        assert node['parameters'][0]['variable_name'] == 'params_file'
         assert node['namespace']['variable_name'] == 'namespace'
     conditions = {n['executable']: n['condition'] for n in nodes}
-    assert conditions['trajectory_node'] is None and conditions['dynamics_node'] is None
+    assert conditions['trajectory_node'] is None
     predicate = conditions['simulator_node']['predicate_expression']
     assert type(conditions['simulator_node']).__name__ == 'IfCondition'
     assert predicate['variable_name'] == 'use_simulator'
 
 
+def test_fused_mode_moves_the_feedforward_into_the_trajectory_node(description):
+    """publish_feedforward:=true sets the trajectory node's parameter (as a bool) and does
+    not start the dynamics node; both read the one argument."""
+    nodes = {n['executable']: n for n in of_type(description, 'Node')}
+    (extra,) = nodes['trajectory_node']['parameters'][1:]
+    value = extra['publish_feedforward']
+    assert type(value).__name__ == 'ParameterValue' and value['value_type'] is bool
+    assert value['value']['variable_name'] == 'publish_feedforward'
+    condition = nodes['dynamics_node']['condition']
+    assert type(condition).__name__ == 'UnlessCondition'
+    assert condition['predicate_expression']['variable_name'] == 'publish_feedforward'
+    assert nodes['dynamics_node']['parameters'][1:] == []
+
+
 def test_arguments_are_declared_and_described(description):
     declared = {a['name']: a for a in of_type(description, 'DeclareLaunchArgument')}
-    assert set(declared) == {'params_file', 'namespace', 'use_simulator'}
+    assert set(declared) == {'params_file', 'namespace', 'use_simulator',
+                             'publish_feedforward'}
     for argument in declared.values():
         assert argument['description'], f'{argument["name"]}: no description'
     assert declared['use_simulator']['default_value'] == 'true'
+    assert declared['publish_feedforward']['default_value'] == 'false'
     assert declared['namespace']['default_value'] == ''
 
 
