@@ -1,17 +1,52 @@
-"""Subscriptions that take, in one wake-up, every message that queued meanwhile."""
+"""Subscriptions that take, in one wake-up, every message that queued meanwhile, and count
+the messages the queue lost."""
+
+
+class Drain:
+    """Takes what waits on a subscription and notices messages lost on the way.
+
+    A message lost between the publisher and us (the subscriber's history overflowed, a
+    best-effort sample that never came) leaves a gap in the publisher's sequence numbers
+    (rmw message info); `on_lost(n)` is told of each gap. With several publishers on one
+    topic the numbers interleave, so gaps count only while the topic has one publisher.
+    """
+
+    def __init__(self, on_lost=None):
+        self.subscription = None
+        self._on_lost = on_lost
+        self._last_sequence = None
+
+    def note(self, info):
+        """Check the sequence number of a message just taken (its rmw message info)."""
+        sequence = info['publication_sequence_number']
+        last, self._last_sequence = self._last_sequence, sequence
+        if (self._on_lost is not None and last is not None and sequence > last + 1
+                and self.subscription.get_publisher_count() == 1):
+            self._on_lost(sequence - last - 1)
+
+    def take(self, limit):
+        """The messages waiting (at most `limit`), oldest first."""
+        subscription, taken_all = self.subscription, []
+        for _ in range(limit):
+            with subscription.handle:
+                taken = subscription.handle.take_message(subscription.msg_type,
+                                                         subscription.raw)
+            if taken is None:
+                break
+            self.note(taken[1])
+            taken_all.append(taken[0])
+        return taken_all
 
 
 def drain(subscription, handler, limit):
-    """Hand `handler` the messages waiting on `subscription`, in order, at most `limit`."""
-    for _ in range(limit):
-        with subscription.handle:
-            taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
-        if taken is None:
-            return
-        handler(taken[0])
+    """Hand `handler` the messages waiting on a draining `subscription`, in order, at most
+    `limit`."""
+    for msg in subscription.drain.take(limit):
+        handler(msg)
 
 
-def create_draining_subscription(node, msg_type, topic, handler, qos):
+def create_draining_subscription(node, msg_type, topic, handler, qos, batch=False,
+                                 on_lost=None):
     """node.create_subscription whose callback hands its message to `handler`, then every
     message that queued meanwhile (at most the history depth).
 
@@ -19,13 +54,26 @@ def create_draining_subscription(node, msg_type, topic, handler, qos):
     setpoint, and rclpy's EventsExecutor may announce several queued messages with one
     event. Taking them all here (as rclpy.wait_for_message takes its message) keeps a
     1-2 kHz stream from waiting in, or overflowing, the queue.
+
+    Args:
+        batch: hand `handler` the list of messages of one wake-up (oldest first) instead of
+            one message at a time: a node that falls behind can serve the newest.
+        on_lost: called with the number of messages lost before the one just taken (see
+            Drain).
     """
     depth = qos if isinstance(qos, int) else qos.depth
-    subscription = None
+    draining = Drain(on_lost)
 
-    def callback(msg):
-        handler(msg)
-        drain(subscription, handler, depth)
+    def callback(msg, info):
+        draining.note(info)
+        msgs = [msg] + draining.take(depth)
+        if batch:
+            handler(msgs)
+        else:
+            for m in msgs:
+                handler(m)
 
     subscription = node.create_subscription(msg_type, topic, callback, qos)
+    draining.subscription = subscription
+    subscription.drain = draining
     return subscription

@@ -55,7 +55,7 @@ from isoglide_ros.feedforward import MODEL_TERMS, Feedforward
 from isoglide_ros.nodes.feedforward_output import (
     FLAG_REASONS, REFUSE_REASONS, Counters, FeedforwardOutput)
 from isoglide_ros.nodes.convert import (
-    MessageError, joint_state_arrays, stamp_ns, time_msg, trajectory_point_arrays)
+    MessageError, duration_ns, joint_state_arrays, stamp_ns, time_msg, trajectory_point_arrays)
 from isoglide_ros.nodes.draining import create_draining_subscription
 from isoglide_ros.nodes.robot_parameters import (
     RobotParameterGuard, declare_parameter, declare_robot_parameters)
@@ -69,6 +69,7 @@ RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
                'best_effort': ReliabilityPolicy.BEST_EFFORT}
 DROP_REASONS = MessageError.REASONS + ('stamp_backwards', 'stamp_repeated',
                                        'stamp_out_of_range', 'stamp_too_close')
+OVERLOAD_REASONS = ('stale', 'queue_drops')   # the node fell behind, or its queue overflowed
 INTERNAL_ERROR = 'internal_error'   # a bug met by one message: counted, the node goes on
 TIME_LIMIT_NS = 2**31 * 10**9   # builtin_interfaces/Time: sec is an int32
 
@@ -103,6 +104,10 @@ PARAMETERS = {
         'largest plausible |qdd| of an axis; a setpoint beyond is refused '
         '(acceleration_implausible); 0: the bound the drives\' force limits give (README) '
         '[m/s^2]', 0.0, 1e5), None),
+    'stale_after': (0.05, _number(
+        'when the node falls behind, a setpoint older than the newest one waiting by more '
+        'than this gets no force (stale: counted, its velocity still enters the history); '
+        '0: never [s]', 0.0, 60.0), None),
     'min_stamp_spacing': (1e-4, _number(
         'closest spacing of two setpoints; a setpoint closer to the last is dropped '
         '(stamp_too_close: a stamp glitch, two publishers on one topic) [s]', 0.0, 1.0),
@@ -136,8 +141,9 @@ class DynamicsNode(Node):
                 raise ParameterError(reason)
             own[name] = value
         self._counters = Counters(self.get_logger(), DROP_REASONS + REFUSE_REASONS + (
-            INTERNAL_ERROR,) + FLAG_REASONS + ('received', 'published', 'stamp_zero',
-                                               'start_samples'))
+            INTERNAL_ERROR,) + FLAG_REASONS + OVERLOAD_REASONS + (
+            'received', 'published', 'stamp_zero', 'start_samples'))
+        self._stale_after = round(own['stale_after'] * 1e9)   # ns
         self._estimator = AccelerationEstimator(own['stamp_gap_timeout'])
         self._min_spacing = round(own['min_stamp_spacing'] * 1e9)   # ns
         self._source = own['acceleration_source']
@@ -153,13 +159,12 @@ class DynamicsNode(Node):
         RobotParameterGuard(self, self._apply_robot, check=self._check_robot)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         if self._source == 'differentiate':
-            self._handle = self._setpoint
-            self._sub = create_draining_subscription(
-                self, JointState, INPUT_TOPICS['differentiate'], self._guarded, qos)
+            self._handle, msg_type = self._setpoint, JointState
         else:
-            self._handle = self._setpoint_full
-            self._sub = create_draining_subscription(
-                self, JointTrajectory, INPUT_TOPICS['trajectory'], self._guarded, qos)
+            self._handle, msg_type = self._setpoint_full, JointTrajectory
+        self._sub = create_draining_subscription(
+            self, msg_type, INPUT_TOPICS[self._source], self._on_batch, qos, batch=True,
+            on_lost=self._lost)
         self._last_full_stamp = None
         self._last_stamp = None    # of the last setpoint that reached the model (ordering)
 
@@ -188,6 +193,8 @@ class DynamicsNode(Node):
                 self._estimator = AccelerationEstimator(p.value)  # restarts the history
             elif p.name == 'min_stamp_spacing':
                 self._min_spacing = round(p.value * 1e9)
+            elif p.name == 'stale_after':
+                self._stale_after = round(p.value * 1e9)
 
     def _feedforward(self, params):
         """A Feedforward of `params` with the node's current terms and bound."""
@@ -204,16 +211,32 @@ class DynamicsNode(Node):
 
     # --- setpoints ------------------------------------------------------------------
 
-    def _guarded(self, msg):
+    def _on_batch(self, msgs):
+        """The setpoints of one wake-up, oldest first. When the node has fallen behind
+        (a backlog spanning more than stale_after), the older ones are stale: a force
+        published for them now would reach the drive too late to act at its stamp."""
+        cutoff = None
+        if len(msgs) > 1 and self._stale_after:
+            cutoff = max(map(_planned_ns, msgs)) - self._stale_after
+        for msg in msgs:
+            self._guarded(msg, cutoff is None or _planned_ns(msg) >= cutoff)
+
+    def _lost(self, count):
+        self._counters.count('queue_drops', count)
+        self._counters.warn('queue_drops', f'{count} setpoints lost in the queue before this '
+                            f'one (the node fell behind, or qos_depth is too small)')
+
+    def _guarded(self, msg, serve=True):
         """The last line of defence: a bug met by one message must not stop the stream."""
         try:
-            self._handle(msg)
+            self._handle(msg, serve)
         except Exception as error:  # noqa: BLE001 (counted, logged, the node goes on)
             self._counters.problem(INTERNAL_ERROR, f'no force for this setpoint: '
                                    f'{type(error).__name__}: {error}', error=True)
 
-    def _setpoint(self, msg):
-        """sensor_msgs/JointState: position, velocity; qdd from the velocity history."""
+    def _setpoint(self, msg, serve=True):
+        """sensor_msgs/JointState: position, velocity; qdd from the velocity history.
+        Without `serve` (stale) the velocity enters the history, no force is published."""
         start = time.perf_counter_ns()
         self._counters.count('received')
         try:
@@ -239,10 +262,12 @@ class DynamicsNode(Node):
         qdd, order = self._estimator.update(stamp, qd)
         if order in (START_ASSUMED, START_TWO_POINT):
             self._counters.count('start_samples')
+        if not serve:
+            return self._stale(stamp)
         if not self._publish(header_stamp, q, qd, qdd, start):
             self._estimator.undo()   # a refused setpoint never becomes history
 
-    def _setpoint_full(self, msg):
+    def _setpoint_full(self, msg, serve=True):
         """trajectory_msgs/JointTrajectory with one point: exact (q, qd, qdd)."""
         start = time.perf_counter_ns()
         self._counters.count('received')
@@ -268,7 +293,15 @@ class DynamicsNode(Node):
         if last is not None and stamp - last < self._min_spacing:
             return self._too_close(stamp, last)
         self._last_full_stamp = stamp
+        if not serve:
+            return self._stale(stamp)
         self._publish(header_stamp, q, qd, qdd, start)
+
+    def _stale(self, stamp):
+        self._counters.count('stale')
+        self._counters.warn('stale', f'setpoint {stamp} ns is stale: the node fell more than '
+                            f'stale_after {self._stale_after * 1e-9:g} s behind, newer '
+                            'setpoints are served first')
 
     def _too_close(self, stamp, last):
         self._drop('stamp_too_close', f'setpoint dropped: stamp {stamp} ns is '
@@ -312,7 +345,7 @@ class DynamicsNode(Node):
         window, total = self._counters.take_window(), self._counters.total
         latencies, self._latencies = self._latencies, []
         self._window_start = now
-        dropped = sum(window[r] for r in DROP_REASONS)
+        dropped = sum(window[r] for r in DROP_REASONS + OVERLOAD_REASONS)
         refused = sum(window[r] for r in REFUSE_REASONS + (INTERNAL_ERROR,))
         saturated = window['force_saturated']
         if refused:
@@ -343,6 +376,8 @@ class DynamicsNode(Node):
             'published': total['published'],
             'dropped': sum(total[r] for r in DROP_REASONS),
             **{f'dropped {r}': total[r] for r in DROP_REASONS},
+            'stale (no force, the node behind)': total['stale'],
+            'queue drops': total['queue_drops'],
             f'refused {INTERNAL_ERROR}': total[INTERNAL_ERROR],
             **self._output.diagnostics(),
             'stamped with receive time': total['stamp_zero'],
@@ -357,6 +392,18 @@ class DynamicsNode(Node):
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self._diagnostics.publish(array)
+
+
+def _planned_ns(msg):
+    """A setpoint's planned time [ns] for staleness (a zero stamp: now, never stale)."""
+    stamp = msg.header.stamp
+    if not stamp.sec and not stamp.nanosec:
+        return TIME_LIMIT_NS
+    planned = stamp_ns(stamp)
+    points = getattr(msg, 'points', None)
+    if points:
+        planned += duration_ns(points[0].time_from_start)
+    return planned
 
 
 def _refusal(name, value):
