@@ -354,16 +354,14 @@ def _at_point(error, spline, time, q, reason):
     index = int(np.searchsorted(spline.times, time, side='right')) - 1
     if index < 0 and not spline.joined:
         index = 0                                   # held at point 0 before its time
-    if index >= 0 and spline.times[index] >= time:
-        where = f'point {index} (t={time:.6f} s)'
+    if index >= 0 and spline.times[index] >= time or index == len(spline.times) - 1:
+        where = f'at point {index} (t={time:.6f} s)'
     elif index < 0:
-        where = f'the join to point 0 at t={time:.6f} s'
-    elif index == len(spline.times) - 1:
-        where = f'point {index} (t={time:.6f} s)'
+        where = f'on the join to point 0 at t={time:.6f} s'
     else:
         where = f'between points {index} and {index + 1} at t={time:.6f} s'
     failure = error if isinstance(error, DriveLimitError) else type(error)(reason)
-    failure.args = (f'trajectory refused at {where}: {reason}',)
+    failure.args = (f'trajectory refused {where}: {reason}',)
     failure.time, failure.q, failure.point = float(time), np.asarray(q).copy(), index
     return failure
 
