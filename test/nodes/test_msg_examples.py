@@ -19,7 +19,8 @@ from trajectory_msgs.msg import JointTrajectory
 
 from node_helpers import CONFIG, REPO, spin_until
 from isoglide_ros.dynamics import gravity_forces, inverse_dynamics
-from isoglide_ros.nodes.convert import fill_message, stamp_ns
+from isoglide_ros.jtc import JointTrajectorySpline, joint_permutation
+from isoglide_ros.nodes.convert import duration_ns, fill_message, stamp_ns
 from isoglide_ros.nodes.dynamics_node import DynamicsNode
 from isoglide_ros.paper import P1, P2, paper_move
 from isoglide_ros.params import RobotParams
@@ -27,7 +28,8 @@ from isoglide_ros.params import RobotParams
 EXAMPLES = Path(REPO) / 'msg_examples'
 PARAMS = RobotParams.from_yaml(CONFIG)
 EXPECTED = {'setpoint_p1.yaml', 'setpoint_p2.yaml', 'setpoint_full_mid_move.yaml',
-            'goal_p2.yaml'}
+            'goal_p2.yaml', 'trajectory_paper_move.yaml',
+            'trajectory_paper_move_no_accelerations.yaml'}
 _RUNS = itertools.count()
 
 
@@ -76,6 +78,41 @@ def test_full_example_is_the_paper_move_at_2_s():
     np.testing.assert_allclose(point.positions, q, rtol=0, atol=1e-12)
     np.testing.assert_allclose(point.velocities, qd, rtol=0, atol=1e-12)
     np.testing.assert_allclose(point.accelerations, qdd, rtol=0, atol=1e-12)
+
+
+def _point_arrays(msg, fields):
+    """(times [s], arrays in robot order) of a JointTrajectory's points."""
+    perm = joint_permutation(msg.joint_names, PARAMS.joint_names)
+    times = np.array([duration_ns(p.time_from_start) for p in msg.points]) / 1e9
+    return times, [np.array([list(getattr(p, f)) for p in msg.points])[:, perm]
+                   for f in fields]
+
+
+@pytest.mark.parametrize('name, fields', [
+    ('trajectory_paper_move.yaml', ('positions', 'velocities', 'accelerations')),
+    ('trajectory_paper_move_no_accelerations.yaml', ('positions', 'velocities')),
+])
+def test_trajectory_examples_are_the_paper_move_at_their_points(name, fields):
+    topic, msg = load_example(EXAMPLES / name)
+    assert topic == '/trajectory_in' and isinstance(msg, JointTrajectory)
+    assert stamp_ns(msg.header.stamp) == 0 and len(msg.points) == 5
+    for point in msg.points:
+        for field in ('positions', 'velocities', 'accelerations'):
+            assert len(getattr(point, field)) == (3 if field in fields else 0), field
+        assert list(point.effort) == []
+    times, arrays = _point_arrays(msg, fields)
+    np.testing.assert_array_equal(times, [0.0, 2.5, 5.0, 7.5, 10.0])
+    for got, want in zip(arrays, paper_move(times)):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(arrays[1][-1], 0.0)     # JTC's end-velocity check
+
+
+def test_the_quintic_example_is_the_paper_move_as_jtc_runs_it():
+    _, msg = load_example(EXAMPLES / 'trajectory_paper_move.yaml')
+    times, arrays = _point_arrays(msg, ('positions', 'velocities', 'accelerations'))
+    spline = JointTrajectorySpline(times, *arrays)
+    t = np.linspace(0.0, 10.0, 1001)
+    np.testing.assert_allclose(spline.at(t)[0], paper_move(t)[0], rtol=0, atol=1e-12)
 
 
 def test_fill_message_refuses_what_ros2_topic_pub_would():
