@@ -431,11 +431,6 @@ def _points(params, terms, spline, knots, inserted):
         qdd if spline.kind == 'quintic' else None, efforts, inserted)
 
 
-def _interval_segments(spline, starts):
-    """The spline segment each interval [start, next) lies in."""
-    return spline.segment_of(starts)
-
-
 def _bridge_jumps(params, terms, spline, tolerance, window):
     """Points before the force jumps of linear and cubic splines: (knots, exempt interval
     starts, jumps)."""
@@ -476,7 +471,7 @@ def _refine(params, terms, spline, knots, exempt, tolerance):
     efforts = dict(zip(knots.tolist(), model_forces(params, terms, *spline.at(knots))))
     while pending.any():
         starts, ends = knots[:-1][pending], knots[1:][pending]
-        seg = _interval_segments(spline, starts)
+        seg = spline.segment_of(starts)          # the segment each interval lies in
         t = starts[:, None] + (ends - starts)[:, None] * steps             # (I, 17)
         tau = (t - spline.knots[seg][:, None]).reshape(-1)
         states = spline.evaluate(np.repeat(seg, SAMPLES + 1), tau)
