@@ -26,7 +26,8 @@
     ruckig: the ROS package `ruckig` (ros-$ROS_DISTRO-ruckig) is the C++ library
     without Python bindings, and Debian/Ubuntu ship no python3-ruckig. The Python
     module comes from the PyPI wheel `ruckig`, so we use a pip-backed rosdep key
-    named after rosdep's `python3-<name>-pip` convention.
+    named after rosdep's `python3-<name>-pip` convention. rosdistro does not define it:
+    rosdep/isoglide_ros.yaml does (README: how to add it as a rosdep source).
   -->
   <exec_depend>python3-ruckig-pip</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

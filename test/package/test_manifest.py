@@ -9,7 +9,14 @@ EXEC_DEPENDS = [
     'rclpy', 'builtin_interfaces', 'rcl_interfaces', 'std_msgs', 'sensor_msgs',
     'geometry_msgs', 'trajectory_msgs', 'diagnostic_msgs',
     'python3-numpy', 'python3-yaml', 'python3-matplotlib', 'python3-ruckig-pip',
+    'python3-scipy', 'python3-rosbags-pip',
 ]
+# rosdep keys that rosdistro defines (Aug 2026) besides the ROS packages; every other
+# system key of package.xml must come with the package's rosdep source file.
+ROSDISTRO_KEYS = {'python3-numpy', 'python3-yaml', 'python3-matplotlib', 'python3-pytest',
+                  'python3-scipy', 'python3-rosbags-pip', 'python3-toppra-pip'}
+ROS_PACKAGES = {'rclpy', 'builtin_interfaces', 'rcl_interfaces', 'std_msgs', 'sensor_msgs',
+                'geometry_msgs', 'trajectory_msgs', 'diagnostic_msgs'}
 
 
 @pytest.fixture(scope='module')
@@ -34,6 +41,21 @@ def test_exec_depend(manifest, dep):
 
 def test_test_depend(manifest):
     assert 'python3-pytest' in {d.name for d in manifest.test_depends}
+
+
+def test_every_rosdep_key_resolves(manifest):
+    """`rosdep install` fails on a key nobody defines: python3-ruckig-pip is not in
+    rosdistro, so rosdep/isoglide_ros.yaml defines it (a pip package per platform)."""
+    import yaml
+    own = yaml.safe_load((REPO / 'rosdep' / 'isoglide_ros.yaml').read_text())
+    for key, platforms in own.items():
+        for platform in ('debian', 'ubuntu'):
+            assert platforms[platform]['pip']['packages'], (key, platform)
+    deps = manifest.exec_depends + manifest.run_depends + manifest.test_depends \
+        + manifest.build_depends
+    unknown = {d.name for d in deps} - ROSDISTRO_KEYS - ROS_PACKAGES - set(own)
+    assert not unknown, f'no rosdep definition for {sorted(unknown)}'
+    assert 'python3-ruckig-pip' in own
 
 
 def test_resource_marker_exists():
