@@ -7,22 +7,33 @@ class Drain:
 
     A message lost between the publisher and us (the subscriber's history overflowed, a
     best-effort sample that never came) leaves a gap in the publisher's sequence numbers
-    (rmw message info); `on_lost(n)` is told of each gap. With several publishers on one
-    topic the numbers interleave, so gaps count only while the topic has one publisher.
+    (rmw message info); `on_lost(n)` is told of each gap. The message the executor hands
+    the callback comes without its info (rclpy's EventsExecutor cannot call a callback
+    that takes it), so it is counted as seen, between the numbered ones around it. With
+    several publishers on one topic the numbers interleave, so gaps count only while the
+    topic has one publisher.
     """
 
     def __init__(self, on_lost=None):
         self.subscription = None
         self._on_lost = on_lost
         self._last_sequence = None
+        self._unnumbered = 0    # messages seen since the last numbered one
+
+    def seen(self):
+        """A message was taken without its sequence number."""
+        self._unnumbered += 1
 
     def note(self, info):
         """Check the sequence number of a message just taken (its rmw message info)."""
         sequence = info['publication_sequence_number']
         last, self._last_sequence = self._last_sequence, sequence
-        if (self._on_lost is not None and last is not None and sequence > last + 1
-                and self.subscription.get_publisher_count() == 1):
-            self._on_lost(sequence - last - 1)
+        between, self._unnumbered = self._unnumbered, 0
+        if self._on_lost is None or last is None:
+            return
+        missing = sequence - last - 1 - between
+        if missing > 0 and self.subscription.get_publisher_count() == 1:
+            self._on_lost(missing)
 
     def take(self, limit):
         """The messages waiting (at most `limit`), oldest first."""
@@ -64,8 +75,8 @@ def create_draining_subscription(node, msg_type, topic, handler, qos, batch=Fals
     depth = qos if isinstance(qos, int) else qos.depth
     draining = Drain(on_lost)
 
-    def callback(msg, info):
-        draining.note(info)
+    def callback(msg):    # one argument: the EventsExecutor calls no other kind
+        draining.seen()
         msgs = [msg] + draining.take(depth)
         if batch:
             handler(msgs)

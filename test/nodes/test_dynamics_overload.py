@@ -60,14 +60,15 @@ def test_without_stale_after_every_setpoint_of_the_backlog_gets_its_force(start)
 
 
 def test_messages_lost_in_a_full_queue_are_counted(start):
-    """qos_depth 10: one setpoint, then a burst of 60 while the node does not run. The
-    reader's history keeps the newest 10, and the gap in the publisher's sequence numbers
-    is counted as queue drops (the first message a node hears sets the baseline)."""
+    """qos_depth 10: two setpoints taken in one wake-up (the second, taken from the queue,
+    carries the publisher's sequence number: the baseline), then a burst of 60 while the
+    node does not run. The reader's history keeps the newest 10, and the gap in the
+    sequence numbers is counted as queue drops: exactly the 50 lost."""
     h = start(qos=100, qos_depth=10)
-    h.send(h.setpoints, setpoint(EPOCH - 10**9, P1, [0.0] * 3))
+    burst(h, 2, spin=False)
+    spin_until(h.executor, lambda: len(h.out) == 2, timeout=2.0)
     stamps, _, _ = burst(h, 60)
-    got = sorted(stamp_ns(m.header.stamp) for m in h.out[1:])
+    got = sorted(stamp_ns(m.header.stamp) for m in h.out[2:])
     assert got == list(stamps[-len(got):]) and len(got) <= 10
     v = values(h)
-    assert int(v['queue drops']) == 61 - int(v['received'])
-    assert int(v['queue drops']) >= 50
+    assert int(v['queue drops']) == 62 - int(v['received']) == 50
