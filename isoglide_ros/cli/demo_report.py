@@ -1,0 +1,131 @@
+"""The demo's tables, plots and CSV (the acts of isoglide_ros.cli.demo record; this shows)."""
+
+from pathlib import Path
+
+import numpy as np
+
+from isoglide_ros.paper import DURATION, P1, P2, PAPER_LEVELS, force_levels
+
+AXES = ('a', 'b', 'c')
+NS = 1_000_000_000
+
+
+class MoveRun:
+    """One run cut to the move window [start, end + settle], times in s from the start.
+
+    Args:
+        recording: its demo.Recording.
+        start, end: the move's start and planned end [ns].
+        settle: time kept after the end [s].
+    """
+
+    def __init__(self, recording, start, end, settle):
+        until = end + int(settle * NS)
+        self.duration = (end - start) / NS
+
+        def window(topic):
+            t, values = recording.arrays(topic)
+            keep = (t >= start) & (t <= until)
+            return ((t[keep] - start) / NS,) + tuple(v[keep] for v in values)
+
+        self.t_sp, self.q_sp, self.qd_sp, self.qdd_sp = window('setpoints')
+        self.t_ff, self.force_ff = window('feedforward')
+        self.t_js, self.q_js, self.qd_js, self.force_js = window('states')
+        if len(self.t_sp) < 10 or len(self.t_js) < 10 or len(self.t_ff) < 10:
+            raise ValueError(f'too few messages in the move: {len(self.t_sp)} setpoints, '
+                             f'{len(self.t_ff)} forces, {len(self.t_js)} joint_states')
+        # all setpoints (not only the window) to interpolate the planned q at each state
+        t_all, (q_all, _, _) = recording.arrays('setpoints')
+        planned = np.column_stack([np.interp(self.t_js, (t_all - start) / NS, q_all[:, k])
+                                   for k in range(3)])
+        self.error = self.q_js - planned                         # m
+        steps = np.diff(self.t_sp)
+        period = np.median(steps)
+        self.missing_setpoints = int(np.sum(np.round(steps / period) - 1))
+
+    def error_at(self, t):
+        """Tracking error [m] at times t [s], (N, 3)."""
+        return np.column_stack([np.interp(t, self.t_js, self.error[:, k]) for k in range(3)])
+
+
+def print_header(how, params_file):
+    print(f'\nIsoglide T3 closed loop: trajectory_node -> dynamics_node -> simulator_node, '
+          f'three processes\n({how}; params {params_file})')
+
+
+def print_paper_table(runs):
+    """Act 1's table: peak forces beside the paper's, tracking errors with and without
+    the feedforward."""
+    ff, pd = runs
+    print(f'move P1 {list(P1)} -> P2 {list(P2)} m, quintic {ff.duration:g} s; simulator: RK4 '
+          'of the direct dynamics, PD + feedforward drive\n')
+    levels = force_levels(ff.force_ff)
+    paper_note = '' if abs(ff.duration - DURATION) < 1e-9 else \
+        f' (the paper\'s are for {DURATION:g} s)'
+    print(f'{"peak forces (joint_feedforward)":<32} {"pipeline [N]":>12} {"paper [N]":>10} '
+          f'{"diff":>7}{paper_note}')
+    for name, value in levels.items():
+        paper = PAPER_LEVELS[name]
+        print(f'{name:<32} {value:12.2f} {paper:10.1f} {100 * (value - paper) / paper:+6.1f}%')
+    print(f'\n{"tracking error |q - q_setpoint| [mm]":<36} {"q_a":>9} {"q_b":>9} {"q_c":>9}')
+    for label, run in (('feedforward + PD', ff), ('PD alone', pd)):
+        for stat, values in (('max', np.max(np.abs(run.error), axis=0)),
+                             ('rms', np.sqrt(np.mean(run.error ** 2, axis=0)))):
+            name = label if stat == 'max' else ''
+            print(f'{name:<26} {stat:>9} ' + ' '.join(f'{1e3 * v:9.4f}' for v in values))
+    ratio = np.max(np.abs(pd.error)) / max(np.max(np.abs(ff.error)), 1e-300)
+    print(f'\nthe feedforward cuts the largest error {ratio:,.0f} times')
+    for label, run in (('feedforward', ff), ('PD alone', pd)):
+        print(f'{label}: {len(run.t_sp)} setpoints ({run.missing_setpoints} missing), '
+              f'{len(run.t_ff)} forces, {len(run.t_js)} joint_states in the move window')
+
+
+def write_paper_outputs(runs, output):
+    """Act 1's PNGs and CSV; returns their (path, what) pairs."""
+    from isoglide_ros.plots import plot_profiles
+
+    ff, pd = runs
+    out = Path(output)
+    out.mkdir(parents=True, exist_ok=True)
+    profiles = out / 'demo_profiles.png'
+    force = np.column_stack([np.interp(ff.t_sp, ff.t_ff, ff.force_ff[:, k]) for k in range(3)])
+    plot_profiles(str(profiles), ff.t_sp, ff.q_sp, ff.qd_sp, ff.qdd_sp, force,
+                  'Isoglide T3 pipeline: setpoints (Fig. 4) and joint_feedforward forces '
+                  '(Figs. 5-7)', reference=PAPER_LEVELS)
+    tracking = out / 'demo_tracking.png'
+    plot_tracking(str(tracking), ff, pd)
+    csv = out / 'demo.csv'
+    columns = [ff.t_sp, ff.q_sp, ff.qd_sp, ff.qdd_sp, force,
+               np.column_stack([np.interp(ff.t_sp, ff.t_js, ff.force_js[:, k])
+                                for k in range(3)]),
+               ff.error_at(ff.t_sp), pd.error_at(ff.t_sp)]
+    header = (['t [s]'] + [f'q_{j} [m]' for j in AXES] + [f'qd_{j} [m/s]' for j in AXES]
+              + [f'qdd_{j} [m/s^2]' for j in AXES] + [f'F_A{j} feedforward [N]' for j in AXES]
+              + [f'F_A{j} applied [N]' for j in AXES]
+              + [f'error_{j} with feedforward [m]' for j in AXES]
+              + [f'error_{j} PD alone [m]' for j in AXES])
+    np.savetxt(csv, np.column_stack(columns), delimiter=',', header=','.join(header),
+               comments='', fmt='%.9g')
+    return [(profiles, 'q, qd, qdd (Fig. 4); F_Aa, F_Ab, F_Ac (Figs. 5-7)'),
+            (tracking, 'tracking error with and without feedforward'),
+            (csv, 'all of it, sampled at the setpoints')]
+
+
+def plot_tracking(path, ff, pd):
+    """|tracking error| per axis, log scale, with the feedforward and with the PD alone."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4), constrained_layout=True)
+    for k, (ax, joint) in enumerate(zip(axes, AXES)):
+        ax.semilogy(pd.t_js, np.abs(pd.error[:, k]) * 1e3, color='C3', label='PD alone')
+        ax.semilogy(ff.t_js, np.abs(ff.error[:, k]) * 1e3, color='C0',
+                    label='feedforward + PD')
+        ax.set(xlabel='t [s]', ylabel=f'|q_{joint} - setpoint| [mm]',
+               title=f'tracking error, axis {joint}')
+        ax.grid(True, which='both', alpha=0.3)
+        ax.legend()
+    fig.suptitle('Isoglide T3 pipeline: tracking error with and without feedforward')
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

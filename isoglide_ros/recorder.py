@@ -1,0 +1,120 @@
+"""One rclpy node that records what a node graph publishes, light enough for 1-2 kHz streams.
+
+Stamped topics are taken raw: the stamp is read from the CDR header (no deserialization
+while recording), the serialized message kept when asked and decoded afterwards. The node
+spins rclpy's EventsExecutor and takes every queued message in one wake-up, as the
+package's nodes do, so the recorder is never the heaviest process of a run.
+
+    recorder = Recorder('demo_recorder', domain_id=61)
+    states = recorder.record('joint_states', JointState)
+    recorder.spin_once(0.05)
+    ...
+    recorder.close()
+    states.stamps, states.arrivals, states.messages()
+
+rclpy is imported when a Recorder is made.
+"""
+
+import struct
+import time
+
+DEPTH = 1000   # queue of a recorded topic: seconds of a 1 kHz stream on a starved machine
+
+
+def stamp_of(raw):
+    """header.stamp [ns] of a serialized message that starts with a std_msgs/Header
+    (JointState, JointTrajectory, ...): little-endian CDR after its 4-byte encapsulation."""
+    sec, nanosec = struct.unpack_from('<iI', raw, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+class Track:
+    """What a recorded topic brought, in arrival order.
+
+    Attributes:
+        msg_type: the message class.
+        stamps: header stamps [ns].
+        arrivals: arrival times [ns, CLOCK_REALTIME, the clock of the nodes' stamps].
+        raw: the serialized messages, or None if not kept.
+    """
+
+    def __init__(self, msg_type, keep_raw):
+        self.msg_type = msg_type
+        self.stamps, self.arrivals = [], []
+        self.raw = [] if keep_raw else None
+
+    def __len__(self):
+        return len(self.stamps)
+
+    def messages(self):
+        """The kept messages, deserialized."""
+        from rclpy.serialization import deserialize_message
+        return [deserialize_message(raw, self.msg_type) for raw in self.raw]
+
+
+class Recorder:
+    """A node of its own rclpy context on ROS domain `domain_id` (default: the
+    environment's), spun by the caller with spin_once().
+
+    Args:
+        name: the node's name.
+        domain_id: its ROS domain; None: ROS_DOMAIN_ID of this process.
+    """
+
+    def __init__(self, name, domain_id=None):
+        import rclpy
+        from rclpy.experimental import EventsExecutor
+        from rclpy.node import Node
+
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id,
+                   signal_handler_options=rclpy.SignalHandlerOptions.NO)
+        self.node = Node(name, context=self.context)
+        self.executor = EventsExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.tracks = {}
+
+    def record(self, topic, msg_type, keep_raw=True, depth=DEPTH):
+        """Record `topic` (a message with a header first) from now on; its Track."""
+        from isoglide_ros.nodes.draining import drain
+
+        track = self.tracks[topic] = Track(msg_type, keep_raw)
+        stamps, arrivals, raws, now = track.stamps, track.arrivals, track.raw, time.time_ns
+        subscription = None
+
+        def take(raw):
+            arrivals.append(now())
+            stamps.append(stamp_of(raw))
+            if raws is not None:
+                raws.append(raw)
+
+        def callback(raw):   # then what queued meanwhile: one event may stand for several
+            take(raw)
+            drain(subscription, take, depth)
+
+        subscription = self.node.create_subscription(msg_type, topic, callback, depth,
+                                                     raw=True)
+        return track
+
+    def subscribe(self, topic, msg_type, callback, depth=10, latched=False):
+        """A typed subscription (status, diagnostics: a few messages a second); `latched`:
+        transient local, so the last message published before is received too."""
+        from rclpy.qos import DurabilityPolicy, QoSProfile
+        qos = QoSProfile(depth=depth, durability=DurabilityPolicy.TRANSIENT_LOCAL
+                         if latched else DurabilityPolicy.VOLATILE)
+        return self.node.create_subscription(msg_type, topic, callback, qos)
+
+    def publisher(self, topic, msg_type, depth=10):
+        return self.node.create_publisher(msg_type, topic, depth)
+
+    def spin_once(self, timeout_sec=0.05):
+        """Run what came in (waiting at most `timeout_sec` for it)."""
+        self.executor.spin_once(timeout_sec=timeout_sec)
+
+    def close(self):
+        """Off the executor and shut down. The node itself is left to the process exit:
+        destroying a node the EventsExecutor held spins forever (isoglide_ros.nodes.run)."""
+        import rclpy
+        self.executor.remove_node(self.node)
+        self.executor.shutdown()
+        rclpy.try_shutdown(context=self.context)
