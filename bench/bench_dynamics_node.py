@@ -16,6 +16,11 @@ The dynamics node's forces are checked against inverse_dynamics at the exact sta
 stream before any figure is printed, and its own counts (from /diagnostics) say whether a
 loss happened before it or after it.
 
+CPU: each subject's process CPU time (isoglide_ros.graph, from /proc) over its own phases
+(warm-up and settling included), per message sent to it, and as a % of one core over those
+phases; the ratio is to the relay's CPU per message at the same rate. The processes run on
+isoglide_ros.graph (the nodes from the source tree).
+
     PYTHONPATH=. .venv/bin/python bench/bench_dynamics_node.py [--seconds 1] [--rounds 6]
         [--depth 100] [--json out.json]
 
@@ -29,16 +34,19 @@ import json
 import math
 import os
 import signal
-import subprocess
 import sys
 import tempfile
 import time
 
 import numpy as np
 
-from ros_env import REPO, ros_env  # noqa: E402  (bench/ is the script's folder)
+from baseline_nodes import qos as _qos  # bench/ is the script's folder
+from cpu_table import CpuCount, print_cpu_table
+from isoglide_ros.executables import Executables
+from isoglide_ros.graph import NodeGraph, use_local_domain
 
-CONFIG = os.path.join(REPO, 'config', 'isoglide_t3.yaml')
+BASELINES = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'baseline_nodes.py')
+CONFIG = str(Executables.source().params_file)
 NAMES = ['q_a', 'q_b', 'q_c']
 RATES = (1000, 2000)       # Hz
 SUBJECTS = ('relay', 'dynamics_node')
@@ -47,31 +55,7 @@ WARMUP = 0.3               # s at the start of each phase, not measured
 SETTLE = 0.3               # s after each phase, for stragglers
 
 
-def _qos(depth):
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                      reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
-
-
-# --- the relay and the receiver (run as processes of this file) ---------------------
-
-
-def relay_main(namespace, depth):
-    """Subscribe JointState, republish the same message: no computation. Spun by the same
-    `run` (executor, gc settings) as the package's nodes, so only the work differs."""
-    from rclpy.node import Node
-    from sensor_msgs.msg import JointState
-
-    from isoglide_ros.nodes.run import run
-
-    def relay():
-        node = Node('relay', namespace=namespace)
-        pub = node.create_publisher(JointState, 'joint_feedforward', _qos(depth))
-        node.create_subscription(JointState, 'joint_setpoints', pub.publish, _qos(depth))
-        return node
-
-    run(relay, args=[])
+# --- the receiver (run as a process of this file) -----------------------------------
 
 
 def receive_main(path, depth):
@@ -154,34 +138,6 @@ def paper_states(t):
             d * (60 * s - 180 * s**2 + 120 * s**3) / DURATION**2)
 
 
-class Process:
-    """A child in a new session, stopped with SIGINT to its group."""
-
-    def __init__(self, argv, env):
-        self.proc = subprocess.Popen(argv, env=env, start_new_session=True, text=True,
-                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-
-    def wait_for(self, word, timeout=30.0):
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            line = self.proc.stdout.readline()
-            if word in line:
-                return
-            if not line and self.proc.poll() is not None:
-                break
-        raise RuntimeError(f'{self.proc.args} never printed {word!r}')
-
-    def stop(self):
-        if self.proc.poll() is None:
-            os.killpg(self.proc.pid, signal.SIGINT)
-        try:
-            out, _ = self.proc.communicate(timeout=20)
-        except subprocess.TimeoutExpired:
-            os.killpg(self.proc.pid, signal.SIGKILL)
-            out, _ = self.proc.communicate()
-        return out
-
-
 def prepare(joint_state, rate, seconds, start_ns):
     """The messages of one phase, built before it starts: stamped with their planned times
     t0 + k / rate from now on (as the trajectory node stamps its stream)."""
@@ -195,9 +151,11 @@ def prepare(joint_state, rate, seconds, start_ns):
     return np.array(stamps, dtype=np.int64), msgs
 
 
-def send(pub, joint_state, rate, seconds, start_ns):
+def send(pub, joint_state, rate, seconds, start_ns, on_start=None):
     """Publish a phase (WARMUP, then `seconds`) at its planned times; return the stamps
-    sent after the warm-up and their send times [ns].
+    sent after the warm-up, their send times [ns] and how many were sent in all.
+    `on_start()` is called just before the first setpoint (its messages built, the wait
+    for its time over).
 
     Like the trajectory node, a sender that wakes up more than a period late skips the
     setpoints it missed instead of publishing them in a burst (a stalled sender would
@@ -209,6 +167,11 @@ def send(pub, joint_state, rate, seconds, start_ns):
     sent, times = [], []
     clock = time.time_ns
     gc.collect()
+    first = int(stamps[0]) - clock()
+    if first > 0:
+        time.sleep(first * 1e-9)
+    if on_start is not None:
+        on_start()
     gc.disable()   # no collector pause inside the phase (it lasts seconds)
     try:
         for stamp, msg in zip(stamps.tolist(), msgs):
@@ -276,6 +239,29 @@ def summarize(phases, data, seconds):
     return figures
 
 
+def run_phases(args, graph, pubs, joint_state):
+    """The alternating phases; returns (phases, start_ns, {(subject, rate): CpuCount}),
+    the CPU of each subject from its phase's first setpoint to the end of its settling."""
+    start_ns = time.time_ns()
+    phases = []
+    cpu = {(s, r): CpuCount() for s in SUBJECTS for r in RATES}
+    for _ in range(args.rounds):
+        for rate in RATES:
+            for subject in SUBJECTS:
+                began = []
+
+                def on_start(subject=subject):
+                    began[:] = [graph[subject].cpu_seconds(), time.monotonic()]
+
+                phase = send(pubs[subject], joint_state, rate, args.seconds, start_ns,
+                             on_start)
+                phases.append((subject, rate, phase))
+                time.sleep(SETTLE)
+                cpu[subject, rate].add(graph[subject].cpu_seconds() - began[0], phase[2],
+                                       time.monotonic() - began[1])
+    return phases, start_ns, cpu
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--seconds', type=float, default=1.0,
@@ -285,18 +271,12 @@ def main(argv=None):
     parser.add_argument('--depth', type=int, default=100,
                         help="QoS depth everywhere (the node's default)")
     parser.add_argument('--json', help='also write the figures to this file')
-    parser.add_argument('--relay', metavar='NAMESPACE', help=argparse.SUPPRESS)
     parser.add_argument('--receive', metavar='PATH', help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
-    if args.relay:
-        return relay_main(args.relay, args.depth)
     if args.receive:
         return receive_main(args.receive, args.depth)
 
-    env = ros_env()
-    for key in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID'):
-        os.environ[key] = env[key]
-    os.environ.pop('ROS_LOCALHOST_ONLY', None)
+    use_local_domain()
     import rclpy
     from rclpy.node import Node
     from diagnostic_msgs.msg import DiagnosticArray
@@ -304,14 +284,6 @@ def main(argv=None):
     from sensor_msgs.msg import JointState
     from isoglide_ros.nodes.convert import joint_state
 
-    argvs = {
-        'relay': [sys.executable, __file__, '--relay', NAMESPACES['relay'],
-                  '--depth', str(args.depth)],
-        'dynamics_node': [sys.executable, '-m', 'isoglide_ros.nodes.dynamics_node',
-                          '--ros-args', '--params-file', CONFIG, '-r',
-                          '__ns:=' + NAMESPACES['dynamics_node'],
-                          '-p', f'qos_depth:={args.depth}'],
-    }
     rclpy.init(args=[])
     node = Node('bench_sender')
     pubs = {s: node.create_publisher(JointState, NAMESPACES[s] + '/joint_setpoints',
@@ -324,37 +296,31 @@ def main(argv=None):
                 counts.update({v.key: v.value for v in status.values})
 
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 10)
-    with tempfile.TemporaryDirectory() as tmp:
+    relay_ns = NAMESPACES['relay']
+    with tempfile.TemporaryDirectory() as tmp, NodeGraph(Executables.source()) as graph:
         path = os.path.join(tmp, 'received.npz')
-        children = {s: Process(argvs[s], env) for s in SUBJECTS}
-        receiver = Process([sys.executable, __file__, '--receive', path,
-                            '--depth', str(args.depth)], env)
-        logs = {}
+        graph.start_command('relay', [
+            sys.executable, BASELINES, 'relay', '--input', f'{relay_ns}/joint_setpoints',
+            '--output', f'{relay_ns}/joint_feedforward', '--depth', str(args.depth),
+            '--namespace', relay_ns])
+        graph.start('dynamics_node', namespace=NAMESPACES['dynamics_node'],
+                    overrides={'qos_depth': args.depth})
+        graph.start_command('receiver', [sys.executable, __file__, '--receive', path,
+                                         '--depth', str(args.depth)])
         try:
-            deadline = time.monotonic() + 30
-            while not all(p.get_subscription_count() for p in pubs.values()):
-                if time.monotonic() > deadline:
-                    raise RuntimeError('the subjects did not subscribe')
-                time.sleep(0.05)
-            receiver.wait_for('ready')
+            graph.wait(lambda: all(p.get_subscription_count() for p in pubs.values()), 30,
+                       'waiting for the subjects to subscribe')
+            graph.wait_for_output('receiver', 'ready')
             time.sleep(1.0)  # let every pair of endpoints match
-            start_ns = time.time_ns()
-            phases = []
-            for _ in range(args.rounds):
-                for rate in RATES:
-                    for subject in SUBJECTS:
-                        phases.append((subject, rate, send(pubs[subject], joint_state, rate,
-                                                           args.seconds, start_ns)))
-                        time.sleep(SETTLE)
+            phases, start_ns, cpu = run_phases(args, graph, pubs, joint_state)
             executor = SingleThreadedExecutor()
             executor.add_node(node)
             deadline = time.monotonic() + 1.5   # the queued statuses, then a fresh one
             while time.monotonic() < deadline:
                 executor.spin_once(timeout_sec=0.05)
         finally:
-            receiver.stop()
-            for s, p in children.items():
-                logs[s] = p.stop()
+            graph.stop(['receiver'])   # it saves what it received on SIGINT
+            graph.stop()
             node.destroy_node()
             rclpy.try_shutdown()
         data = dict(np.load(path))
@@ -388,10 +354,17 @@ def main(argv=None):
     ok &= lost == 0
     print(f'2000 Hz: dynamics_node lost {lost} of {figures["dynamics_node"][2000]["sent"]} '
           f'(target 0)')
+    print()
+    print_cpu_table([(f'{s} {r} Hz', cpu[s, r], cpu['relay', r])
+                     for r in RATES for s in SUBJECTS],
+                    'CPU per setpoint sent, over each subject\'s own phases '
+                    '(x baseline: vs the relay at the same rate)')
     if args.json:
         with open(args.json, 'w', encoding='utf-8') as stream:
             json.dump({'depth': args.depth, 'rounds': args.rounds, 'seconds': args.seconds,
-                       'force_error_N': error, 'figures': figures}, stream, indent=2)
+                       'force_error_N': error, 'figures': figures,
+                       'cpu': {f'{s} {r}': c.figures() for (s, r), c in cpu.items()}},
+                      stream, indent=2)
     return 0 if ok else 1
 
 

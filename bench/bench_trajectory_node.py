@@ -18,47 +18,60 @@ Replan: a goal during a Ruckig move, timed in one process without ROS transport:
 library's plan_ruckig from a mid-move state, check_path of the new path, and the node's
 whole joint_goal callback (message -> arrays, plan, check, status) while it moves.
 
+CPU: after each rate's stream, the same stream from a bare timer node (bench/baseline_nodes.py
+`timer`: the same two messages a tick, built from a fixed state, the same `run`, timer and
+subscriber; the floor of any node that streams these setpoints). For each, the process CPU
+time (isoglide_ros.graph, from /proc) over the measured window, per tick received (a tick is
+two messages), as a % of one core, and the trajectory node's ratio to the timer's per tick.
+
     PYTHONPATH=. .venv/bin/python bench/bench_trajectory_node.py [--seconds 10] [--json f]
 """
 
 import argparse
 import json
 import os
-import signal
-import subprocess
 import sys
 import time
 import timeit
 
 import numpy as np
 
-from ros_env import REPO, ros_env  # noqa: E402  (bench/ is the script's folder)
+from cpu_table import CpuCount, print_cpu_table  # bench/ is the script's folder
+from isoglide_ros.executables import Executables
+from isoglide_ros.graph import NodeGraph, use_local_domain
 
-CONFIG = os.path.join(REPO, 'config', 'isoglide_t3.yaml')
+BASELINES = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'baseline_nodes.py')
+CONFIG = str(Executables.source().params_file)
+SUBJECTS = ('trajectory_node', 'timer')
 RATES = (500, 1000)   # Hz
 WARMUP = 0.5          # s, not measured
 NS = 1_000_000_000
 NAMESPACE = f'/bench_trajectory_{os.getpid()}'   # apart from other runs on the same domain
+TIMER_NAMESPACE = NAMESPACE + '_timer'
 
 
-def receive(node, seconds):
-    """(stamps, arrivals, positions, start_time) of joint_setpoints for WARMUP + seconds
-    from the first one; start_time [ns] of the move, from the node's status."""
+def receive(node, seconds, namespace, process):
+    """(stamps, arrivals, positions, start_time, cpu) of joint_setpoints under `namespace`
+    for WARMUP + seconds from the first one; start_time [ns] of the move, from the node's
+    status; cpu: a CpuCount of `process` over the `seconds` after the warm-up."""
     from diagnostic_msgs.msg import DiagnosticStatus
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
     from rclpy.qos import DurabilityPolicy, QoSProfile
     from sensor_msgs.msg import JointState
-    setpoints = node.create_subscription(JointState, f'{NAMESPACE}/joint_setpoints',
+    setpoints = node.create_subscription(JointState, f'{namespace}/joint_setpoints',
                                          lambda _: None, 100)
     status = node.create_subscription(
-        DiagnosticStatus, f'{NAMESPACE}/trajectory_node/status', lambda _: None,
+        DiagnosticStatus, f'{namespace}/trajectory_node/status', lambda _: None,
         QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
     wait_set = _rclpy.WaitSet(2, 0, 0, 0, 0, 0, node.context.handle)
     stamps, arrivals, positions, start = [], [], [], None
     deadline = time.monotonic() + 60.0
     end = None
+    measured = None   # (CPU s, monotonic s, setpoints so far) at the warm-up's end
     try:
         while time.monotonic() < (end or deadline):
+            if measured is None and end is not None and time.monotonic() >= end - seconds:
+                measured = (process.cpu_seconds(), time.monotonic(), len(stamps))
             wait_set.clear_entities()
             wait_set.add_subscription(setpoints.handle)
             wait_set.add_subscription(status.handle)
@@ -74,13 +87,17 @@ def receive(node, seconds):
                 values = {v.key: v.value for v in taken[0].values}
                 if taken[0].message == 'moving':
                     start = int(values['start_time'])
+        cpu = CpuCount()
+        if measured is not None:
+            cpu.add(process.cpu_seconds() - measured[0], len(stamps) - measured[2],
+                    time.monotonic() - measured[1])
     finally:
         node.destroy_subscription(setpoints)
         node.destroy_subscription(status)
     if end is None:
         raise RuntimeError('no setpoint received')
     return (np.array(stamps, dtype=np.int64), np.array(arrivals, dtype=np.int64),
-            np.array(positions), start)
+            np.array(positions), start, cpu)
 
 
 def check_stream(stamps, positions, start):
@@ -96,21 +113,20 @@ def check_stream(stamps, positions, start):
     assert np.all(np.diff(stamps) > 0), 'stamps not strictly increasing'
 
 
-def stream_figures(rate, seconds, env, node):
-    argv = [sys.executable, '-m', 'isoglide_ros.nodes.trajectory_node', '--ros-args',
-            '--params-file', CONFIG, '-r', f'__ns:={NAMESPACE}', '-p', f'rate:={float(rate)}']
-    process = subprocess.Popen(argv, env=env, start_new_session=True, text=True,
-                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-    try:
-        stamps, arrivals, positions, start = receive(node, seconds)
-    finally:
-        if process.poll() is None:
-            os.killpg(process.pid, signal.SIGINT)
-        try:
-            log, _ = process.communicate(timeout=20)
-        except subprocess.TimeoutExpired:
-            os.killpg(process.pid, signal.SIGKILL)
-            log, _ = process.communicate()
+def stream_figures(rate, seconds, node):
+    """The trajectory node's stream at `rate`: its figures, and the CpuCount of the node
+    and of the timer baseline (run after it, on the same terms)."""
+    cpu = {}
+    with NodeGraph(Executables.source()) as graph:
+        process = graph.start('trajectory_node', namespace=NAMESPACE,
+                              overrides={'rate': float(rate)})
+        stamps, arrivals, positions, start, cpu['trajectory_node'] = receive(
+            node, seconds, NAMESPACE, process)
+        graph.stop()
+        timer = graph.start_command('timer', [sys.executable, BASELINES, 'timer',
+                                              '--namespace', TIMER_NAMESPACE,
+                                              '--rate', str(float(rate))])
+        cpu['timer'] = receive(node, seconds, TIMER_NAMESPACE, timer)[4]
     check_stream(stamps, positions, start)
     keep = arrivals >= arrivals[0] + WARMUP * NS
     stamps, arrivals = stamps[keep], arrivals[keep]
@@ -126,7 +142,7 @@ def stream_figures(rate, seconds, env, node):
         'period_us': dict(zip(('p50', 'p99', 'max'), np.percentile(periods, pct).tolist())),
         'jitter_us': dict(zip(('p50', 'p99', 'max'), np.percentile(jitter, pct).tolist())),
         'latency_us': dict(zip(('p50', 'p99', 'max'), np.percentile(latency, pct).tolist())),
-    }, log
+    }, cpu
 
 
 def replan_figures(repeat=200):
@@ -189,17 +205,16 @@ def main(argv=None):
     parser.add_argument('--seconds', type=float, default=10.0, help='measured time per rate')
     parser.add_argument('--json', help='also write the figures to this file')
     args = parser.parse_args(argv)
-    env = ros_env()
-    os.environ.update({k: env[k] for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID')})
-    os.environ.pop('ROS_LOCALHOST_ONLY', None)
+    use_local_domain()
     import rclpy
     from rclpy.node import Node
     rclpy.init()
     node = Node('bench_trajectory_receiver')
     figures = {'stream': {}}
+    cpu = {}
     try:
         for rate in RATES:
-            figures['stream'][rate], _ = stream_figures(rate, args.seconds, env, node)
+            figures['stream'][rate], cpu[rate] = stream_figures(rate, args.seconds, node)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
@@ -219,6 +234,12 @@ def main(argv=None):
             print(f'  {name:<26}{r["p50"]:>8.0f}{r["p99"]:>8.0f}{r["max"]:>8.0f}')
         else:
             print(f'  {name:<26}{r:>8.0f}')
+    print()
+    print_cpu_table([(f'{s} {r} Hz', cpu[r][s], cpu[r]['timer']) for r in RATES
+                     for s in SUBJECTS],
+                    'CPU per tick received (two messages), over the measured window '
+                    '(x baseline: vs the bare timer node at the same rate)', unit='tick')
+    figures['cpu'] = {f'{s} {r}': cpu[r][s].figures() for r in RATES for s in SUBJECTS}
     if args.json:
         with open(args.json, 'w', encoding='utf-8') as stream:
             json.dump(figures, stream, indent=2)

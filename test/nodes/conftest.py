@@ -7,6 +7,9 @@ import node_helpers  # noqa: F401  (sets the DDS environment before rclpy starts
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
+from isoglide_ros.executables import Executables
+from isoglide_ros.graph import NodeGraph
+
 
 @pytest.fixture
 def ros_context():
@@ -27,3 +30,11 @@ def executor(ros_context):
         ex.remove_node(node)
         node.destroy_node()
     ex.shutdown()
+
+
+@pytest.fixture
+def node_graph():
+    """A NodeGraph of the source tree's nodes (`python -m`, the shared parameter file) on
+    this run's ROS domain; whatever it started is stopped at the end of the test."""
+    with NodeGraph(Executables.source(), stop_timeout=10.0) as graph:
+        yield graph

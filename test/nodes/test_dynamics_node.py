@@ -682,11 +682,9 @@ def test_convert_trajectory_point_and_times():
     assert (list(out.name), out.effort.tolist(), list(out.velocity)) == (NAMES, [1, 2, 3], [])
 
 
-def test_process_with_a_bad_parameter_exits_1_naming_it():
-    from node_helpers import NodeProcess, module_node
-    argv = module_node('isoglide_ros.nodes.dynamics_node', '-p', 'qos_depth:=0')
-    with NodeProcess(argv) as node:
-        node.process.wait(timeout=30)
-        code, output = node.stop()
+def test_process_with_a_bad_parameter_exits_1_naming_it(node_graph):
+    node = node_graph.start('dynamics_node', overrides={'qos_depth': 0})
+    code = node.wait(timeout=30)
+    output = node.output()
     assert code == 1, output
     assert 'qos_depth: ' in output and 'Traceback' not in output, output

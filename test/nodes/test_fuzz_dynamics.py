@@ -20,7 +20,7 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from node_helpers import CONFIG, NodeProcess, module_node, spin_until
+from node_helpers import CONFIG, spin_until
 from isoglide_ros.errors import WorkspaceError
 from isoglide_ros.kinematics import passive_angles
 from isoglide_ros.nodes.convert import joint_state, time_msg
@@ -144,7 +144,7 @@ def checked(msg):
 
 
 @pytest.mark.parametrize('source', ['differentiate', 'trajectory'])
-def test_random_setpoints_never_break_the_node(ros_context, executor, source):
+def test_random_setpoints_never_break_the_node(ros_context, executor, node_graph, source):
     rng = np.random.default_rng(SEED)
     fuzzer = Fuzzer(rng)
     rig = Node('fuzzer', context=ros_context)
@@ -161,37 +161,36 @@ def test_random_setpoints_never_break_the_node(ros_context, executor, source):
     rig.create_subscription(DiagnosticArray, '/diagnostics', lambda m: status.extend(
         s for s in m.status if s.name == DIAGNOSTIC_NAME), 10)
     executor.add_node(rig)
-    argv = module_node('isoglide_ros.nodes.dynamics_node', '-p',
-                       f'acceleration_source:={source}', '-p', 'qos_depth:=1000')
-    with NodeProcess(argv) as node:
-        assert spin_until(executor, lambda: pub.get_subscription_count() > 0
-                          and rig.count_publishers('joint_feedforward') > 0, 20.0), \
-            node.stop()[1]
-        spin_until(executor, lambda: False, timeout=0.3)
-        start = time.monotonic()
-        for i in range(MESSAGES):
-            pub.publish(make())
-            if i % BURST == BURST - 1:   # paced: a reader that falls behind would drop some
-                spin_until(executor, lambda: time.monotonic() >= start + i / RATE, 1.0)
-        # it is alive and still answers: a well-formed stream gets its forces
-        done = len(out)
-        for k in range(5):
-            stamp = EPOCH + 10**12 * 10 + k * 10**6
-            if source == 'differentiate':
-                pub.publish(joint_state(NAMES, stamp, P1, (0.0, 0.0, 0.0)))
-            else:
-                msg = JointTrajectory(joint_names=NAMES)
-                msg.header.stamp = time_msg(stamp)
-                msg.points = [JointTrajectoryPoint(positions=list(P1), velocities=[0.0] * 3,
-                                                   accelerations=[0.0] * 3)]
-                pub.publish(msg)
-            executor.spin_once(timeout_sec=0.002)
-        answered = spin_until(executor, lambda: any(
-            list(m.position) == list(P1) for m in out[done:]), 10.0)
-        spin_until(executor, lambda: status and int(_value(status[-1], 'received'))
-                   >= MESSAGES + 5, 5.0)
-        alive = node.process.poll() is None
-        code, output = node.stop()
+    node = node_graph.start('dynamics_node', overrides={'acceleration_source': source,
+                                                       'qos_depth': 1000})
+    node_graph.wait_for_publishers(['joint_feedforward'], timeout=20.0, node=rig)
+    assert spin_until(executor, lambda: pub.get_subscription_count() > 0, 20.0), node.output()
+    spin_until(executor, lambda: False, timeout=0.3)
+    start = time.monotonic()
+    for i in range(MESSAGES):
+        pub.publish(make())
+        if i % BURST == BURST - 1:   # paced: a reader that falls behind would drop some
+            spin_until(executor, lambda: time.monotonic() >= start + i / RATE, 1.0)
+    # it is alive and still answers: a well-formed stream gets its forces
+    done = len(out)
+    for k in range(5):
+        stamp = EPOCH + 10**12 * 10 + k * 10**6
+        if source == 'differentiate':
+            pub.publish(joint_state(NAMES, stamp, P1, (0.0, 0.0, 0.0)))
+        else:
+            msg = JointTrajectory(joint_names=NAMES)
+            msg.header.stamp = time_msg(stamp)
+            msg.points = [JointTrajectoryPoint(positions=list(P1), velocities=[0.0] * 3,
+                                               accelerations=[0.0] * 3)]
+            pub.publish(msg)
+        executor.spin_once(timeout_sec=0.002)
+    answered = spin_until(executor, lambda: any(
+        list(m.position) == list(P1) for m in out[done:]), 10.0)
+    spin_until(executor, lambda: status and int(_value(status[-1], 'received'))
+               >= MESSAGES + 5, 5.0)
+    alive = node.alive()
+    code = node_graph.stop()['dynamics_node']
+    output = node.output()
     assert alive, f'the dynamics node died:\n{output[-3000:]}'
     assert answered, f'no force for a good setpoint after the fuzz:\n{output[-3000:]}'
     assert code == 0, output[-3000:]

@@ -11,7 +11,7 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from node_helpers import NodeProcess, module_node, spin_until
+from node_helpers import spin_until
 from isoglide_ros.dynamics import gravity_forces
 from isoglide_ros.errors import ParameterError
 from isoglide_ros.kinematics import passive_angles
@@ -190,14 +190,15 @@ def test_stamps_follow_the_node_clock(ros_context, executor):
     assert base <= stamp < base + 10 * 1_000_000_000
 
 
-def test_runs_as_a_process_and_stops_on_sigint(ros_context, executor):
+def test_runs_as_a_process_and_stops_on_sigint(ros_context, executor, node_graph):
     listener = Node('listener', context=ros_context)
     states = []
     listener.create_subscription(JointState, 'joint_states', states.append, 10)
     executor.add_node(listener)
-    with NodeProcess(module_node('isoglide_ros.nodes.simulator_node')) as node:
-        assert spin_until(executor, lambda: len(states) > 10, timeout=15.0), node.stop()[1]
-        code, output = node.stop()
+    node = node_graph.start('simulator_node')
+    assert spin_until(executor, lambda: len(states) > 10, timeout=15.0), node.output()
+    code = node_graph.stop()['simulator_node']
+    output = node.output()
     assert code == 0, output
     assert 'braked until the first joint_feedforward' in output
     np.testing.assert_array_equal(states[-1].position, P1)

@@ -23,7 +23,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from node_helpers import CONFIG, NodeProcess, module_node, spin_until
+from node_helpers import CONFIG, spin_until
 from isoglide_ros.errors import ParameterError
 from isoglide_ros.kinematics import passive_angles
 from isoglide_ros.nodes.convert import stamp_ns, time_msg
@@ -403,25 +403,23 @@ def test_stamps_follow_the_simulated_clock(ros_context, executor):
 
 # ---------------------------------------------------------------------------- process
 
-def test_runs_as_its_own_process(ros_context, executor):
+def test_runs_as_its_own_process(ros_context, executor, node_graph):
     h = Harness(ros_context, executor)
-    argv = module_node('isoglide_ros.nodes.trajectory_node', '-r', f'__ns:={NAMESPACE}',
-                       '-p', 'rate:=100.0',
-                       '-p', 'duration:=0.5', '-p', 'max_velocity:=[1.0, 1.0, 1.0]',
-                       '-p', 'max_acceleration:=[10.0, 10.0, 10.0]')
-    with NodeProcess(argv) as process:
-        h.wait(lambda: h.status() == 'arrived' and len(h.states) > 10
-               and list(h.states[-1].position) == list(P2), 'the paper move', timeout=30.0)
-        code, output = process.stop()
+    process = node_graph.start('trajectory_node', namespace=NAMESPACE, overrides={
+        'rate': 100.0, 'duration': 0.5, 'max_velocity': [1.0, 1.0, 1.0],
+        'max_acceleration': [10.0, 10.0, 10.0]})
+    h.wait(lambda: h.status() == 'arrived' and len(h.states) > 10
+           and list(h.states[-1].position) == list(P2), 'the paper move', timeout=30.0)
+    code = node_graph.stop()['trajectory_node']
+    output = process.output()
     assert code == 0, output
     _, q, _ = h.stream()
     assert np.array_equal(q[-1], P2)
     assert 'start-up q=[0.95, 1.05, 0.65] accepted: quintic, 0.5 s' in output
 
 
-def test_a_bad_parameter_file_value_exits_with_status_1():
-    argv = module_node('isoglide_ros.nodes.trajectory_node', '-p', 'generator:=spline')
-    with NodeProcess(argv) as process:
-        process.process.wait(timeout=30.0)
-        code, output = process.stop()
+def test_a_bad_parameter_file_value_exits_with_status_1(node_graph):
+    process = node_graph.start('trajectory_node', overrides={'generator': 'spline'})
+    code = process.wait(timeout=30.0)
+    output = process.output()
     assert code == 1 and 'generator: expected one of quintic, ruckig' in output

@@ -1,9 +1,10 @@
-"""Helpers of the packaging tests: the executables, a clean env, a process runner."""
+"""Helpers of the packaging tests: the executables, a clean env, their checks (processes on
+isoglide_ros.graph)."""
 
-import os
-import signal
-import subprocess
 from pathlib import Path
+
+from isoglide_ros import executables
+from isoglide_ros.graph import GraphTimeout, NodeGraph
 
 REPO = Path(__file__).resolve().parents[2]
 PACKAGE = 'isoglide_ros'
@@ -47,72 +48,46 @@ class Env(dict):
 
 
 def clean_env(**extra):
-    """This process's environment without ROS/colcon workspace variables, plus ``extra``.
-
-    The interpreter's own bootstrap (LD_LIBRARY_PATH set by ros_wheels_bootstrapper when
-    the venv's python started) is kept: installed executables run on the same venv.
-    """
-    env = Env((k, v) for k, v in os.environ.items()
-              if not k.startswith(('COLCON_', 'AMENT_', 'ROS_', 'RMW_'))
-              and k not in ('PYTHONPATH', 'CMAKE_PREFIX_PATH', 'PYTEST_ADDOPTS'))
-    env.update(extra)
-    return env
+    """This process's environment without ROS/colcon workspace variables, plus ``extra``
+    (isoglide_ros.executables.clean_env: the venv's own bootstrap stays)."""
+    return Env(executables.clean_env(**extra))
 
 
-def stop(proc, timeout=STOP_TIMEOUT):
-    """SIGINT the process group of ``proc``, SIGKILL it if it does not stop; return output."""
-    if proc.poll() is None:
-        try:
-            os.killpg(proc.pid, signal.SIGINT)
-        except ProcessLookupError:
-            pass
+def run(graph, name, cmd, timeout=120):
+    """Run ``cmd`` to its end as a process of ``graph``; returns (returncode, output), with
+    None for a process stopped after ``timeout``."""
+    process = graph.start_command(name, cmd)
     try:
-        out, _ = proc.communicate(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        out, _ = proc.communicate()
-        out += '\n[killed: no exit within %.0f s of SIGINT]' % timeout
-    return out
-
-
-def start(cmd, env, cwd):
-    """Start ``cmd`` in a new session (own process group), output merged into one pipe."""
-    return subprocess.Popen([str(c) for c in cmd], env=env, cwd=cwd, text=True,
-                            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, start_new_session=True)
-
-
-def run(cmd, env, cwd, timeout=120):
-    """Run ``cmd`` to completion like :func:`start`; returns (returncode, output)."""
-    proc = start(cmd, env, cwd)
-    try:
-        out, _ = proc.communicate(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        out = stop(proc) + '\n[timed out after %s s]' % timeout
-        return None, out
-    return proc.returncode, out
+        return process.wait(timeout), process.output()
+    except GraphTimeout:
+        graph.stop([name])
+        return None, process.output() + f'\n[timed out after {timeout} s]'
 
 
 def check_runs(name, exe, python, env, cwd, params_file):
     """Run the check EXECUTABLES lists for ``name``; ``exe`` is the installed executable."""
     module, check = EXECUTABLES[name]
     assert check in CHECKS, f'{name}: unknown check {check!r}, expected one of {CHECKS}'
-    if check == 'help':
-        rc, out = run([exe, '--help'], env, cwd, timeout=60)
-        assert rc == 0, f'{exe} --help exited {rc}, expected 0:\n{out}'
-    elif check == 'import':
-        code = (f'import {module} as m, sys; assert callable(m.main), "no main()"; '
-                f'print(m.__file__)')
-        rc, out = run([python, '-c', code], env, cwd, timeout=60)
-        assert rc == 0, f'import {module} failed:\n{out}'
-    else:
-        proc = start([exe, '--ros-args', '--params-file', params_file], env, cwd)
-        try:
-            proc.wait(timeout=SPIN_SECONDS)
-        except subprocess.TimeoutExpired:
-            pass
-        early = proc.poll()
-        out = stop(proc)
-        assert early is None, f'{exe} exited {early} within {SPIN_SECONDS} s:\n{out}'
-        assert proc.returncode == 0, f'{exe} exited {proc.returncode} on SIGINT:\n{out}'
-
+    with NodeGraph(env=env, cwd=cwd, domain_id=env.get('ROS_DOMAIN_ID'),
+                   stop_timeout=STOP_TIMEOUT) as graph:
+        if check == 'help':
+            rc, out = run(graph, name, [exe, '--help'], timeout=60)
+            assert rc == 0, f'{exe} --help exited {rc}, expected 0:\n{out}'
+        elif check == 'import':
+            code = (f'import {module} as m, sys; assert callable(m.main), "no main()"; '
+                    f'print(m.__file__)')
+            rc, out = run(graph, name, [python, '-c', code], timeout=60)
+            assert rc == 0, f'import {module} failed:\n{out}'
+        else:
+            process = graph.start_command(name, [exe, '--ros-args', '--params-file',
+                                                 params_file])
+            try:
+                process.wait(SPIN_SECONDS)
+            except GraphTimeout:
+                pass
+            early = process.returncode
+            code = graph.stop()[name]
+            out = process.output() + (f'\n[killed: no exit within {STOP_TIMEOUT:.0f} s of '
+                                      'SIGINT]' if process.killed else '')
+            assert early is None, f'{exe} exited {early} within {SPIN_SECONDS} s:\n{out}'
+            assert code == 0, f'{exe} exited {code} on SIGINT:\n{out}'

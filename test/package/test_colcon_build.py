@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
 
+from isoglide_ros.executables import colcon_build
 from pkgtest import EXECUTABLES, PACKAGE, REPO, check_runs, clean_env, module_in_source
 
 PYVER = f'python{sys.version_info.major}.{sys.version_info.minor}'
@@ -41,17 +42,10 @@ def workspace(tmp_path_factory):
         f'setuptools {setuptools} in {sys.prefix}: colcon needs setuptools<80 '
         '(requirements.txt)')
     ws = Workspace(tmp_path_factory.mktemp('colcon_ws'))
-    cmd = [sys.executable, '-m', 'colcon', '--log-base', ws.root / 'log', 'build',
-           '--base-paths', REPO, '--build-base', ws.root / 'build',
-           '--install-base', ws.install, '--event-handlers', 'console_direct+']
-    # COLCON_HOME: no user defaults.yaml (e.g. symlink-install) leaks into the build.
-    env = clean_env(COLCON_HOME=str(ws.root / 'colcon_home'))
-    proc = subprocess.run([str(c) for c in cmd], cwd=ws.root, env=env, text=True,
-                          stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                          stderr=subprocess.STDOUT, timeout=BUILD_TIMEOUT)
-    (ws.root / 'colcon_output.txt').write_text(proc.stdout)
-    assert proc.returncode == 0, f'colcon build failed ({proc.returncode}):\n{proc.stdout}'
-    assert ws.prefix.is_dir(), f'colcon built no {PACKAGE} into {ws.install}:\n{proc.stdout}'
+    # no sourced workspace, no user defaults.yaml (e.g. symlink-install) in the build
+    prefix = colcon_build(ws.root, REPO, timeout=BUILD_TIMEOUT,
+                          extra_args=['--event-handlers', 'console_direct+'])
+    assert prefix == ws.prefix, f'colcon installed {PACKAGE} into {prefix}, not {ws.prefix}'
     return ws
 
 
