@@ -6,12 +6,18 @@ trajectory_node (setpoints at --rate) -> dynamics_node -> simulator_node (joint_
 joint_setpoints, joint_feedforward and joint_states as raw bytes (the stamp is read from the
 CDR header: no deserialization, so the recorder stays light) and /diagnostics.
 
+A bare relay (bench/baseline_nodes.py) takes joint_setpoints beside the dynamics node and
+republishes them to the recorder, the baseline of the CPU table (--no-relay: without it).
+
 Reports, per minute: messages, the latency percentiles of joint_feedforward (its stamp is
 the setpoint's planned time: trajectory node lateness + dynamics node + two hops) and the
 age of joint_states on arrival (includes the simulator's `delay`), and each node's resident
 memory. At the end: lost messages (target 0) on each hop, counted at rest after the
-trajectory node has stopped, and each node's memory growth after the first minute
-(target < 5 MB).
+trajectory node has stopped, each node's memory growth after the first minute
+(target < 5 MB), and each node's process CPU time over the run (after start-up) per message
+it handled (setpoints for the trajectory and dynamics nodes and the relay, forces for the
+simulator, as the recorder counted them), as a % of one core, and its ratio to the relay's
+CPU per message.
 
     python bench/soak_pipeline.py                    # 10 minutes at 1 kHz
     python bench/soak_pipeline.py --minutes 2 --nodes source
@@ -20,9 +26,6 @@ trajectory node has stopped, and each node's memory growth after the first minut
 import argparse
 import math
 import os
-import signal
-import struct
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -31,11 +34,19 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from isoglide_ros.cli.demo import NODES, find_executables  # noqa: E402
+from cpu_table import CpuCount, print_cpu_table  # noqa: E402  (bench/: the script's folder)
+from isoglide_ros.executables import (  # noqa: E402
+    DEFAULT_BUILD_DIR, MODES, NODES, find_executables)
+from isoglide_ros.graph import GraphError, NodeGraph, use_local_domain  # noqa: E402
 from isoglide_ros.paper import P1, P2  # noqa: E402
 
 MOVE_DURATION = 3.0   # s: the quintic P1 <-> P2 within the trajectory node's default limits
 PERCENTILES = (50, 90, 99, 99.9)
+BASELINES = Path(__file__).resolve().parent / 'baseline_nodes.py'
+RELAY_TOPIC = '/soak_relay/joint_feedforward'
+TOPICS = ('joint_setpoints', 'joint_feedforward', 'joint_states')
+HANDLED = {'trajectory_node': 'joint_setpoints', 'dynamics_node': 'joint_setpoints',
+           'simulator_node': 'joint_feedforward', 'relay': RELAY_TOPIC}   # what each handles
 
 
 def parse_args():
@@ -43,201 +54,152 @@ def parse_args():
     parser.add_argument('--minutes', type=float, default=10.0)
     parser.add_argument('--rate', type=float, default=1000.0,
                         help='setpoint and joint_states rate [Hz] (default 1000)')
-    parser.add_argument('--nodes', choices=('auto', 'installed', 'build', 'source'),
-                        default='auto', help='as for the demo (default auto)')
-    parser.add_argument('--build-dir', default=str(Path(__file__).resolve().parents[1]
-                                                   / 'build' / 'demo_ws'))
-    parser.add_argument('--domain-id', type=int, default=1 + os.getpid() % 100)  # 0-101: safe on Linux
+    parser.add_argument('--nodes', choices=MODES, default='auto',
+                        help='as for the demo (default auto)')
+    parser.add_argument('--build-dir', default=str(DEFAULT_BUILD_DIR))
+    parser.add_argument('--domain-id', type=int,  # 1-100: safe on Linux
+                        default=1 + os.getpid() % 100)
+    parser.add_argument('--no-relay', dest='relay', action='store_false',
+                        help='without the relay (no baseline in the CPU table)')
     return parser.parse_args()
 
 
-def stamp_of(raw):
-    """header.stamp [ns] of a serialized message that starts with a std_msgs/Header."""
-    sec, nanosec = struct.unpack_from('<iI', raw, 4)   # after the 4-byte CDR encapsulation
-    return sec * 1_000_000_000 + nanosec
-
-
-def rss_mb(pid):
-    with open(f'/proc/{pid}/status', encoding='ascii') as status:
-        for line in status:
-            if line.startswith('VmRSS:'):
-                return int(line.split()[1]) / 1024.0
-    return float('nan')
-
-
-class Recorder:
-    def __init__(self, context):
-        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-        from rclpy.node import Node
-        from rclpy.qos import DurabilityPolicy, QoSProfile
-        from sensor_msgs.msg import JointState
-
-        self.node = Node('soak_recorder', context=context)
-        self.clock = self.node.get_clock()
-        self.stamps = {'joint_setpoints': [], 'joint_feedforward': [], 'joint_states': []}
-        self.arrivals = {k: [] for k in self.stamps}
-        deep = QoSProfile(depth=1000)
-        self._subs = {}
-        for topic in self.stamps:
-            self._subs[topic] = self.node.create_subscription(
-                JointState, topic, self._taker(topic), deep, raw=True)
-        self.diagnostics = {}
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
-                                      50)
-        self.status = []
-        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.node.create_subscription(DiagnosticStatus, 'trajectory_node/status',
-                                      self.status.append, latched)
-        self.goal = self.node.create_publisher(JointState, 'joint_goal', 10)
-
-    def _taker(self, topic):
-        stamps, arrivals, now = self.stamps[topic], self.arrivals[topic], time.time_ns
-
-        def take(raw):
-            # then drain the queue, as the nodes do: the EventsExecutor may announce several
-            # messages with one event, and would leave the rest waiting until they overflow
-            sub = self._subs[topic]
-            while raw is not None:
-                arrivals.append(now())
-                stamps.append(stamp_of(raw))
-                with sub.handle:
-                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                raw = taken[0] if taken else None
-        return take
-
-    def _on_diagnostics(self, msg):
-        for status in msg.status:
-            self.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
+def start_graph(graph, args):
+    overrides = {'trajectory_node': {'goals': [], 'rate': args.rate,
+                                     'duration': MOVE_DURATION},
+                 'dynamics_node': {},
+                 'simulator_node': {'publish_rate': args.rate}}
+    for name in NODES:
+        graph.start(name, overrides=overrides[name])
+    if args.relay:
+        graph.start_command('relay', [sys.executable, BASELINES, 'relay', '--input',
+                                      '/joint_setpoints', '--output', RELAY_TOPIC,
+                                      '--namespace', '/soak_relay'])
 
 
 def main():
     args = parse_args()
-    os.environ.update(ROS_DOMAIN_ID=str(args.domain_id),
-                      ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    os.environ.pop('ROS_LOCALHOST_ONLY', None)
+    use_local_domain(args.domain_id)
 
     def progress(text):
         print(text, file=sys.stderr, flush=True)
 
-    executables = find_executables(args, progress)
-    executables.env.update(ROS_DOMAIN_ID=str(args.domain_id),
-                           ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    import rclpy
-    from rclpy.experimental import EventsExecutor  # as the nodes: the recorder stays light
+    executables = find_executables(args.nodes, args.build_dir, progress)
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from sensor_msgs.msg import JointState
 
     from isoglide_ros.nodes.convert import joint_state
+    from isoglide_ros.recorder import Recorder
 
-    rclpy.init(signal_handler_options=rclpy.SignalHandlerOptions.NO)
-    recorder = Recorder(None)
-    executor = EventsExecutor()
-    executor.add_node(recorder.node)
-    extra = {'trajectory_node': ['-p', 'goals:=[]', '-p', f'rate:={args.rate}',
-                                 '-p', f'duration:={MOVE_DURATION}'],
-             'dynamics_node': [],
-             'simulator_node': ['-p', f'publish_rate:={args.rate}']}
+    # raw and draining, on the EventsExecutor, as the nodes: the recorder stays light
+    recorder = Recorder('soak_recorder')
+    tracks = {t: recorder.record(t, JointState, keep_raw=False) for t in TOPICS}
+    if args.relay:
+        tracks[RELAY_TOPIC] = recorder.record(RELAY_TOPIC, JointState, keep_raw=False)
+    diagnostics = {}
+
+    def on_diagnostics(msg):
+        for status in msg.status:
+            diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
+
+    recorder.subscribe('/diagnostics', DiagnosticArray, on_diagnostics, depth=50)
+    status = []
+    recorder.subscribe('trajectory_node/status', DiagnosticStatus, status.append, depth=1,
+                       latched=True)
+    goal = recorder.publisher('joint_goal', JointState)
     logs = Path('out') / 'soak'
-    logs.mkdir(parents=True, exist_ok=True)
-    processes = {}
-    for name in NODES:
-        with open(logs / f'{name}.log', 'w', encoding='utf-8') as log:
-            processes[name] = subprocess.Popen(
-                executables.commands[name] + ['--ros-args', '--params-file',
-                                              executables.params_file] + extra[name],
-                env=executables.env, stdin=subprocess.DEVNULL, stdout=log,
-                stderr=subprocess.STDOUT, start_new_session=True)
-    print(f'soak: {args.minutes:g} min at {args.rate:g} Hz, {executables.how}, '
-          f'ROS_DOMAIN_ID={args.domain_id}, logs in {logs}/', flush=True)
+    graph = NodeGraph(executables, log_dir=logs)
 
     def spin(seconds):
         end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.1)   # runs what came in, then back here
-            dead = [n for n, p in processes.items() if p.poll() is not None]
-            if dead:
-                raise SystemExit(f'soak: {dead[0]} died, see {logs / (dead[0] + ".log")}')
+        graph.wait(lambda: time.monotonic() >= end, seconds + 60, 'soaking',
+                   lambda: recorder.spin_once(timeout_sec=0.1))   # what came in, then here
 
     try:
-        deadline = time.monotonic() + 60
-        while not (recorder.stamps['joint_states'] and recorder.stamps['joint_feedforward']
-                   and recorder.status and recorder.goal.get_subscription_count()):
-            if time.monotonic() > deadline:
-                raise SystemExit('soak: the nodes did not come up within 60 s')
-            spin(0.1)
-        names = ('q_a', 'q_b', 'q_c')
-        goals = [P2, P1]
-        moves = 0
-        start = time.monotonic()
-        minute_mark = {k: 0 for k in recorder.stamps}
-        rss = {n: [] for n in NODES}
-        print(f'\n{"min":>4} {"setpoints":>9} {"forces":>7} {"states":>7} | '
-              f'{"feedforward latency [ms] p50/p90/p99/p99.9/max":>44} | '
-              f'{"joint_states age [ms] p50/p99/max":>33} | RSS [MB] traj/dyn/sim', flush=True)
-        minute = 0
-        while minute < math.ceil(args.minutes):
-            status = recorder.status[-1].message
-            if status == 'refused':
-                raise SystemExit(f'soak: goal refused: {recorder.status[-1].values}')
-            if status in ('holding', 'arrived') and moves == len(
-                    [s for s in recorder.status if s.message == 'moving']):
-                recorder.goal.publish(joint_state(names, 0, position=goals[moves % 2]))
-                moves += 1
-            spin(0.05)
-            if time.monotonic() - start >= 60.0 * (minute + 1):
-                minute += 1
-                row = {}
-                for topic in recorder.stamps:
-                    n = len(recorder.stamps[topic])
-                    st = np.array(recorder.stamps[topic][minute_mark[topic]:n])
-                    ar = np.array(recorder.arrivals[topic][minute_mark[topic]:n])
-                    row[topic] = (len(st), (ar - st) / 1e6)
-                    minute_mark[topic] = n
-                for name, process in processes.items():
-                    rss[name].append(rss_mb(process.pid))
-                ff = np.percentile(row['joint_feedforward'][1], PERCENTILES)
-                age = np.percentile(row['joint_states'][1], (50, 99))
-                print(f'{minute:4d} {row["joint_setpoints"][0]:9d} '
-                      f'{row["joint_feedforward"][0]:7d} {row["joint_states"][0]:7d} | '
-                      + '/'.join(f'{v:.2f}' for v in ff)
-                      + f'/{row["joint_feedforward"][1].max():.1f}'.rjust(8) + ' | '
-                      + '/'.join(f'{v:.2f}' for v in age)
-                      + f'/{row["joint_states"][1].max():.1f} | '
-                      + '/'.join(f'{rss[n][-1]:.1f}' for n in NODES[::-1]), flush=True)
-        # at rest: stop the setpoints, let the counters settle, read them
-        _sigint(processes['trajectory_node'])
-        processes['trajectory_node'].wait(timeout=20)
-        finished = processes.pop('trajectory_node')
-        recorder.diagnostics.clear()
-        spin(2.5)
-        processes['trajectory_node'] = finished
+        with graph:
+            start_graph(graph, args)
+            print(f'soak: {args.minutes:g} min at {args.rate:g} Hz, {executables.how}, '
+                  f'ROS_DOMAIN_ID={args.domain_id}, logs in {logs}/', flush=True)
+            graph.wait(lambda: (tracks['joint_states'] and tracks['joint_feedforward'] and status
+                                and goal.get_subscription_count()), 60,
+                       'waiting for the nodes', lambda: recorder.spin_once(timeout_sec=0.1))
+            names = ('q_a', 'q_b', 'q_c')
+            goals = [P2, P1]
+            moves = 0
+            start = time.monotonic()
+            cpu_start = graph.cpu_seconds()
+            seen_start = {t: len(track) for t, track in tracks.items()}
+            minute_mark = {k: 0 for k in TOPICS}
+            rss = {n: [] for n in NODES}
+            print(f'\n{"min":>4} {"setpoints":>9} {"forces":>7} {"states":>7} | '
+                  f'{"feedforward latency [ms] p50/p90/p99/p99.9/max":>44} | '
+                  f'{"joint_states age [ms] p50/p99/max":>33} | RSS [MB] traj/dyn/sim',
+                  flush=True)
+            minute = 0
+            while minute < math.ceil(args.minutes):
+                if status[-1].message == 'refused':
+                    raise SystemExit(f'soak: goal refused: {status[-1].values}')
+                if status[-1].message in ('holding', 'arrived') and moves == len(
+                        [s for s in status if s.message == 'moving']):
+                    goal.publish(joint_state(names, 0, position=goals[moves % 2]))
+                    moves += 1
+                spin(0.05)
+                if time.monotonic() - start >= 60.0 * (minute + 1):
+                    minute += 1
+                    print_minute(minute, tracks, minute_mark, rss, graph)
+            cpu = cpu_counts(graph, cpu_start, tracks, seen_start, time.monotonic() - start)
+            # at rest: stop the setpoints, let the counters settle, read them
+            graph.stop(['trajectory_node'])
+            diagnostics.clear()
+            spin(2.5)
+            graph.stop()
+    except GraphError as error:
+        raise SystemExit(f'soak: {error}') from error
     finally:
-        codes = {}
-        for name, process in processes.items():
-            if process.poll() is None:
-                _sigint(process)
-        for name, process in processes.items():
-            try:
-                codes[name] = process.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                os.killpg(process.pid, signal.SIGKILL)
-                codes[name] = 'killed'
-        executor.remove_node(recorder.node)   # destroy_node would wait for the executor
-        executor.shutdown()
-        rclpy.try_shutdown()
-    report(recorder, rss, codes, moves)
+        recorder.close()
+    codes = {n: p.returncode for n, p in graph.processes.items()}
+    report(tracks, diagnostics, rss, codes, moves, cpu)
 
 
-def _sigint(process):
-    try:
-        os.killpg(process.pid, signal.SIGINT)
-    except ProcessLookupError:
-        pass
+def print_minute(minute, tracks, minute_mark, rss, graph):
+    """One row of the table: the last minute's counts, latencies and memory."""
+    row = {}
+    for topic in TOPICS:
+        n = len(tracks[topic])
+        st = np.array(tracks[topic].stamps[minute_mark[topic]:n])
+        ar = np.array(tracks[topic].arrivals[minute_mark[topic]:n])
+        row[topic] = (len(st), (ar - st) / 1e6)
+        minute_mark[topic] = n
+    for name in NODES:
+        rss[name].append(graph[name].rss_mb())
+    ff = np.percentile(row['joint_feedforward'][1], PERCENTILES)
+    age = np.percentile(row['joint_states'][1], (50, 99))
+    print(f'{minute:4d} {row["joint_setpoints"][0]:9d} '
+          f'{row["joint_feedforward"][0]:7d} {row["joint_states"][0]:7d} | '
+          + '/'.join(f'{v:.2f}' for v in ff)
+          + f'/{row["joint_feedforward"][1].max():.1f}'.rjust(8) + ' | '
+          + '/'.join(f'{v:.2f}' for v in age)
+          + f'/{row["joint_states"][1].max():.1f} | '
+          + '/'.join(f'{rss[n][-1]:.1f}' for n in NODES[::-1]), flush=True)
 
 
-def report(recorder, rss, codes, moves):
-    dyn = recorder.diagnostics.get('isoglide_ros: dynamics_node', {})
-    sim = recorder.diagnostics.get('isoglide_ros: simulator_node', {})
-    seen = {k: len(v) for k, v in recorder.stamps.items()}
-    sp, ff = set(recorder.stamps['joint_setpoints']), set(recorder.stamps['joint_feedforward'])
+def cpu_counts(graph, cpu_start, tracks, seen_start, wall):
+    """{node: CpuCount} from the start of the soak's table to now."""
+    now = graph.cpu_seconds()
+    counts = {}
+    for name in cpu_start:
+        counts[name] = CpuCount()
+        topic = HANDLED[name]
+        counts[name].add(now[name] - cpu_start[name], len(tracks[topic]) - seen_start[topic],
+                         wall)
+    return counts
+
+
+def report(tracks, diagnostics, rss, codes, moves, cpu):
+    dyn = diagnostics.get('isoglide_ros: dynamics_node', {})
+    sim = diagnostics.get('isoglide_ros: simulator_node', {})
+    seen = {k: len(v) for k, v in tracks.items()}
+    sp, ff = set(tracks['joint_setpoints'].stamps), set(tracks['joint_feedforward'].stamps)
     print(f'\n{moves} moves; exit codes {codes}')
     print('lost messages (target 0):')
     if dyn:
@@ -261,6 +223,12 @@ def report(recorder, rss, codes, moves):
         if values:
             print(f'  {name:<16} {values[0]:7.1f} MB -> {values[-1]:7.1f} MB: '
                   f'{values[-1] - values[0]:+.2f} MB')
+    print()
+    relay = cpu.get('relay')
+    print_cpu_table([(name, count, relay) for name, count in cpu.items()],
+                    'CPU over the run after start-up, per message handled (setpoints; forces '
+                    'for the simulator)\n(x baseline: vs the relay, which forwards the '
+                    'setpoints)')
 
 
 if __name__ == '__main__':
