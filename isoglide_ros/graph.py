@@ -163,21 +163,26 @@ class NodeProcess:
     Attributes:
         name: the graph's name for it.
         argv: the command.
-        log_path: its output (stdout and stderr).
+        log_path: its output (stdout, and stderr unless err_path is given).
+        err_path: its stderr apart, or None.
         popen: the subprocess.Popen.
         pgid: its process group (= its pid: a session of its own).
         killed: whether it needed SIGKILL.
     """
 
-    def __init__(self, name, argv, log_path, env, cwd):
+    def __init__(self, name, argv, log_path, env, cwd, err_path=None):
         self.name, self.argv, self.log_path = name, list(argv), Path(log_path)
+        self.err_path = None if err_path is None else Path(err_path)
         self.killed = False
         self.stop_timeout = None
         self._stopping = False
-        with open(self.log_path, 'w', encoding='utf-8') as log:
+        with contextlib.ExitStack() as files:
+            log = files.enter_context(open(self.log_path, 'w', encoding='utf-8'))
+            err = (subprocess.STDOUT if self.err_path is None else
+                   files.enter_context(open(self.err_path, 'w', encoding='utf-8')))
             self.popen = subprocess.Popen(self.argv, env=env, cwd=cwd,
-                                          stdin=subprocess.DEVNULL, stdout=log,
-                                          stderr=subprocess.STDOUT, start_new_session=True)
+                                          stdin=subprocess.DEVNULL, stdout=log, stderr=err,
+                                          start_new_session=True)
         self.pid = self.pgid = self.popen.pid
 
     @property
@@ -196,16 +201,23 @@ class NodeProcess:
             raise GraphTimeout(f'{self.name} still running after {timeout:g} s') from None
 
     def output(self):
-        """What it has written so far."""
+        """What it has written so far (to stdout only, if its stderr is apart)."""
         return self.log_path.read_text(encoding='utf-8', errors='replace')
 
+    def errors(self):
+        """What it has written to its stderr apart so far."""
+        return self.err_path.read_text(encoding='utf-8', errors='replace')
+
     def tail(self, lines=TAIL_LINES):
-        return '\n'.join(self.output().splitlines()[-lines:])
+        """The last lines of its log (of its stderr, if apart)."""
+        text = self.output() if self.err_path is None else self.errors()
+        return '\n'.join(text.splitlines()[-lines:])
 
     def exit_text(self):
         """Its exit in words: 'status 0', 'killed (...)', 'running'."""
         if self.killed:
-            return f'killed (no exit within {self.stop_timeout:g} s of SIGINT)'
+            return ('killed' if self.stop_timeout is None else
+                    f'killed (no exit within {self.stop_timeout:g} s of SIGINT)')
         code = self.returncode
         if code is None:
             return 'running'
@@ -225,13 +237,14 @@ class NodeProcess:
             _send(self.pgid, signal.SIGINT)
 
     def kill(self):
-        """SIGKILL to its group; reaps it."""
+        """SIGKILL to its group if it still runs, and reap it; then SIGKILL to whatever it
+        left behind in its group (a child of its own that outlived it)."""
         self._stopping = True
         if self.alive():
             self.killed = True
             _send(self.pgid, signal.SIGKILL)
         self.popen.wait()
-        if group_alive(self.pgid):     # what it left behind (a child of its own)
+        if group_alive(self.pgid):
             _send(self.pgid, signal.SIGKILL)
 
 
@@ -304,15 +317,17 @@ class NodeGraph:
         argv += parameter_args(overrides) + list(ros_args)
         return self.start_command(name, argv)
 
-    def start_command(self, name, argv, env=None):
+    def start_command(self, name, argv, env=None, stderr_apart=False):
         """Start any command as a process of the graph (a relay of a bench, a driver);
-        `env` replaces the graph's environment for it. Returns its NodeProcess."""
+        `env` replaces the graph's environment for it; `stderr_apart`: its stderr to a log
+        of its own ('<name>.stderr.log'). Returns its NodeProcess."""
         if name in self.processes:
             raise GraphError(f'{name}: already a process of this graph')
         log = self.log_dir / f'{self.log_prefix}{name}.log'
+        err = self.log_dir / f'{self.log_prefix}{name}.stderr.log' if stderr_apart else None
         with _interrupt_deferred():   # a Ctrl-C between start and bookkeeping: unstoppable
             process = NodeProcess(name, [str(a) for a in argv], log,
-                                  self.env if env is None else env, self.cwd)
+                                  self.env if env is None else env, self.cwd, err)
             self.processes[name] = process
         return process
 

@@ -2,24 +2,27 @@
 
 import os
 import re
-import subprocess
 import sys
 
 import numpy as np
 import pytest
 
 from node_helpers import REPO
+from isoglide_ros.graph import NodeGraph
 
 TIMEOUT = 150   # s: the short demo takes about 20 s
 
 
 def run_demo(*args, env=None):
+    """(exit status, stdout, stderr) of the demo; past TIMEOUT it gets a Ctrl-C (SIGINT),
+    so that it stops its nodes, and the test fails."""
     env = dict(os.environ if env is None else env)
     env['PYTHONPATH'] = os.pathsep.join(filter(None, [REPO, env.get('PYTHONPATH')]))
-    proc = subprocess.run([sys.executable, '-m', 'isoglide_ros.cli.demo', *args], env=env,
-                          cwd=REPO, text=True, capture_output=True, timeout=TIMEOUT,
-                          start_new_session=True)
-    return proc.returncode, proc.stdout, proc.stderr
+    with NodeGraph(env=env, cwd=REPO, stop_timeout=60.0) as graph:
+        demo = graph.start_command('demo', [sys.executable, '-m', 'isoglide_ros.cli.demo',
+                                            *args], stderr_apart=True)
+        code = demo.wait(TIMEOUT)
+        return code, demo.output(), demo.errors()
 
 
 @pytest.fixture(scope='module')
@@ -94,3 +97,9 @@ def test_installed_nodes_missing_is_a_clear_error(tmp_path):
     code, _, stderr = run_demo('--nodes', 'installed', '--output', str(tmp_path), env=env)
     assert code == 1
     assert 'not installed where ament_index looks' in stderr
+
+
+def test_an_unknown_act_is_refused_naming_the_acts():
+    code, _, stderr = run_demo('--acts', 'paper,encore')
+    assert code == 2
+    assert "--acts: unknown ['encore'], expected some of paper" in stderr
