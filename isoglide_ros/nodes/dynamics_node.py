@@ -22,18 +22,24 @@ Treatment of bad input (never a crash; counted by reason in the diagnostics):
   acceleration history restarts with the next message) or equal to it (``stamp_repeated``),
   a planned time outside (0, 2^31 s) (``stamp_out_of_range``);
 - stamped: a stamp of zero gets the receive time (node clock), as ROS tools do;
-- refused: a setpoint out of reach or within the singularity margin gets no force (nothing
-  is published), the error is logged (throttled) and counted; so does one whose force
-  overflows (``model_error``) and, as a last line of defence, one that meets a bug
-  (``internal_error``, logged with the exception).
+- dropped as implausible, before the model: a stamp closer to the last than
+  ``min_stamp_spacing`` (``stamp_too_close``: a stamp glitch, two publishers on one topic);
+- refused (no force, nothing published, logged and counted): a velocity beyond the drive's
+  ``velocity_limit`` (``velocity_over_limit``), an acceleration beyond what the drives can
+  produce (``acceleration_implausible``, bound: feedforward.acceleration_bound or
+  ``max_acceleration``), a setpoint out of reach or within the singularity margin, one whose
+  force overflows (``model_error``) and, as a last line of defence, one that meets a bug
+  (``internal_error``, logged with the exception). A refused setpoint never enters the
+  acceleration history: the next good one gets the acceleration it would have had;
+- saturated: a force beyond the drive's ``force_limit`` is published clipped to it, counted
+  (``force_saturated``) and logged (the README says why clipping, not refusing).
 
 Robot parameters changed at runtime are validated as a whole set and swapped in between two
-messages (RobotParameterGuard); a refused change keeps the old model.
+messages (RobotParameterGuard); a change under which the last setpoint would get no force is
+refused with the reason; a refused change keeps the old model.
 """
 
 import time
-from typing import NamedTuple
-
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (
@@ -44,10 +50,12 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from isoglide_ros.acceleration import START_ASSUMED, START_TWO_POINT, AccelerationEstimator
-from isoglide_ros.dynamics import gravity_forces, inverse_dynamics
-from isoglide_ros.errors import IsoglideError, OutOfReachError, ParameterError, SingularityError
+from isoglide_ros.errors import ParameterError
+from isoglide_ros.feedforward import MODEL_TERMS, Feedforward
+from isoglide_ros.nodes.feedforward_output import (
+    FLAG_REASONS, REFUSE_REASONS, Counters, FeedforwardOutput)
 from isoglide_ros.nodes.convert import (
-    MessageError, joint_state_arrays, stamp_ns, time_msg, trajectory_point_arrays)
+    MessageError, duration_ns, joint_state_arrays, stamp_ns, time_msg, trajectory_point_arrays)
 from isoglide_ros.nodes.draining import create_draining_subscription
 from isoglide_ros.nodes.robot_parameters import (
     RobotParameterGuard, declare_parameter, declare_robot_parameters)
@@ -57,14 +65,13 @@ NAME = 'dynamics_node'
 DIAGNOSTIC_NAME = 'isoglide_ros: dynamics_node'
 INPUT_TOPICS = {'differentiate': 'joint_setpoints', 'trajectory': 'joint_setpoints_full'}
 OUTPUT_TOPIC = 'joint_feedforward'
-MODEL_TERMS = ('full', 'gravity_only')
 RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
                'best_effort': ReliabilityPolicy.BEST_EFFORT}
 DROP_REASONS = MessageError.REASONS + ('stamp_backwards', 'stamp_repeated',
-                                       'stamp_out_of_range')
-REFUSE_REASONS = ('out_of_reach', 'singularity', 'model_error', 'internal_error')
+                                       'stamp_out_of_range', 'stamp_too_close')
+OVERLOAD_REASONS = ('stale', 'queue_drops')   # the node fell behind, or its queue overflowed
+INTERNAL_ERROR = 'internal_error'   # a bug met by one message: counted, the node goes on
 TIME_LIMIT_NS = 2**31 * 10**9   # builtin_interfaces/Time: sec is an int32
-WARN_PERIOD = 1.0  # s, per reason
 
 
 def _choice(description, choices, read_only=False):
@@ -89,9 +96,22 @@ PARAMETERS = {
         'velocities; trajectory: subscribe joint_setpoints_full (JointTrajectory with '
         'accelerations, exact) [-]', INPUT_TOPICS, read_only=True), tuple(INPUT_TOPICS)),
     'model_terms': ('full', _choice(
-        'full: inverse dynamics at (q, qd, qdd); gravity_only: the forces that hold the robot '
+        'full: what the drives deliver at (q, qd, qdd), rigid body plus friction; rigid_body: '
+        'inverse dynamics without friction; gravity_only: the forces that hold the robot '
         'still at q (static holding, velocity and acceleration ignored) [-]', MODEL_TERMS),
         MODEL_TERMS),
+    'max_acceleration': (0.0, _number(
+        'largest plausible |qdd| of an axis; a setpoint beyond is refused '
+        '(acceleration_implausible); 0: the bound the drives\' force limits give (README) '
+        '[m/s^2]', 0.0, 1e5), None),
+    'stale_after': (0.05, _number(
+        'when the node falls behind, a setpoint older than the newest one waiting by more '
+        'than this gets no force (stale: counted, its velocity still enters the history); '
+        '0: never [s]', 0.0, 60.0), None),
+    'min_stamp_spacing': (1e-4, _number(
+        'closest spacing of two setpoints; a setpoint closer to the last is dropped '
+        '(stamp_too_close: a stamp glitch, two publishers on one topic) [s]', 0.0, 1.0),
+        None),
     'qos_reliability': ('reliable', _choice(
         'reliability of the setpoint subscription and the feedforward publisher [-]',
         RELIABILITY, read_only=True), tuple(RELIABILITY)),
@@ -107,14 +127,6 @@ PARAMETERS = {
 }
 
 
-class Model(NamedTuple):
-    """What computes the forces: swapped as a whole, read once per message."""
-
-    params: object   # RobotParams
-    terms: str       # one of MODEL_TERMS
-    revision: int    # 0 at start, +1 for each applied change
-
-
 class DynamicsNode(Node):
     """Feedforward forces for a stream of joint setpoints; `kwargs` go to rclpy's Node."""
 
@@ -128,10 +140,14 @@ class DynamicsNode(Node):
             if reason:
                 raise ParameterError(reason)
             own[name] = value
-        self._model = Model(params, own['model_terms'], 0)
+        self._counters = Counters(self.get_logger(), DROP_REASONS + REFUSE_REASONS + (
+            INTERNAL_ERROR,) + FLAG_REASONS + OVERLOAD_REASONS + (
+            'received', 'published', 'stamp_zero', 'start_samples'))
+        self._stale_after = round(own['stale_after'] * 1e9)   # ns
         self._estimator = AccelerationEstimator(own['stamp_gap_timeout'])
+        self._min_spacing = round(own['min_stamp_spacing'] * 1e9)   # ns
         self._source = own['acceleration_source']
-        RobotParameterGuard(self, self._apply_robot)
+        model = Feedforward.of(params, own['model_terms'], own['max_acceleration'])
         self.add_on_set_parameters_callback(self._on_set)
         self.add_post_set_parameters_callback(self._post_set)
 
@@ -139,25 +155,20 @@ class DynamicsNode(Node):
                          reliability=RELIABILITY[own['qos_reliability']],
                          durability=DurabilityPolicy.VOLATILE)
         self._qos_text = f'{own["qos_reliability"]}, keep last {own["qos_depth"]}, volatile'
-        self._pub = self.create_publisher(JointState, OUTPUT_TOPIC, qos)
-        self._out = JointState()
+        self._output = FeedforwardOutput(self, OUTPUT_TOPIC, qos, model, self._counters)
+        RobotParameterGuard(self, self._apply_robot, check=self._check_robot)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         if self._source == 'differentiate':
-            self._handle = self._setpoint
-            self._sub = create_draining_subscription(
-                self, JointState, INPUT_TOPICS['differentiate'], self._guarded, qos)
+            self._handle, msg_type = self._setpoint, JointState
         else:
-            self._handle = self._setpoint_full
-            self._sub = create_draining_subscription(
-                self, JointTrajectory, INPUT_TOPICS['trajectory'], self._guarded, qos)
+            self._handle, msg_type = self._setpoint_full, JointTrajectory
+        self._sub = create_draining_subscription(
+            self, msg_type, INPUT_TOPICS[self._source], self._on_batch, qos, batch=True,
+            on_lost=self._lost)
         self._last_full_stamp = None
+        self._last_stamp = None    # of the last setpoint that reached the model (ordering)
 
-        self._counts = dict.fromkeys(DROP_REASONS + REFUSE_REASONS + (
-            'received', 'published', 'stamp_zero', 'start_samples'), 0)
-        self._window_counts = dict(self._counts)
         self._latencies = []
-        self._last_error = ''
-        self._last_warn = {}
         self._window_start = time.monotonic()
         self.create_timer(own['diagnostics_period'], self._publish_diagnostics)
         self.get_logger().info(
@@ -176,60 +187,95 @@ class DynamicsNode(Node):
 
     def _post_set(self, parameters):
         for p in parameters:
-            if p.name == 'model_terms':
-                m = self._model
-                self._model = Model(m.params, p.value, m.revision + 1)
+            if p.name in ('model_terms', 'max_acceleration'):
+                self._output.model = self._feedforward(self._output.model.params)
             elif p.name == 'stamp_gap_timeout':
                 self._estimator = AccelerationEstimator(p.value)  # restarts the history
+            elif p.name == 'min_stamp_spacing':
+                self._min_spacing = round(p.value * 1e9)
+            elif p.name == 'stale_after':
+                self._stale_after = round(p.value * 1e9)
+
+    def _feedforward(self, params):
+        """A Feedforward of `params` with the node's current terms and bound."""
+        return Feedforward.of(params, self.get_parameter('model_terms').value,
+                              self.get_parameter('max_acceleration').value,
+                              self._output.model.revision + 1)
+
+    def _check_robot(self, params):
+        """Refuse a robot under which the last setpoint would get no force."""
+        self._output.check(self._feedforward(params))
 
     def _apply_robot(self, params):
-        m = self._model
-        self._model = Model(params, m.terms, m.revision + 1)
+        self._output.model = self._feedforward(params)
 
     # --- setpoints ------------------------------------------------------------------
 
-    def _guarded(self, msg):
+    def _on_batch(self, msgs):
+        """The setpoints of one wake-up, oldest first. When the node has fallen behind
+        (a backlog spanning more than stale_after), the older ones are stale: a force
+        published for them now would reach the drive too late to act at its stamp."""
+        cutoff = None
+        if len(msgs) > 1 and self._stale_after:
+            cutoff = max(map(_planned_ns, msgs)) - self._stale_after
+        for msg in msgs:
+            self._guarded(msg, cutoff is None or _planned_ns(msg) >= cutoff)
+
+    def _lost(self, count):
+        self._counters.count('queue_drops', count)
+        self._counters.warn('queue_drops', f'{count} setpoints lost in the queue before this '
+                            f'one (the node fell behind, or qos_depth is too small)')
+
+    def _guarded(self, msg, serve=True):
         """The last line of defence: a bug met by one message must not stop the stream."""
         try:
-            self._handle(msg)
+            self._handle(msg, serve)
         except Exception as error:  # noqa: BLE001 (counted, logged, the node goes on)
-            self._refuse('internal_error', f'{type(error).__name__}: {error}')
+            self._counters.problem(INTERNAL_ERROR, f'no force for this setpoint: '
+                                   f'{type(error).__name__}: {error}', error=True)
 
-    def _setpoint(self, msg):
-        """sensor_msgs/JointState: position, velocity; qdd from the velocity history."""
+    def _setpoint(self, msg, serve=True):
+        """sensor_msgs/JointState: position, velocity; qdd from the velocity history.
+        Without `serve` (stale) the velocity enters the history, no force is published."""
         start = time.perf_counter_ns()
-        self._count('received')
-        model = self._model
+        self._counters.count('received')
         try:
-            q, qd = joint_state_arrays(msg, model.params.joint_names)
+            q, qd = joint_state_arrays(msg, self._output.model.params.joint_names, lists=True)
         except MessageError as error:
             return self._drop(error.reason, f'setpoint dropped: {error}')
         stamp, header_stamp = self._stamp(msg.header.stamp, 0)
         if stamp is None:
             return
-        last = self._estimator.last_stamp
+        last = self._last_stamp
         if last is not None and stamp <= last:
             if stamp < last:
                 self._estimator.reset()
+                self._last_stamp = None
                 return self._drop('stamp_backwards', f'setpoint dropped: stamp {stamp} ns is '
                                   f'older than the last ({last} ns); the acceleration history '
                                   'restarts with the next setpoint')
             return self._drop('stamp_repeated', f'setpoint dropped: stamp {stamp} ns repeats '
                               'the last one')
+        if last is not None and stamp - last < self._min_spacing:
+            return self._too_close(stamp, last)
+        self._last_stamp = stamp
         qdd, order = self._estimator.update(stamp, qd)
         if order in (START_ASSUMED, START_TWO_POINT):
-            self._count('start_samples')
-        self._publish(model, header_stamp, q, qd, np.array(qdd), start)
+            self._counters.count('start_samples')
+        if not serve:
+            return self._stale(stamp)
+        if not self._publish(header_stamp, q, qd, qdd, start):
+            self._estimator.undo()   # a refused setpoint never becomes history
 
-    def _setpoint_full(self, msg):
+    def _setpoint_full(self, msg, serve=True):
         """trajectory_msgs/JointTrajectory with one point: exact (q, qd, qdd)."""
         start = time.perf_counter_ns()
-        self._count('received')
-        model = self._model
+        self._counters.count('received')
         try:
             if len(msg.points) != 1:
                 raise MessageError('point_count', f'{len(msg.points)} points, expected 1')
-            offset, q, qd, qdd = trajectory_point_arrays(msg, model.params.joint_names)
+            offset, q, qd, qdd = trajectory_point_arrays(
+                msg, self._output.model.params.joint_names, lists=True)
         except MessageError as error:
             return self._drop(error.reason, f'setpoint dropped: {error}')
         stamp, header_stamp = self._stamp(msg.header.stamp, offset)
@@ -244,8 +290,24 @@ class DynamicsNode(Node):
                                   'starts a new stream')
             return self._drop('stamp_repeated', f'setpoint dropped: planned time {stamp} ns '
                               'repeats the last one')
+        if last is not None and stamp - last < self._min_spacing:
+            return self._too_close(stamp, last)
         self._last_full_stamp = stamp
-        self._publish(model, header_stamp, q, qd, qdd, start)
+        if not serve:
+            return self._stale(stamp)
+        self._publish(header_stamp, q, qd, qdd, start)
+
+    def _stale(self, stamp):
+        self._counters.count('stale')
+        self._counters.warn('stale', f'setpoint {stamp} ns is stale: the node fell more than '
+                            f'stale_after {self._stale_after * 1e-9:g} s behind, newer '
+                            'setpoints are served first')
+
+    def _too_close(self, stamp, last):
+        self._drop('stamp_too_close', f'setpoint dropped: stamp {stamp} ns is '
+                   f'{(stamp - last) * 1e-3:.3f} us after the last, closer than '
+                   f'min_stamp_spacing {self._min_spacing * 1e-3:g} us (a stamp glitch, or '
+                   'two publishers on one topic)')
 
     def _stamp(self, header_stamp, offset):
         """(planned time [ns], its Time message): header stamp + offset; a zero header
@@ -254,8 +316,8 @@ class DynamicsNode(Node):
         stamp = stamp_ns(header_stamp)
         if stamp == 0:
             stamp = self.get_clock().now().nanoseconds
-            self._count('stamp_zero')
-            self._warn('stamp_zero', 'setpoint stamp is 0: the receive time stands in')
+            self._counters.count('stamp_zero')
+            self._counters.warn('stamp_zero', 'setpoint stamp is 0: the receive time stands in')
             offset_or_zero = True
         else:
             offset_or_zero = offset != 0
@@ -266,72 +328,35 @@ class DynamicsNode(Node):
             return None, None
         return planned, time_msg(planned) if offset_or_zero else header_stamp
 
-    def _publish(self, model, header_stamp, q, qd, qdd, start):
-        try:
-            if model.terms == 'full':
-                force = inverse_dynamics(model.params, q, qd, qdd)
-            else:
-                force = gravity_forces(model.params, q)
-        except OutOfReachError as error:
-            return self._refuse('out_of_reach', error)
-        except SingularityError as error:
-            return self._refuse('singularity', error)
-        except IsoglideError as error:
-            return self._refuse('model_error', error)
-        out = self._out  # one message, refilled: publish() has serialized the last one
-        out.header.stamp = header_stamp
-        out.name = list(model.params.joint_names)
-        out.position = q.tolist()
-        out.velocity = qd.tolist()
-        out.effort = force.tolist()
-        self._pub.publish(out)
-        self._count('published')
+    def _publish(self, header_stamp, q, qd, qdd, start):
+        """Publish the command of one state; whether it got a force."""
+        if not self._output.send(header_stamp, q, qd, qdd):
+            return False
+        self._counters.count('published')
         self._latencies.append(time.perf_counter_ns() - start)
-
-    # --- bookkeeping ----------------------------------------------------------------
-
-    def _count(self, key):
-        self._counts[key] += 1
-        self._window_counts[key] += 1
+        return True
 
     def _drop(self, reason, text):
-        self._count(reason)
-        self._last_error = f'{reason}: {text}'
-        self._warn(reason, text)
-
-    def _refuse(self, reason, error):
-        self._count(reason)
-        self._last_error = f'{reason}: {error}'
-        self._warn(reason, f'no force for this setpoint: {error}', error=True)
-
-    def _warn(self, key, text, error=False):
-        """Log at most once per WARN_PERIOD per key, with the count so far."""
-        now = time.monotonic()
-        if now - self._last_warn.get(key, -WARN_PERIOD) < WARN_PERIOD:
-            return
-        self._last_warn[key] = now
-        text = f'{text} [{key}: {self._counts[key]} so far]'
-        # one call site per severity: rclpy refuses a severity change at a call site
-        if error:
-            self.get_logger().error(text)
-        else:
-            self.get_logger().warn(text)
+        self._counters.problem(reason, text)
 
     def _publish_diagnostics(self):
         now = time.monotonic()
         elapsed = max(now - self._window_start, 1e-9)
-        window, self._window_counts = self._window_counts, dict.fromkeys(self._counts, 0)
+        window, total = self._counters.take_window(), self._counters.total
         latencies, self._latencies = self._latencies, []
         self._window_start = now
-        model = self._model
-        dropped = sum(window[r] for r in DROP_REASONS)
-        refused = sum(window[r] for r in REFUSE_REASONS)
+        dropped = sum(window[r] for r in DROP_REASONS + OVERLOAD_REASONS)
+        refused = sum(window[r] for r in REFUSE_REASONS + (INTERNAL_ERROR,))
+        saturated = window['force_saturated']
         if refused:
             level = DiagnosticStatus.ERROR
             message = f'{refused} setpoints without force in the last {elapsed:.1f} s'
-        elif dropped:
+        elif dropped or saturated:
             level = DiagnosticStatus.WARN
-            message = f'{dropped} setpoints dropped in the last {elapsed:.1f} s'
+            message = '; '.join(filter(None, [
+                dropped and f'{dropped} setpoints dropped',
+                saturated and f'{saturated} efforts clipped to the force limit'])) + \
+                f' in the last {elapsed:.1f} s'
         else:
             level = DiagnosticStatus.OK
             message = 'ok' if window['received'] else 'no setpoints'
@@ -339,7 +364,6 @@ class DynamicsNode(Node):
             p50, p99, top = np.percentile(np.array(latencies) * 1e-3, (50, 99, 100))
         else:
             p50 = p99 = top = 0.0
-        params = model.params
         values = {
             'input topic': INPUT_TOPICS[self._source],
             'acceleration source': self._source,
@@ -348,19 +372,18 @@ class DynamicsNode(Node):
             'processing latency p50 [us]': f'{p50:.1f}',
             'processing latency p99 [us]': f'{p99:.1f}',
             'processing latency max [us]': f'{top:.1f}',
-            'received': self._counts['received'],
-            'published': self._counts['published'],
-            'dropped': sum(self._counts[r] for r in DROP_REASONS),
-            **{f'dropped {r}': self._counts[r] for r in DROP_REASONS},
-            **{f'refused {r}': self._counts[r] for r in REFUSE_REASONS},
-            'stamped with receive time': self._counts['stamp_zero'],
-            'acceleration start samples': self._counts['start_samples'],
-            'last error': self._last_error,
-            'model terms': model.terms,
-            'model revision': model.revision,
-            'model': (f'joints {", ".join(params.joint_names)}; platform '
-                      f'{params.platform.mass} kg; gravity {list(params.gravity)} m/s^2; '
-                      f'singularity margin {params.singularity_margin}'),
+            'received': total['received'],
+            'published': total['published'],
+            'dropped': sum(total[r] for r in DROP_REASONS),
+            **{f'dropped {r}': total[r] for r in DROP_REASONS},
+            'stale (no force, the node behind)': total['stale'],
+            'queue drops': total['queue_drops'],
+            f'refused {INTERNAL_ERROR}': total[INTERNAL_ERROR],
+            **self._output.diagnostics(),
+            'stamped with receive time': total['stamp_zero'],
+            'acceleration start samples': total['start_samples'],
+            'last error': self._counters.last_error,
+            'min stamp spacing [us]': f'{self._min_spacing * 1e-3:g}',
         }
         status = DiagnosticStatus(level=level, name=DIAGNOSTIC_NAME, message=message,
                                   hardware_id=self.get_fully_qualified_name(),
@@ -369,6 +392,18 @@ class DynamicsNode(Node):
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self._diagnostics.publish(array)
+
+
+def _planned_ns(msg):
+    """A setpoint's planned time [ns] for staleness (a zero stamp: now, never stale)."""
+    stamp = msg.header.stamp
+    if not stamp.sec and not stamp.nanosec:
+        return TIME_LIMIT_NS
+    planned = stamp_ns(stamp)
+    points = getattr(msg, 'points', None)
+    if points:
+        planned += duration_ns(points[0].time_from_start)
+    return planned
 
 
 def _refusal(name, value):

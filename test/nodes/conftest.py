@@ -33,6 +33,13 @@ def executor(ros_context):
 
 
 @pytest.fixture
+def start(ros_context, executor):
+    """start(**parameters) -> a dynamics_harness.Harness on a fresh DynamicsNode."""
+    from dynamics_harness import starter
+    return starter(ros_context, executor)
+
+
+@pytest.fixture
 def node_graph():
     """A NodeGraph of the source tree's nodes (`python -m`, the shared parameter file) on
     this run's ROS domain; whatever it started is stopped at the end of the test."""
