@@ -5,11 +5,12 @@ shutdown), so beside a package node only the work differs:
 
   relay   subscribes a JointState topic and republishes the same message, no computation:
           the floor of a node that answers a stream (baseline of the dynamics node).
-  timer   a timer at a rate that builds and publishes, each tick, the trajectory node's two
-          messages (JointState q, qd on joint_setpoints; JointTrajectory with one point q,
-          qd, qdd on joint_setpoints_full), from a fixed state, stamped now: the floor of a
-          node that streams setpoints (baseline of the trajectory node, which adds the
-          evaluation of its move and its clock bookkeeping to the same tick).
+  timer   a timer at a rate that refills and publishes, each tick, the trajectory node's
+          two messages (JointState q, qd on joint_setpoints; JointTrajectory with one point
+          q, qd, qdd on joint_setpoints_full), from a fixed state, stamped now: the floor of
+          a node that streams setpoints (baseline of the trajectory node, which adds the
+          evaluation of its move, its clock bookkeeping and its diagnostics to the same
+          tick).
 
     python bench/baseline_nodes.py relay --input /ns/joint_setpoints \
         --output /ns/joint_feedforward [--depth 100] [--namespace /ns]
@@ -51,7 +52,6 @@ def timer_main(namespace, rate):
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-    from isoglide_ros.nodes.convert import joint_state
     from isoglide_ros.nodes.run import run
     from isoglide_ros.paper import P1
 
@@ -62,14 +62,15 @@ def timer_main(namespace, rate):
                                          SETPOINT_DEPTH)
         clock = node.get_clock()
         q, zero = list(P1), [0.0] * 3
+        msg, full = JointState(), JointTrajectory(points=[JointTrajectoryPoint()])
 
-        def tick():
+        def tick():   # refills its two messages, as the trajectory node does
             stamp = clock.now().to_msg()
-            setpoints.publish(joint_state(NAMES, stamp, q, zero))
-            full = JointTrajectory(joint_names=list(NAMES))
-            full.header.stamp = stamp
-            full.points = [JointTrajectoryPoint(positions=list(q), velocities=list(zero),
-                                                accelerations=list(zero))]
+            msg.header.stamp, msg.name, msg.position, msg.velocity = stamp, NAMES, q, zero
+            setpoints.publish(msg)
+            point = full.points[0]
+            full.header.stamp, full.joint_names = stamp, NAMES
+            point.positions, point.velocities, point.accelerations = q, zero, zero
             full_pub.publish(full)
 
         node.create_timer(1.0 / rate, tick)

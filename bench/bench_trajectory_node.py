@@ -19,7 +19,7 @@ library's plan_ruckig from a mid-move state, check_path of the new path, and the
 whole joint_goal callback (message -> arrays, plan, check, status) while it moves.
 
 CPU: after each rate's stream, the same stream from a bare timer node (bench/baseline_nodes.py
-`timer`: the same two messages a tick, built from a fixed state, the same `run`, timer and
+`timer`: the same two messages a tick, refilled from a fixed state, the same `run`, timer and
 subscriber; the floor of any node that streams these setpoints). For each, the process CPU
 time (isoglide_ros.graph, from /proc) over the measured window, per tick received (a tick is
 two messages), as a % of one core, and the trajectory node's ratio to the timer's per tick.

@@ -76,11 +76,11 @@ class Recorder:
 
     def record(self, topic, msg_type, keep_raw=True, depth=DEPTH):
         """Record `topic` (a message with a header first) from now on; its Track."""
-        from isoglide_ros.nodes.draining import drain
+        from isoglide_ros.nodes.draining import Drain
 
         track = self.tracks[topic] = Track(msg_type, keep_raw)
         stamps, arrivals, raws, now = track.stamps, track.arrivals, track.raw, time.time_ns
-        subscription = None
+        draining = Drain()
 
         def take(raw):
             arrivals.append(now())
@@ -90,10 +90,11 @@ class Recorder:
 
         def callback(raw):   # then what queued meanwhile: one event may stand for several
             take(raw)
-            drain(subscription, take, depth)
+            for more in draining.take(depth):
+                take(more)
 
-        subscription = self.node.create_subscription(msg_type, topic, callback, depth,
-                                                     raw=True)
+        draining.subscription = self.node.create_subscription(msg_type, topic, callback,
+                                                              depth, raw=True)
         return track
 
     def subscribe(self, topic, msg_type, callback, depth=10, latched=False):
