@@ -7,6 +7,9 @@ import node_helpers  # noqa: F401  (sets the DDS environment before rclpy starts
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
+from isoglide_ros.executables import Executables
+from isoglide_ros.graph import NodeGraph
+
 
 @pytest.fixture
 def ros_context():
@@ -34,3 +37,11 @@ def start(ros_context, executor):
     """start(**parameters) -> a dynamics_harness.Harness on a fresh DynamicsNode."""
     from dynamics_harness import starter
     return starter(ros_context, executor)
+
+
+@pytest.fixture
+def node_graph():
+    """A NodeGraph of the source tree's nodes (`python -m`, the shared parameter file) on
+    this run's ROS domain; whatever it started is stopped at the end of the test."""
+    with NodeGraph(Executables.source(), stop_timeout=10.0) as graph:
+        yield graph
