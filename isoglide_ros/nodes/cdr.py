@@ -1,0 +1,119 @@
+"""sensor_msgs/JointState as DDS carries it (CDR), read and written without a Python message.
+
+rclpy turns each JointState into a Python object and back (deserialize 14 us, serialize
+6 us here: more than the model's 8 us), on top of its executor. The nodes' hot topics take
+the serialized bytes (``raw=True`` subscriptions, ``publish(bytes)``) and use this module.
+
+The layout is XCDR1, little endian (encapsulation 0x0001, what rmw_fastrtps writes): after
+the 4-byte encapsulation header, primitives are aligned to their size relative to the start
+of the payload, a string is a uint32 length (with its NUL) and its bytes, a sequence a uint32
+count and its elements. JointState: header (stamp: int32 sec, uint32 nanosec; frame_id
+string), name (sequence<string>), position, velocity, effort (sequence<double>). Any other
+encapsulation (big endian, XCDR2) is left to rclpy: :func:`read_joint_state` returns None.
+"""
+
+import struct
+
+from isoglide_ros.errors import MessageError
+
+_LITTLE_ENDIAN_CDR = b'\x00\x01'
+_UINT = struct.Struct('<I')
+_STAMP = struct.Struct('<iI')
+
+
+def _align(offset, size):
+    return offset + (-offset % size)
+
+
+def read_joint_state(raw):
+    """The fields of a serialized JointState.
+
+    Args:
+        raw: the message's bytes, as a raw subscription hands them over.
+
+    Returns:
+        (sec, nanosec, names, position, velocity, effort): the stamp's two fields, the names
+        as a tuple of str, the three arrays as tuples of floats; or None if the bytes are
+        not little-endian XCDR1 (deserialize them with rclpy instead).
+
+    Raises:
+        MessageError('malformed'): the bytes end early or a length does not fit.
+    """
+    if raw[:2] != _LITTLE_ENDIAN_CDR:
+        return None
+    try:
+        sec, nanosec = _STAMP.unpack_from(raw, 4)
+        o = 12                                        # frame_id: length, chars
+        o += 4 + _UINT.unpack_from(raw, o)[0]
+        o = _align(o - 4, 4) + 4
+        count = _UINT.unpack_from(raw, o)[0]
+        o += 4
+        names = []
+        for _ in range(count):
+            o = _align(o - 4, 4) + 4
+            length = _UINT.unpack_from(raw, o)[0]
+            if not 0 < length <= len(raw) - o - 4:
+                raise MessageError('malformed', 'JointState: a joint name runs past the end')
+            names.append(raw[o + 4:o + 3 + length].decode())
+            o += 4 + length
+        arrays = []
+        for _ in range(3):
+            o = _align(o - 4, 4) + 4
+            count = _UINT.unpack_from(raw, o)[0]
+            o += 4
+            if count:
+                o = _align(o - 4, 8) + 4
+                if o + 8 * count > len(raw):
+                    raise MessageError('malformed', 'JointState: an array runs past the end')
+                arrays.append(struct.unpack_from(f'<{count}d', raw, o))
+                o += 8 * count
+            else:
+                arrays.append(())
+    except (struct.error, UnicodeDecodeError) as error:
+        raise MessageError('malformed', f'JointState: cannot read its bytes ({error})') from None
+    return (sec, nanosec, tuple(names)) + tuple(arrays)
+
+
+class JointStateWriter:
+    """Serializes JointStates with fixed names and `size` values per array into one reused
+    buffer: the layout (and every byte but the stamp and the values) is fixed once, each
+    message is four struct.pack_into.
+
+    Args:
+        names: the joint names (the message's `name`), in order.
+        frame_id: the header's frame_id.
+        size: values per array (position, velocity, effort); default one per name.
+    """
+
+    def __init__(self, names, frame_id='', size=None):
+        self.size = len(names) if size is None else size
+        buffer = bytearray(b'\x00\x01\x00\x00') + bytes(8)     # encapsulation, stamp
+
+        def put(data, alignment):
+            buffer.extend(bytes(-(len(buffer) - 4) % alignment))
+            start = len(buffer)
+            buffer.extend(data)
+            return start
+
+        frame = frame_id.encode() + b'\x00'
+        put(_UINT.pack(len(frame)) + frame, 4)
+        put(_UINT.pack(len(names)), 4)
+        for name in names:
+            text = name.encode() + b'\x00'
+            put(_UINT.pack(len(text)) + text, 4)
+        self._offsets = []
+        for _ in range(3):
+            put(_UINT.pack(self.size), 4)
+            if self.size:
+                self._offsets.append(put(bytes(8 * self.size), 8))
+        self._values = struct.Struct(f'<{self.size}d')
+        self._buffer = buffer
+
+    def write(self, sec, nanosec, position, velocity, effort):
+        """The bytes of a JointState with this stamp and these values (`size` floats
+        each; all three ignored when size is 0)."""
+        buffer, pack = self._buffer, self._values.pack_into
+        _STAMP.pack_into(buffer, 4, sec, nanosec)
+        for offset, values in zip(self._offsets, (position, velocity, effort)):
+            pack(buffer, offset, *values)
+        return bytes(buffer)

@@ -1,0 +1,86 @@
+"""The JointState CDR codec against rclpy's own serialization (the reference)."""
+
+import math
+
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
+
+from isoglide_ros.errors import MessageError
+from isoglide_ros.nodes.cdr import JointStateWriter, read_joint_state
+
+
+def random_joint_state(rng):
+    msg = JointState()
+    msg.header.stamp.sec = int(rng.integers(-2**31, 2**31))
+    msg.header.stamp.nanosec = int(rng.integers(0, 10**9))
+    msg.header.frame_id = ''.join(rng.choice(list('abcxyz_/0'), int(rng.integers(0, 9))))
+    n = int(rng.integers(0, 6))
+    msg.name = [''.join(rng.choice(list('qabcé_'), int(rng.integers(0, 7)))) for _ in range(n)]
+    for field in ('position', 'velocity', 'effort'):
+        size = int(rng.choice([0, n, int(rng.integers(0, 5))]))
+        values = rng.normal(0, 10, size)
+        if size and rng.random() < 0.2:
+            values[0] = rng.choice([math.nan, math.inf, -0.0, 1e300])
+        setattr(msg, field, values.tolist())
+    return msg
+
+
+def test_reads_what_rclpy_writes():
+    rng = np.random.default_rng(3)
+    for _ in range(2000):
+        msg = random_joint_state(rng)
+        sec, nanosec, names, position, velocity, effort = read_joint_state(
+            serialize_message(msg))
+        assert (sec, nanosec) == (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        assert names == tuple(msg.name)
+        for mine, theirs in ((position, msg.position), (velocity, msg.velocity),
+                             (effort, msg.effort)):
+            np.testing.assert_array_equal(mine, list(theirs))
+
+
+def test_rclpy_reads_what_the_writer_writes():
+    rng = np.random.default_rng(4)
+    for names in (['q_a', 'q_b', 'q_c'], ['x'], ['joint_long_name_1', 'j2', 'é3', '']):
+        for frame_id in ('', 'base', 'a/b/c_1'):
+            writer = JointStateWriter(names, frame_id)
+            for _ in range(50):
+                values = [rng.normal(0, 100, len(names)).tolist() for _ in range(3)]
+                sec, nanosec = int(rng.integers(0, 2**31)), int(rng.integers(0, 10**9))
+                msg = deserialize_message(writer.write(sec, nanosec, *values), JointState)
+                assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (sec, nanosec)
+                assert msg.header.frame_id == frame_id and list(msg.name) == names
+                for field, expected in zip(('position', 'velocity', 'effort'), values):
+                    assert list(getattr(msg, field)) == expected
+
+
+def test_the_writer_writes_rclpys_bytes():
+    """Same layout byte for byte where rclpy zeroes its padding (three joints, no frame)."""
+    writer = JointStateWriter(['q_a', 'q_b', 'q_c'])
+    values = ([0.7, 0.8, 0.9], [0.1, -0.2, 0.3], [11.9, 2.5, 248.6])
+    msg = JointState(name=['q_a', 'q_b', 'q_c'], position=values[0], velocity=values[1],
+                     effort=values[2])
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 1_700_000_000, 5
+    mine = writer.write(1_700_000_000, 5, *values)
+    theirs = serialize_message(msg)
+    assert len(mine) == len(theirs) == 140
+    assert read_joint_state(mine) == read_joint_state(theirs)
+
+
+def test_other_encodings_are_left_to_rclpy():
+    raw = bytearray(serialize_message(JointState()))
+    raw[1] = 0      # big-endian CDR
+    assert read_joint_state(bytes(raw)) is None
+
+
+@pytest.mark.parametrize('cut', [3, 9, 14, 30, 60, 139])
+def test_truncated_bytes_are_malformed(cut):
+    msg = JointState(name=['q_a', 'q_b', 'q_c'], position=[1.0, 2.0, 3.0],
+                     velocity=[1.0, 2.0, 3.0], effort=[1.0, 2.0, 3.0])
+    raw = serialize_message(msg)[:cut]
+    if cut < 4:
+        raw = b'\x00\x01' + raw[2:]
+    with pytest.raises(MessageError, match='JointState') as error:
+        read_joint_state(raw)
+    assert error.value.reason == 'malformed'
