@@ -25,53 +25,89 @@ def _align(offset, size):
     return offset + (-offset % size)
 
 
-def read_joint_state(raw):
-    """The fields of a serialized JointState.
+def _names_block(names):
+    """The bytes of a name sequence as they follow an aligned count (zero padding)."""
+    block = bytearray(_UINT.pack(len(names)))
+    for name in names:
+        block += bytes(-len(block) % 4)
+        text = name.encode() + b'\x00'
+        block += _UINT.pack(len(text)) + text
+    return bytes(block)
+
+
+class JointStateReader:
+    """Reads serialized JointStates; a stream whose names are `expected` (the usual case:
+    a node publishes the robot's joint_names, in order) skips decoding them.
 
     Args:
-        raw: the message's bytes, as a raw subscription hands them over.
-
-    Returns:
-        (sec, nanosec, names, position, velocity, effort): the stamp's two fields, the names
-        as a tuple of str, the three arrays as tuples of floats; or None if the bytes are
-        not little-endian XCDR1 (deserialize them with rclpy instead).
-
-    Raises:
-        MessageError('malformed'): the bytes end early or a length does not fit.
+        expected: the names most messages will carry, in order (or ()).
     """
-    if raw[:2] != _LITTLE_ENDIAN_CDR:
-        return None
-    try:
-        sec, nanosec = _STAMP.unpack_from(raw, 4)
-        o = 12                                        # frame_id: length, chars
-        o += 4 + _UINT.unpack_from(raw, o)[0]
-        o = _align(o - 4, 4) + 4
-        count = _UINT.unpack_from(raw, o)[0]
-        o += 4
-        names = []
-        for _ in range(count):
+
+    def __init__(self, expected=()):
+        self._expected = tuple(expected)
+        self._block = _names_block(self._expected) if self._expected else None
+
+    def read(self, raw):
+        """The fields of a serialized JointState.
+
+        Args:
+            raw: the message's bytes, as a raw subscription hands them over.
+
+        Returns:
+            (sec, nanosec, names, position, velocity, effort): the stamp's two fields, the
+            names as a tuple of str, the three arrays as tuples of floats; or None if the
+            bytes are not little-endian XCDR1 (deserialize them with rclpy instead).
+
+        Raises:
+            MessageError('malformed'): the bytes end early or a length does not fit.
+        """
+        if raw[:2] != _LITTLE_ENDIAN_CDR:
+            return None
+        try:
+            sec, nanosec = _STAMP.unpack_from(raw, 4)
+            o = 12                                    # frame_id: length, chars
+            o += 4 + _UINT.unpack_from(raw, o)[0]
             o = _align(o - 4, 4) + 4
-            length = _UINT.unpack_from(raw, o)[0]
-            if not 0 < length <= len(raw) - o - 4:
-                raise MessageError('malformed', 'JointState: a joint name runs past the end')
-            names.append(raw[o + 4:o + 3 + length].decode())
-            o += 4 + length
-        arrays = []
-        for _ in range(3):
-            o = _align(o - 4, 4) + 4
-            count = _UINT.unpack_from(raw, o)[0]
-            o += 4
-            if count:
-                o = _align(o - 4, 8) + 4
-                if o + 8 * count > len(raw):
-                    raise MessageError('malformed', 'JointState: an array runs past the end')
-                arrays.append(struct.unpack_from(f'<{count}d', raw, o))
-                o += 8 * count
+            if self._block is not None and raw.startswith(self._block, o):
+                names = self._expected
+                o += len(self._block)
             else:
-                arrays.append(())
-    except (struct.error, UnicodeDecodeError) as error:
-        raise MessageError('malformed', f'JointState: cannot read its bytes ({error})') from None
-    return (sec, nanosec, tuple(names)) + tuple(arrays)
+                names, o = _read_names(raw, o)
+            arrays = []
+            for _ in range(3):
+                o = _align(o - 4, 4) + 4
+                count = _UINT.unpack_from(raw, o)[0]
+                o += 4
+                if count:
+                    o = _align(o - 4, 8) + 4
+                    if o + 8 * count > len(raw):
+                        raise MessageError('malformed', 'JointState: an array runs past the end')
+                    arrays.append(struct.unpack_from(f'<{count}d', raw, o))
+                    o += 8 * count
+                else:
+                    arrays.append(())
+        except (struct.error, UnicodeDecodeError) as error:
+            raise MessageError('malformed',
+                               f'JointState: cannot read its bytes ({error})') from None
+        return (sec, nanosec, names) + tuple(arrays)
+
+
+def _read_names(raw, o):
+    """(names, offset after them) of the name sequence whose count is at `o`."""
+    count = _UINT.unpack_from(raw, o)[0]
+    o += 4
+    names = []
+    for _ in range(count):
+        o = _align(o - 4, 4) + 4
+        length = _UINT.unpack_from(raw, o)[0]
+        if not 0 < length <= len(raw) - o - 4:
+            raise MessageError('malformed', 'JointState: a joint name runs past the end')
+        names.append(raw[o + 4:o + 3 + length].decode())
+        o += 4 + length
+    return tuple(names), o
+
+
+read_joint_state = JointStateReader().read
 
 
 class JointStateWriter:

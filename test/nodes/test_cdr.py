@@ -8,7 +8,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 
 from isoglide_ros.errors import MessageError
-from isoglide_ros.nodes.cdr import JointStateWriter, read_joint_state
+from isoglide_ros.nodes.cdr import JointStateReader, JointStateWriter, read_joint_state
 
 
 def random_joint_state(rng):
@@ -38,6 +38,21 @@ def test_reads_what_rclpy_writes():
         for mine, theirs in ((position, msg.position), (velocity, msg.velocity),
                              (effort, msg.effort)):
             np.testing.assert_array_equal(mine, list(theirs))
+
+
+def test_a_reader_expecting_names_reads_every_message_the_same():
+    """The shortcut for the expected names gives what the full decoding gives, for messages
+    with those names and with others (padding bytes that rclpy leaves as they were)."""
+    rng = np.random.default_rng(5)
+    for expected in (('q_a', 'q_b', 'q_c'), ('joint_1', 'x', 'é')):
+        reader = JointStateReader(expected)
+        for _ in range(500):
+            msg = random_joint_state(rng)
+            if rng.random() < 0.5:
+                msg.name = list(expected)
+            raw = serialize_message(msg)
+            np.testing.assert_equal(reader.read(raw), read_joint_state(raw))   # NaN == NaN
+            assert reader.read(raw)[2] == tuple(msg.name)
 
 
 def test_rclpy_reads_what_the_writer_writes():
