@@ -153,3 +153,44 @@ class JointStateWriter:
         for offset, values in zip(self._offsets, (position, velocity, effort)):
             pack(buffer, offset, *values)
         return bytes(buffer)
+
+
+class SetpointTrajectoryWriter:
+    """Serializes the one-point trajectory_msgs/JointTrajectory of a setpoint (fixed joint
+    names; positions, velocities, accelerations of `size` values, no effort,
+    time_from_start 0), into one reused buffer.
+
+    JointTrajectory: header, joint_names (sequence<string>), points (sequence of
+    JointTrajectoryPoint: positions, velocities, accelerations, effort (sequence<double>),
+    time_from_start (int32 sec, uint32 nanosec)).
+    """
+
+    def __init__(self, names, frame_id=''):
+        self.size = len(names)
+        buffer = bytearray(b'\x00\x01\x00\x00') + bytes(8)
+
+        def put(data, alignment):
+            buffer.extend(bytes(-(len(buffer) - 4) % alignment))
+            start = len(buffer)
+            buffer.extend(data)
+            return start
+
+        frame = frame_id.encode() + b'\x00'
+        put(_UINT.pack(len(frame)) + frame, 4)
+        put(_names_block(names), 4)
+        put(_UINT.pack(1), 4)                                   # one point
+        self._offsets = []
+        for _ in range(3):                                      # positions, velocities, acc.
+            put(_UINT.pack(self.size), 4)
+            self._offsets.append(put(bytes(8 * self.size), 8))
+        put(_UINT.pack(0), 4)                                   # effort: empty
+        put(bytes(8), 4)                                        # time_from_start: 0
+        self._values = struct.Struct(f'<{self.size}d')
+        self._buffer = buffer
+
+    def write(self, sec, nanosec, positions, velocities, accelerations):
+        buffer, pack = self._buffer, self._values.pack_into
+        _STAMP.pack_into(buffer, 4, sec, nanosec)
+        for offset, values in zip(self._offsets, (positions, velocities, accelerations)):
+            pack(buffer, offset, *values)
+        return bytes(buffer)

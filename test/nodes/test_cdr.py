@@ -99,3 +99,22 @@ def test_truncated_bytes_are_malformed(cut):
     with pytest.raises(MessageError, match='JointState') as error:
         read_joint_state(raw)
     assert error.value.reason == 'malformed'
+
+
+def test_rclpy_reads_the_setpoint_trajectory_writer():
+    from trajectory_msgs.msg import JointTrajectory
+    from isoglide_ros.nodes.cdr import SetpointTrajectoryWriter
+    rng = np.random.default_rng(6)
+    for names in (['q_a', 'q_b', 'q_c'], ['joint_1', 'x', 'é3']):
+        writer = SetpointTrajectoryWriter(names)
+        for _ in range(50):
+            values = [rng.normal(0, 10, 3).tolist() for _ in range(3)]
+            sec, nanosec = int(rng.integers(0, 2**31)), int(rng.integers(0, 10**9))
+            msg = deserialize_message(writer.write(sec, nanosec, *values), JointTrajectory)
+            assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (sec, nanosec)
+            assert list(msg.joint_names) == names and len(msg.points) == 1
+            point = msg.points[0]
+            assert [list(point.positions), list(point.velocities),
+                    list(point.accelerations)] == values
+            assert list(point.effort) == []
+            assert (point.time_from_start.sec, point.time_from_start.nanosec) == (0, 0)
