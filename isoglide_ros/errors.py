@@ -70,7 +70,26 @@ class DriveLimitError(IsoglideError):
         self.index, self.time, self.q = index, time, q
 
 
+class IdentificationError(IsoglideError):
+    """A recorded run that cannot be identified from; `kind` says why (KINDS), and the
+    `identify` command exits with EXIT_STATUS[kind]:
+
+    - 'input': the file cannot be read, is not a run (bag or CSV), or lacks the topic;
+    - 'data': joints missing, no efforts (or positions, velocities), values not finite,
+      states out of the workspace;
+    - 'samples': too few samples;
+    - 'excitation': the data do not excite the robot enough to identify anything.
+    """
+
+    KINDS = ('input', 'data', 'samples', 'excitation')
+    EXIT_STATUS = {'input': 3, 'data': 4, 'samples': 5, 'excitation': 6}
+
+    def __init__(self, kind, message):
+        super().__init__(message)
+        self.kind = kind
+
+
 __all__ = [
-    'DriveLimitError', 'ImplausibleStateError', 'IsoglideError', 'MessageError', 'OutOfReachError', 'ParameterError',
+    'DriveLimitError', 'IdentificationError', 'ImplausibleStateError', 'IsoglideError', 'MessageError', 'OutOfReachError', 'ParameterError',
     'SingularityError', 'StateError', 'TrajectoryError', 'WorkspaceError',
 ]
