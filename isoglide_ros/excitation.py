@@ -213,6 +213,14 @@ class _Problem:
                 bounds += [np.full(len(per_axis), limit[j])] * 2
         return np.vstack(rows), np.concatenate(bounds)
 
+    def fine_ratio(self, x):
+        """The largest |q - q0|, |qd|, |qdd| over their limits on a 20-times finer sampling
+        of the period (the constraints hold on CONSTRAINT_SAMPLES)."""
+        fine = np.arange(20 * CONSTRAINT_SAMPLES) * self.period / (20 * CONSTRAINT_SAMPLES)
+        q, qd, qdd = self.states(x, _design_matrices(self.harmonics, self.period, fine))
+        return max(float((np.abs(v) / limit).max())
+                   for v, limit in zip((q - self.q0, qd, qdd), self.limits))
+
     def workspace(self, x):
         """sin^2 phi2 - (margin + clearance)^2 >= 0 at every fine sample and arm."""
         q = self.states(x, self.constraint_maps)[0]
@@ -286,6 +294,7 @@ def design_excitation(params, q0, period=PERIOD, periods=PERIODS, harmonics=HARM
     x = _shrink_into(problem, A, b, result.x)   # SLSQP may stop a hair outside a limit
     if problem.objective(x) > problem.objective(x0):
         x = x0   # it did worse than its feasible start
+    x = x / max(1.0, problem.fine_ratio(x))     # peaks between the constraint samples
     alpha, beta = problem.coefficients(x)
     excitation = FourierExcitation(q0, alpha, beta, period, periods)
     check_move(params, excitation)

@@ -274,16 +274,13 @@ def base_parameters(Y, tolerance=RANK_TOLERANCE):
 
 
 def _expression(row):
-    """'arm_a.slider_mass + 0.63 arm_a.link3.mass' for one row of B."""
-    terms = []
+    """'arm_a.slider_mass + 0.63 arm_a.link3.mass - 1.587 arm_a.link3.joint_inertia' for one
+    row of B."""
+    text = ''
     for k in np.flatnonzero(row):
         coefficient = row[k]
-        name = PARAMETER_NAMES[k]
-        if abs(coefficient - 1.0) < 1e-9:
-            text = name
-        elif abs(coefficient + 1.0) < 1e-9:
-            text = f'- {name}'
-        else:
-            text = f'{coefficient:.4g} {name}'
-        terms.append(text)
-    return ' + '.join(terms).replace('+ -', '-')
+        size = '' if abs(abs(coefficient) - 1.0) < 1e-9 else f'{abs(coefficient):.4g} '
+        sign = '-' if coefficient < 0 else '+'
+        text += f' {sign} {size}{PARAMETER_NAMES[k]}' if text else \
+            f'{"-" if coefficient < 0 else ""}{size}{PARAMETER_NAMES[k]}'
+    return text

@@ -25,7 +25,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from isoglide_ros.errors import IdentificationError
+from isoglide_ros.errors import IdentificationError, IsoglideError
 
 STORAGES = ('mcap', 'sqlite3')
 ROSBAG2_VERSION = 9        # metadata version of ROS 2 Jazzy's rosbag2
@@ -141,13 +141,18 @@ class BagWriter:
     def __init__(self, path, storage='mcap'):
         from rosbags.rosbag2 import StoragePlugin, Writer
         if storage not in STORAGES:
-            raise ValueError(f'storage: expected one of {", ".join(STORAGES)}, got {storage!r}')
+            raise IsoglideError(f'storage: expected one of {", ".join(STORAGES)}, got {storage!r}')
+        from rosbags.rosbag2.errors import WriterError
         plugin = StoragePlugin.MCAP if storage == 'mcap' else StoragePlugin.SQLITE3
         self.path = str(path)
         self.storage = storage
-        self._writer = Writer(self.path, version=ROSBAG2_VERSION, storage_plugin=plugin)
-        self._writer.open()
+        try:
+            self._writer = Writer(self.path, version=ROSBAG2_VERSION, storage_plugin=plugin)
+            self._writer.open()
+        except (WriterError, OSError) as error:
+            raise IsoglideError(f'{path}: cannot create the bag: {error}') from None
         self._connections = {}
+        self._hashes = {}
         self.counts = {}
         self.closed = False
 
@@ -166,7 +171,12 @@ class BagWriter:
         self._connections[topic] = self._writer.add_connection(
             topic, msgtype, msgdef=msgdef, rihs01=type_hash,
             offered_qos_profiles=list(qos_profiles))
+        self._hashes[topic] = type_hash
         self.counts[topic] = 0
+
+    def type_hash(self, topic):
+        """The RIHS01 type hash written for `topic`."""
+        return self._hashes[topic]
 
     def write(self, topic, timestamp, data):
         """Write one serialized (CDR) message received at `timestamp` [ns]."""
@@ -191,10 +201,13 @@ class BagWriter:
 
 def bag_messages(path, topics=None):
     """(topic, msgtype, timestamp [ns], raw CDR bytes) of a bag's messages in time order."""
-    with _open_bag(path) as reader:
+    reader = _open_bag(path)
+    try:
         connections = [c for c in reader.connections if topics is None or c.topic in topics]
         for connection, timestamp, raw in reader.messages(connections=connections):
             yield connection.topic, connection.msgtype, timestamp, bytes(raw)
+    finally:
+        reader.close()
 
 
 def _open_bag(path):
@@ -217,7 +230,7 @@ def read_joint_states(path, joint_names, topic=DEFAULT_TOPIC):
             (a joint missing, a field absent or of the wrong length, a value not finite).
     """
     reader = _open_bag(path)
-    with reader:
+    try:
         found = [c for c in reader.connections if c.topic == topic]
         if not found:
             topics = sorted({f'{c.topic} ({c.msgtype})' for c in reader.connections})
@@ -234,6 +247,8 @@ def read_joint_states(path, joint_names, topic=DEFAULT_TOPIC):
             stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
             received.append(timestamp)
             values.append(_joint_values(msg, joint_names, index, f'{path} {topic}'))
+    finally:
+        reader.close()
     if not values:
         raise IdentificationError('samples', f'{path}: {topic} has no messages')
     stamps = np.array(stamps, dtype=np.int64)

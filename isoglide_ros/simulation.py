@@ -23,6 +23,8 @@ import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
+import numpy as np
+
 from isoglide_ros.dynamics import state_friction, state_mass_bias
 from isoglide_ros.errors import ParameterError, StateError
 
@@ -220,3 +222,83 @@ class Simulator:
 
 def _state(name, value):
     return _triple(name, value, error=StateError)
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    """How the drives measure: what joint_states reports of the simulated robot.
+
+    Attributes:
+        effort: standard deviation of the effort noise [N] (white, Gaussian).
+        velocity: standard deviation of the velocity noise [m/s].
+        position_resolution: positions are rounded to multiples of it [m] (an encoder's
+            count); 0: exact.
+    """
+
+    effort: float = 0.0
+    velocity: float = 0.0
+    position_resolution: float = 0.0
+
+    def __post_init__(self):
+        for name in ('effort', 'velocity', 'position_resolution'):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value) or value < 0:
+                raise ParameterError(f'{name}: expected a finite value >= 0, got {value!r}')
+            object.__setattr__(self, name, float(value))
+
+    def measure(self, rng, q, qd, force):
+        """The measured (q, qd, effort) of true values (arrays of shape (3,) or (N, 3));
+        `rng` a numpy Generator. Exact where a noise is 0 (no random draw)."""
+        q, qd, force = (np.asarray(a, dtype=float) for a in (q, qd, force))
+        if self.position_resolution:
+            q = np.round(q / self.position_resolution) * self.position_resolution
+        if self.velocity:
+            qd = qd + rng.normal(0.0, self.velocity, qd.shape)
+        if self.effort:
+            force = force + rng.normal(0.0, self.effort, force.shape)
+        return q, qd, force
+
+
+def track(robot, feedforward_params, trajectory, drive=None, rate=500.0, substeps=1,
+          terms='full'):
+    """Run the simulated `robot` along `trajectory` under the PD + feedforward drive, the
+    feedforward being the model forces of `feedforward_params` (the nominal file) at the
+    planned states, as the dynamics node would send them; no ROS.
+
+    Args:
+        robot: RobotParams of the simulated ("real") robot.
+        feedforward_params: RobotParams of the model that computes the feedforward.
+        trajectory: anything with .duration, .start and .at(t) (isoglide_ros.trajectory,
+            isoglide_ros.excitation).
+        drive: Drive (default Drive()).
+        rate: sample rate of the result [Hz]; substeps: RK4 steps per sample.
+        terms: feedforward.MODEL_TERMS.
+
+    Returns:
+        (t (N,), q, qd, force (N, 3)): the true states and drive forces at each sample,
+        from t = 0 to the end of the trajectory.
+    """
+    from isoglide_ros.feedforward import model_forces
+    drive = Drive() if drive is None else drive
+    step = 1.0 / (rate * substeps)
+    steps = int(round(trajectory.duration * rate)) * substeps
+    grid = np.arange(2 * steps + 1) * (0.5 * step)          # every RK4 stage time
+    q, qd, qdd = trajectory.at(grid)
+    effort = model_forces(feedforward_params, terms, q, qd, qdd)
+    commands = [Command(*map(tuple, row)) for row in zip(q.tolist(), qd.tolist(),
+                                                          effort.tolist())]
+    half = 0.5 * step
+
+    def command(t):
+        return commands[min(int(round(t / half)), len(commands) - 1)]
+
+    sim = Simulator(robot, drive, tuple(trajectory.start[0]), tuple(trajectory.start[1]),
+                    rate=rate * substeps)
+    samples = [(0.0, sim.q, sim.qd, sim.applied_force(command))]
+    for k in range(1, steps + 1):
+        sim.step(command)
+        if k % substeps == 0:
+            samples.append((sim.t, sim.q, sim.qd, sim.force))
+    t, q, qd, force = zip(*samples)
+    return np.array(t), np.array(q), np.array(qd), np.array(force)

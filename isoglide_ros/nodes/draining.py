@@ -11,9 +11,10 @@ def drain(subscription, handler, limit):
         handler(taken[0])
 
 
-def create_draining_subscription(node, msg_type, topic, handler, qos):
+def create_draining_subscription(node, msg_type, topic, handler, qos, raw=False):
     """node.create_subscription whose callback hands its message to `handler`, then every
-    message that queued meanwhile (at most the history depth).
+    message that queued meanwhile (at most the history depth); with `raw`, messages are
+    the serialized bytes.
 
     Why: a wake-up of rclpy's executor costs ~150 us of Python, several times the work on a
     setpoint, and rclpy's EventsExecutor may announce several queued messages with one
@@ -27,5 +28,5 @@ def create_draining_subscription(node, msg_type, topic, handler, qos):
         handler(msg)
         drain(subscription, handler, depth)
 
-    subscription = node.create_subscription(msg_type, topic, callback, qos)
+    subscription = node.create_subscription(msg_type, topic, callback, qos, raw=raw)
     return subscription

@@ -12,6 +12,7 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.parameter import Parameter
 
 from isoglide_ros.errors import IsoglideError, ParameterError
+from isoglide_ros.nodes.param_files import own_sections_first
 from isoglide_ros.params import RobotParams, parameter_specs
 
 SPECS = parameter_specs()
@@ -100,9 +101,13 @@ def declare_parameter(node, name, default, desc):
         raise ParameterError(f'{name}: {error}') from None
 
 
-def declare_robot_parameters(node):
+def declare_robot_parameters(node, cli_args=None):
     """Declare every robot parameter on `node` and return the RobotParams they make; from
     now on an integer given for any double parameter of the node is taken as that double.
+
+    First the node's own sections of its parameter files are given precedence over the
+    shared `/**` section whatever their order in the file (param_files.own_sections_first:
+    rclpy alone lets the later section win); `cli_args` are the node's own arguments.
 
     The values given to the node (parameter file, `-p`) are first checked against the
     schema as a whole: ROS would silently ignore a misspelt name (`arm_a.slider_mas`), and
@@ -112,6 +117,7 @@ def declare_robot_parameters(node):
         ParameterError: a value given to the node is unknown inside a robot section, has
             the wrong type or is invalid; the message names it.
     """
+    own_sections_first(node, cli_args)
     given = getattr(node, '_parameter_overrides', {})  # rclpy keeps no public accessor
     RobotParams.from_flat({name: p.value for name, p in given.items()})
     accept_integers(node)

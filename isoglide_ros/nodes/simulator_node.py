@@ -4,7 +4,17 @@ isoglide_ros simulator_node``).
 It integrates the direct dynamics under the PD + feedforward drive of
 `isoglide_ros.simulation` (RK4, fixed step 1 / ``rate``) and publishes ``joint_states``
 (sensor_msgs/JointState: measured position [m], velocity [m/s], and the applied, saturated
-drive force as effort [N]) at ``publish_rate``, stamped on the node's clock.
+drive force as effort [N], what ros2_control's joint_state_broadcaster publishes on a real
+robot) at ``publish_rate``, stamped on the node's clock. It measures like a real drive:
+``effort_noise`` [N] and ``velocity_noise`` [m/s] (standard deviations of white Gaussian
+noise) and ``position_resolution`` [m] (positions rounded to it), drawn from a generator
+seeded with ``noise_seed``; all 0 by default (exact).
+
+The robot it simulates is the parameter file's, and may differ from the one the other
+nodes use: a ``simulator_node:`` section overlays the shared ``/**`` robot for this node
+only (say a heavier platform, other link masses, friction), so that the simulator plays
+"the real robot" while the dynamics node computes the feedforward of the nominal one. The
+node's own section wins whatever its place in the file (param_files.own_sections_first).
 
 Commands: any sensor_msgs/JointState with position, velocity and effort for the robot's
 ``joint_names`` (the dynamics node's output). A command takes effect at its header stamp (the
@@ -35,8 +45,11 @@ too (RobotParameterGuard), the state is kept. The drives saturate at the robot's
 import collections
 import time
 
+import numpy as np
+
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import (
+    FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult)
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -47,7 +60,7 @@ from isoglide_ros.nodes.robot_parameters import (
     RobotParameterGuard, declare_parameter, declare_robot_parameters)
 from isoglide_ros.nodes.run import run
 from isoglide_ros.paper import P1
-from isoglide_ros.simulation import Command, Drive, Simulator
+from isoglide_ros.simulation import Command, Drive, SensorNoise, Simulator
 
 NAME = 'simulator_node'
 COMMAND_TOPIC = 'joint_feedforward'
@@ -89,8 +102,18 @@ PARAMETERS = {
         description='add the command effort to the PD (false: the PD alone) [-]')),
     'diagnostics_period': (1.0, _range('period of the /diagnostics status [s]', 0.1, 60.0,
                                        read_only=True)),
+    'effort_noise': (0.0, _range('standard deviation of the noise on the measured effort '
+                                 '[N]', 0.0, 1e4)),
+    'velocity_noise': (0.0, _range('standard deviation of the noise on the measured '
+                                   'velocity [m/s]', 0.0, 10.0)),
+    'position_resolution': (0.0, _range('measured positions are rounded to multiples of it '
+                                        '(0: exact) [m]', 0.0, 0.1)),
+    'noise_seed': (0, ParameterDescriptor(
+        description='seed of the measurement noise generator [-]', read_only=True,
+        integer_range=[IntegerRange(from_value=0, to_value=2 ** 31 - 1, step=1)])),
 }
 DRIVE_PARAMETERS = ('kp', 'kd', 'feedforward')  # the saturation: arm_X.drive.force_limit
+NOISE_PARAMETERS = ('effort_noise', 'velocity_noise', 'position_resolution')
 
 
 class SimulatorNode(Node):
@@ -98,7 +121,7 @@ class SimulatorNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NAME, **kwargs)
-        params = declare_robot_parameters(self)
+        params = declare_robot_parameters(self, kwargs.get('cli_args'))
         own = {}
         for name, (default, desc) in PARAMETERS.items():
             own[name] = declare_parameter(self, name, default, desc)
@@ -107,6 +130,8 @@ class SimulatorNode(Node):
             raise ParameterError(f'publish_rate: must be <= rate = {self._rate} Hz, '
                                  f'got {own["publish_rate"]}')
         drive = _drive({n: own[n] for n in DRIVE_PARAMETERS})
+        self._noise = _noise({n: own[n] for n in NOISE_PARAMETERS})
+        self._rng = np.random.default_rng(own['noise_seed'])
         self._sim = _simulator(params, drive, own['initial_position'], self._rate)
         self._delay = int(round(own['delay'] * NS_PER_S))   # ns
         self._tick_ns = int(round(NS_PER_S / own['publish_rate']))
@@ -144,6 +169,8 @@ class SimulatorNode(Node):
         try:
             values = {n: self.get_parameter(n).value for n in DRIVE_PARAMETERS}
             _drive({**values, **{n: v for n, v in changes.items() if n in values}})
+            values = {n: self.get_parameter(n).value for n in NOISE_PARAMETERS}
+            _noise({**values, **{n: v for n, v in changes.items() if n in values}})
             if 'initial_position' in changes:
                 _simulator(self._sim.params, self._sim.drive, changes['initial_position'],
                            self._rate)
@@ -156,6 +183,8 @@ class SimulatorNode(Node):
         names = {p.name for p in parameters}
         if names & set(DRIVE_PARAMETERS):
             self._sim.drive = _drive({n: self.get_parameter(n).value for n in DRIVE_PARAMETERS})
+        if names & set(NOISE_PARAMETERS):
+            self._noise = _noise({n: self.get_parameter(n).value for n in NOISE_PARAMETERS})
         if 'initial_position' in names:
             self._sim = _simulator(self._sim.params, self._sim.drive,
                                    self.get_parameter('initial_position').value, self._rate)
@@ -244,13 +273,14 @@ class SimulatorNode(Node):
         sim = self._sim
         names = sim.params.joint_names
         if self._start_ns is None:        # braked, waiting for the first command
-            msg = joint_state(names, target, sim.q, (0.0,) * 3, (0.0,) * 3)
+            stamp, state = target, (sim.q, (0.0,) * 3, (0.0,) * 3)
         elif self._fault:                 # stopped: the last good pose, at rest
-            msg = joint_state(names, self._stamp(), sim.q, (0.0,) * 3, (0.0,) * 3)
+            stamp, state = self._stamp(), (sim.q, (0.0,) * 3, (0.0,) * 3)
         else:
-            msg = joint_state(names, self._stamp(), sim.q, sim.qd,
-                              sim.applied_force(self._command))
-        self._pub.publish(msg)
+            stamp, state = self._stamp(), (sim.q, sim.qd, sim.applied_force(self._command))
+        if self._noise != _EXACT:         # what the drives measure of it
+            state = self._noise.measure(self._rng, *state)
+        self._pub.publish(joint_state(names, stamp, *state))
         self._counts['published'] += 1
 
     def _stamp(self):
@@ -290,6 +320,15 @@ def _drive(values):
     """A Drive from the parameter values (ParameterError names the bad one)."""
     return Drive(kp=tuple(values['kp']), kd=tuple(values['kd']),
                  feedforward=values['feedforward'])
+
+
+def _noise(values):
+    """The SensorNoise of the parameter values (ParameterError names the bad one)."""
+    return SensorNoise(effort=values['effort_noise'], velocity=values['velocity_noise'],
+                       position_resolution=values['position_resolution'])
+
+
+_EXACT = SensorNoise()
 
 
 def _simulator(params, drive, initial_position, rate):

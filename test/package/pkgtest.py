@@ -23,6 +23,9 @@ EXECUTABLES = {
     'trajectory_node': ('isoglide_ros.nodes.trajectory_node', 'spin'),
     'dynamics_node': ('isoglide_ros.nodes.dynamics_node', 'spin'),
     'simulator_node': ('isoglide_ros.nodes.simulator_node', 'spin'),
+    'record': ('isoglide_ros.nodes.record', 'help'),
+    'identify': ('isoglide_ros.cli.identify', 'help'),
+    'excitation': ('isoglide_ros.cli.excitation', 'help'),
 }
 
 CHECKS = ('help', 'spin', 'import')
