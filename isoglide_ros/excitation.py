@@ -145,8 +145,9 @@ def arm_cosines(params, q):
         out[:, ARM_INDEX[c.name]] = cos2
         return np.ones_like(cos2)       # no pose check here: only cos phi2 is wanted
 
-    for c in params.arm_constants:
-        arm_solve(c, coordinates, zero, zero, False, capture)
+    with np.errstate(all='ignore'):   # the rest of the pose is not wanted, even if NaN
+        for c in params.arm_constants:
+            arm_solve(c, coordinates, zero, zero, False, capture)
     return out
 
 

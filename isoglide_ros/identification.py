@@ -50,6 +50,7 @@ MAX_CONDITION = 1e4      # beyond it the data identify nothing reliably: an erro
 WARN_CONDITION = 200.0   # beyond it a warning: poor excitation
 WARN_RELATIVE_STD = 0.05  # a base parameter known worse than this (relative): a warning
 WARN_BIAS_SIGMA = 1.0    # the refit at twice the cut-off moves a parameter more: a warning
+BIAS_RESOLUTION = 1e-6   # relative: a smaller move is no bias (exact data have std ~ 1e-9)
 CHECK_STATES = 2000      # states on which the written file's forces are checked
 
 
@@ -127,7 +128,7 @@ class Identification(NamedTuple):
         predicted_nominal, predicted_identified: (N, 3) Phi pi [N].
         constraints: '' or what the schema's rules changed (physical.physical_parameters).
         bias_cutoff: [Hz] of the refit; bias_shift: largest |theta(bias_cutoff) -
-            theta(cutoff)| / std.
+            theta(cutoff)| / max(std, BIAS_RESOLUTION |theta|).
         reproduction: largest |drive_forces(identified) - Y_b theta| [N] over CHECK_STATES
             of the data: the file's forces are the fitted ones.
         warnings: tuple of strings; source: where the run came from.
@@ -357,7 +358,8 @@ def identify(nominal, run, cutoff=CUTOFF, order=FILTER_ORDER, bias_check=True):
         bias_cutoff = min(2.0 * cutoff, 0.45 * samples.rate)
         other = prepare(nominal, run, bias_cutoff, order, pieces)
         refit = fit(other.Phi[..., columns], other.effort, other.noise_gain)
-        shift = float(np.max(np.abs(refit.theta - result.theta) / result.std))
+        resolution = np.maximum(result.std, BIAS_RESOLUTION * _sizes(result, base, nominal))
+        shift = float(np.max(np.abs(refit.theta - result.theta) / resolution))
     predicted = samples.Phi @ pi_file
     predicted_nominal = samples.Phi @ barycentric(nominal)
     theta_nominal = base.B @ barycentric(nominal)
@@ -387,9 +389,15 @@ def relative_std(result, base, theta_nominal):
     """std / max(|theta|, |theta_nominal|, floor) per base parameter (r,); the floor (the
     physical.FLOORS of its parameters) keeps a parameter that is 0 (no friction) from
     counting as unknown."""
+    return result.std / _sizes(result, base, theta_nominal=theta_nominal)
+
+
+def _sizes(result, base, nominal=None, theta_nominal=None):
+    """max(|theta|, |theta_nominal|, floor) per base parameter."""
+    if theta_nominal is None:
+        theta_nominal = base.B @ barycentric(nominal)
     floors = np.abs(base.B) @ scales(np.zeros(len(PARAMETER_NAMES)))
-    size = np.maximum.reduce([np.abs(result.theta), np.abs(theta_nominal), floors])
-    return result.std / size
+    return np.maximum.reduce([np.abs(result.theta), np.abs(theta_nominal), floors])
 
 
 def _warnings(result, base, theta_nominal, constraints, shift, bias_cutoff, cutoff):

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 
-from isoglide_ros.identification import relative_std
+from isoglide_ros.identification import WARN_BIAS_SIGMA, relative_std
 from isoglide_ros.regressor import PARAMETER_NAMES, unit
 
 AXES = 'abc'
@@ -33,9 +33,11 @@ def report_text(result, nominal_path='', output=''):
         f'{s.trim:.3g} s trimmed at each end',
     ]
     if not math.isnan(result.bias_shift):
-        verdict = 'no bias seen' if result.bias_shift <= 1.0 else 'BIAS: see warnings'
+        verdict = ('no bias seen' if result.bias_shift <= WARN_BIAS_SIGMA
+                   else 'BIAS: see warnings')
         lines.append(f'filter bias check: refit at {result.bias_cutoff:g} Hz moves the base '
                      f'parameters by at most {result.bias_shift:.2f} std ({verdict})')
+        lines.append('        (std, or a millionth of the value if larger)')
     free = len(PARAMETER_NAMES) - base.rank
     lines += [
         f'regressor: {len(PARAMETER_NAMES)} parameters (per body mass, first moment m*c, inertia '

@@ -20,6 +20,7 @@ import glob
 import math
 import os
 import re
+import struct
 import sys
 from typing import NamedTuple
 
@@ -240,11 +241,14 @@ def read_joint_states(path, joint_names, topic=DEFAULT_TOPIC):
         if wrong:
             raise IdentificationError('input', f'{path}: {topic} is a {wrong[0]}, expected '
                                       f'{JOINT_STATE}')
-        store = typestore()
         stamps, received, values = [], [], []
         for index, (_, timestamp, raw) in enumerate(reader.messages(connections=found)):
-            msg = store.deserialize_cdr(raw, JOINT_STATE)
-            stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+            try:
+                msg = parse_joint_state(raw)
+            except (ValueError, struct.error, UnicodeDecodeError) as error:
+                raise IdentificationError('data', f'{path} {topic}: message {index} is not a '
+                                          f'JointState in CDR ({error})') from None
+            stamps.append(msg.stamp)
             received.append(timestamp)
             values.append(_joint_values(msg, joint_names, index, f'{path} {topic}'))
     finally:
@@ -258,6 +262,67 @@ def read_joint_states(path, joint_names, topic=DEFAULT_TOPIC):
         source += ', receive times (header stamps are 0)'
     data = np.array(values)                                   # (N, 3 fields, 3 joints)
     return _run(stamps, data, joint_names, source)
+
+
+class JointStateValues(NamedTuple):
+    """What identification reads of a sensor_msgs/JointState."""
+
+    stamp: int            # ns
+    name: list
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+
+
+def parse_joint_state(raw):
+    """A serialized (CDR) sensor_msgs/JointState: its stamp, names and arrays.
+
+    Written here rather than taken from rosbags: Fast DDS pads a message to a multiple of
+    8 bytes, and rosbags 0.11 refuses more than 3 bytes of padding (a JointState whose
+    last array is empty, or whose names have other lengths, comes out 4 bytes longer).
+    """
+    raw = memoryview(raw)
+    if len(raw) < 4 or raw[0] != 0 or raw[1] not in (0, 1):
+        raise ValueError('no CDR encapsulation header')
+    order = '<' if raw[1] == 1 else '>'
+    position = 4
+
+    def align(size):
+        nonlocal position
+        position += (-(position - 4)) % size
+
+    def uint32():
+        nonlocal position
+        align(4)
+        value = struct.unpack_from(order + 'I', raw, position)[0]
+        position += 4
+        return value
+
+    def string():
+        nonlocal position
+        size = uint32()
+        text = bytes(raw[position:position + size]).rstrip(b'\0').decode('utf-8')
+        position += size
+        return text
+
+    def doubles():
+        nonlocal position
+        count = uint32()
+        if count:
+            align(8)
+        if position + 8 * count > len(raw):
+            raise ValueError(f'array of {count} values past the end of the message')
+        values = np.frombuffer(raw, dtype=order + 'f8', count=count, offset=position)
+        position += 8 * count
+        return values.astype(float)
+
+    sec = struct.unpack_from(order + 'i', raw, position)[0]
+    position += 4
+    nanosec = uint32()
+    string()                                               # frame_id
+    names = [string() for _ in range(uint32())]
+    return JointStateValues(sec * 1_000_000_000 + nanosec, names, doubles(), doubles(),
+                            doubles())
 
 
 def _run(stamps_ns, data, joint_names, source):

@@ -51,6 +51,31 @@ def message_class(msgtype):
                             f'{package}.msg with {name})') from None
 
 
+def type_name(msg):
+    """'pkg/msg/Name' of a message instance or class."""
+    cls = msg if isinstance(msg, type) else type(msg)
+    return f'{cls.__module__.split(".")[0]}/msg/{cls.__name__}'
+
+
+def write_messages(path, topic, messages, storage='mcap', qos_profiles=()):
+    """Write (receive time [ns], message) pairs of one topic into a new bag, serialized as
+    the record node receives them and through the same writer (runlog.BagWriter): a
+    simulated or converted run becomes a bag like a recorded one.
+
+    Returns:
+        The number of messages written.
+    """
+    from rclpy.serialization import serialize_message
+    count = 0
+    with BagWriter(path, storage) as writer:
+        for timestamp, msg in messages:
+            if not count:
+                writer.add_topic(topic, type_name(msg), qos_profiles)
+            writer.write(topic, timestamp, serialize_message(msg))
+            count += 1
+    return count
+
+
 def bag_qos(profile):
     """rclpy's QoSProfile as rosbags' Qos (metadata offered_qos_profiles)."""
     from rosbags.interfaces import (

@@ -1,0 +1,168 @@
+"""Bags written by the record path: nothing lost (count, stamps, values), sqlite3 reads the
+same as MCAP, the metadata of ROS 2 Jazzy; identify's answers to bad input."""
+
+import json
+import os
+import sys
+
+import numpy as np
+import pytest
+import yaml
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+
+from isoglide_ros.cli import identify as identify_cli
+from isoglide_ros.errors import IdentificationError
+from isoglide_ros.nodes.convert import joint_state
+from isoglide_ros.nodes.record import write_messages
+from isoglide_ros.runlog import bag_messages, read_run
+
+NAMES = ('q_a', 'q_b', 'q_c')
+START = 1_750_000_000_123_456_789   # ns
+CONFIG = os.path.join(os.path.dirname(__file__), '..', '..', 'config', 'isoglide_t3.yaml')
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(7)
+
+
+def random_states(rng, count, names=NAMES):
+    """(receive time, JointState) pairs with random values, stamps 2 ms apart."""
+    out = []
+    for k in range(count):
+        stamp = START + 2_000_000 * k + int(rng.integers(0, 1000))
+        msg = joint_state(names, stamp, rng.normal(size=len(names)),
+                          rng.normal(size=len(names)), rng.normal(size=len(names)))
+        out.append((stamp + 50_000, msg))
+    return out
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_round_trip_loses_nothing(tmp_path, rng, storage):
+    messages = random_states(rng, 1000)
+    path = tmp_path / 'bag'
+    assert write_messages(path, '/joint_states', messages, storage) == 1000
+    read = list(bag_messages(path))
+    assert len(read) == 1000
+    for (timestamp, msg), (topic, msgtype, stamp, raw) in zip(messages, read):
+        assert (topic, msgtype, stamp) == ('/joint_states', 'sensor_msgs/msg/JointState',
+                                           timestamp)
+        again = deserialize_message(raw, JointState)
+        assert again.header.stamp == msg.header.stamp
+        assert list(again.name) == list(msg.name)
+        for field in ('position', 'velocity', 'effort'):
+            assert list(getattr(again, field)) == list(getattr(msg, field))   # bit for bit
+    run = read_run(path, NAMES)
+    stamps = np.array([m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec
+                       for _, m in messages])
+    np.testing.assert_array_equal(run.t, (stamps - stamps[0]) * 1e-9)
+    np.testing.assert_array_equal(run.effort, [list(m.effort) for _, m in messages])
+
+
+def test_sqlite3_reads_the_same_as_mcap(tmp_path, rng):
+    messages = random_states(rng, 300)
+    runs = []
+    for storage in ('mcap', 'sqlite3'):
+        write_messages(tmp_path / storage, '/joint_states', messages, storage)
+        runs.append(read_run(tmp_path / storage, NAMES))
+    for a, b in zip(runs[0][:4], runs[1][:4]):
+        np.testing.assert_array_equal(a, b)
+    assert os.path.isfile(tmp_path / 'sqlite3' / 'sqlite3.db3')
+    assert os.path.isfile(tmp_path / 'mcap' / 'mcap.mcap')
+
+
+def test_metadata_as_jazzy_writes_it(tmp_path, rng):
+    """rosbag2 version 9, and the type hash of the installed message (the ROS build's own
+    share/sensor_msgs/msg/JointState.json, not computed here) with its definition."""
+    from rosbags.rosbag2 import Reader
+    write_messages(tmp_path / 'bag', '/joint_states', random_states(rng, 10))
+    info = yaml.safe_load((tmp_path / 'bag' / 'metadata.yaml').read_text())
+    info = info['rosbag2_bagfile_information']
+    assert info['version'] == 9 and info['storage_identifier'] == 'mcap'
+    assert info['message_count'] == 10
+    topic = info['topics_with_message_count'][0]
+    assert topic['message_count'] == 10
+    assert topic['topic_metadata']['name'] == '/joint_states'
+    assert topic['topic_metadata']['type'] == 'sensor_msgs/msg/JointState'
+    assert topic['topic_metadata']['serialization_format'] == 'cdr'
+    description = os.path.join(sys.prefix, 'share', 'sensor_msgs', 'msg', 'JointState.json')
+    with open(description, encoding='utf-8') as stream:
+        hashes = json.load(stream)['type_hashes']
+    expected = next(h['hash_string'] for h in hashes
+                    if h['type_name'] == 'sensor_msgs/msg/JointState')
+    assert topic['topic_metadata']['type_description_hash'] == expected
+    with Reader(tmp_path / 'bag') as reader:
+        (connection,) = reader.connections
+        assert connection.msgdef.data.startswith('std_msgs/Header header\nstring[] name')
+        assert 'MSG: builtin_interfaces/Time' in connection.msgdef.data
+
+
+def write_run(path, rng, names=NAMES, count=400, fields=('position', 'velocity', 'effort')):
+    messages = []
+    for k, (timestamp, msg) in enumerate(random_states(rng, count, names)):
+        for field in {'position', 'velocity', 'effort'} - set(fields):
+            setattr(msg, field, [])
+        messages.append((timestamp, msg))
+    write_messages(path, '/joint_states', messages)
+
+
+def identify(tmp_path, *args):
+    output = tmp_path / 'identified.yaml'
+    status = identify_cli.main([*args, '--params', CONFIG, '--output', str(output)])
+    return status, output
+
+
+def test_bad_input_clear_error_and_no_file(tmp_path, rng, capsys):
+    cases = {}
+    write_messages(tmp_path / 'other', '/other', random_states(rng, 300))
+    cases['no topic'] = (['--bag', str(tmp_path / 'other')], 3, 'no topic /joint_states')
+    write_run(tmp_path / 'missing', rng, names=('q_a', 'q_b', 'x'))
+    cases['joint missing'] = (['--bag', str(tmp_path / 'missing')], 4, "joint 'q_c' missing")
+    write_run(tmp_path / 'no_effort', rng, fields=('position', 'velocity'))
+    cases['no effort'] = (['--bag', str(tmp_path / 'no_effort')], 4, 'effort absent')
+    write_run(tmp_path / 'few', rng, count=50)
+    cases['few samples'] = (['--bag', str(tmp_path / 'few')], 5, '50 samples')
+    cases['not a bag'] = (['--bag', str(tmp_path / 'nothing')], 3, 'no such bag')
+    for name, (args, status, message) in cases.items():
+        got, output = identify(tmp_path, *args)
+        err = capsys.readouterr().err
+        assert (got, message in err) == (status, True), (name, err)
+        assert not output.exists(), name
+    # an unclosed recording (no metadata.yaml)
+    os.makedirs(tmp_path / 'open')
+    (tmp_path / 'open' / 'open.mcap').write_bytes(b'\x89MCAP0\r\n')
+    got, output = identify(tmp_path, '--bag', str(tmp_path / 'open'))
+    assert got == 3 and 'not closed' in capsys.readouterr().err and not output.exists()
+
+
+def test_standing_still_is_too_little_excitation(tmp_path, capsys):
+    messages = []
+    for k in range(1000):
+        stamp = START + 2_000_000 * k
+        messages.append((stamp, joint_state(NAMES, stamp, (0.7, 0.8, 0.9), (0.0, 0.0, 0.0),
+                                            (11.9, 2.5, 248.6))))
+    write_messages(tmp_path / 'still', '/joint_states', messages)
+    status, output = identify(tmp_path, '--bag', str(tmp_path / 'still'))
+    assert status == IdentificationError.EXIT_STATUS['excitation'] == 6
+    assert 'does not move' in capsys.readouterr().err
+    assert not output.exists()
+
+
+def test_joint_state_parser_matches_rclpy(rng):
+    """Fast DDS pads a message to 8 bytes (rosbags 0.11 refuses such JointStates): every
+    shape reads as rclpy reads it."""
+    from rclpy.serialization import serialize_message
+    from isoglide_ros.runlog import parse_joint_state
+    for _ in range(200):
+        count = int(rng.integers(0, 6))
+        names = [''.join(rng.choice(list('abcdefgh_'), int(rng.integers(1, 12))))
+                 for _ in range(count)]
+        arrays = [rng.normal(size=count if rng.random() < 0.7 else 0) for _ in range(3)]
+        msg = joint_state(names, int(rng.integers(0, 2 ** 31 * 10 ** 9)), *arrays)
+        msg.header.frame_id = 'base' * int(rng.integers(0, 3))
+        parsed = parse_joint_state(serialize_message(msg))
+        assert parsed.stamp == msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec
+        assert parsed.name == list(msg.name)
+        for field in ('position', 'velocity', 'effort'):
+            assert parsed._asdict()[field].tolist() == list(getattr(msg, field))
