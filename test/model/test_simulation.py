@@ -225,3 +225,22 @@ def test_drive_is_validated(field, value, match):
 def test_rate_is_validated():
     with pytest.raises(ParameterError, match='rate'):
         Simulator(RobotParams(), Drive(), P1, rate=0.0)
+
+
+def test_sensor_noise():
+    from isoglide_ros.simulation import SensorNoise
+    rng = np.random.default_rng(3)
+    q = rng.uniform(0.5, 1.0, (20000, 3))
+    qd = rng.normal(size=q.shape)
+    force = rng.normal(size=q.shape)
+    exact = SensorNoise().measure(rng, q, qd, force)
+    for a, b in zip(exact, (q, qd, force)):
+        np.testing.assert_array_equal(a, b)
+    noise = SensorNoise(effort=1.5, velocity=0.002, position_resolution=1e-4)
+    mq, mqd, mforce = noise.measure(rng, q, qd, force)
+    assert np.abs(mq - q).max() <= 0.5e-4 + 1e-12
+    np.testing.assert_allclose(np.round(mq / 1e-4), mq / 1e-4, atol=1e-6)
+    np.testing.assert_allclose((mforce - force).std(0), 1.5, rtol=0.03)
+    np.testing.assert_allclose((mqd - qd).std(0), 0.002, rtol=0.03)
+    with pytest.raises(ParameterError, match='effort'):
+        SensorNoise(effort=-1.0)

@@ -227,3 +227,29 @@ def test_a_late_or_odd_stamp_acts_at_once(rig, stamp):
     assert rig.wait(lambda: rig.sim._start_ns is not None, timeout=1.0)
     # released at once: at the simulated time of arrival (20 ms behind the clock)
     assert before - 50_000_000 <= rig.sim._start_ns <= before + 500_000_000
+
+
+def test_measures_like_a_drive(ros_context, executor):
+    """Effort and velocity noise of the configured sigma, positions on the resolution's
+    grid; the effort is the applied drive force (the feedforward here, at rest)."""
+    hold = gravity_forces(PARAMS, np.array(P1))
+    rig = Rig(ros_context, executor, effort_noise=2.0, velocity_noise=0.01,
+              position_resolution=0.003, noise_seed=5)
+    rig.command(P1, effort=hold)
+    rig.settle(1.0)                       # settled on P1 (the feedforward holds it)
+    count = len(rig.states)
+    rig.wait(lambda: len(rig.states) >= count + 300, timeout=5.0)
+    states = rig.states[count:]
+    q = np.array([s.position for s in states])
+    qd = np.array([s.velocity for s in states])
+    effort = np.array([s.effort for s in states])
+    np.testing.assert_allclose(q / 0.003, np.round(q / 0.003), atol=1e-9)
+    assert np.abs(q - P1).max() <= 0.0015 + 1e-9
+    np.testing.assert_allclose(effort.mean(0), hold, atol=0.5)
+    np.testing.assert_allclose(effort.std(0), 2.0, rtol=0.25)
+    np.testing.assert_allclose(qd.std(0), 0.01, rtol=0.25)
+    result = rig.sim.set_parameters([Parameter('effort_noise', value=0.0)])
+    assert result[0].successful, result[0].reason
+    assert rig.sim._noise.effort == 0.0
+    result = rig.sim.set_parameters([Parameter('velocity_noise', value=-1.0)])
+    assert not result[0].successful

@@ -1,0 +1,78 @@
+"""The record executable on a live graph: it records what a node publishes and closes the bag
+on SIGINT (or at the end of --duration); what it wrote reads back, message for message."""
+
+import sys
+
+import numpy as np
+import yaml
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+
+from node_helpers import NodeProcess, module_node
+from isoglide_ros.runlog import bag_messages, read_run
+
+NAMES = ('q_a', 'q_b', 'q_c')
+
+
+def record_command(*args):
+    return [sys.executable, '-m', 'isoglide_ros.nodes.record', *args]
+
+
+def wait_for(process, text, timeout):
+    import time
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if text in process.output():
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def check_bag(path, storage):
+    info = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert info['storage_identifier'] == storage and info['version'] == 9
+    (topic,) = info['topics_with_message_count']
+    messages = list(bag_messages(path))
+    assert len(messages) == topic['message_count'] == info['message_count'] > 100
+    received = np.array([m[2] for m in messages])
+    assert (np.diff(received) >= 0).all()
+    states = [deserialize_message(m[3], JointState) for m in messages]
+    stamps = np.array([s.header.stamp.sec * 10 ** 9 + s.header.stamp.nanosec for s in states])
+    assert (np.diff(stamps) > 0).all()       # the simulator's stream, nothing repeated
+    assert all(list(s.name) == list(NAMES) for s in states)
+    run = read_run(path, NAMES)
+    np.testing.assert_array_equal(run.q, [list(s.position) for s in states])
+    return len(messages)
+
+
+def test_records_the_simulator_and_closes_on_sigint(tmp_path):
+    bag = tmp_path / 'bag'
+    with NodeProcess(module_node('isoglide_ros.nodes.simulator_node')) as simulator:
+        assert wait_for(simulator, 'braked until', 20), simulator.output()
+        with NodeProcess(record_command('-o', str(bag))) as recorder:
+            assert wait_for(recorder, 'subscribed to /joint_states', 20), recorder.output()
+            wait_for(recorder, 'never printed', 1.5)        # ~750 messages at 500 Hz
+            status, output = recorder.stop()
+    assert status == 0, output
+    count = check_bag(bag, 'mcap')
+    assert f'record: {count} messages in {bag}' in output
+
+
+def test_sqlite3_with_a_type_and_a_duration(tmp_path):
+    bag = tmp_path / 'bag'
+    with NodeProcess(module_node('isoglide_ros.nodes.simulator_node')) as simulator:
+        assert wait_for(simulator, 'braked until', 20), simulator.output()
+        with NodeProcess(record_command('/joint_states:sensor_msgs/msg/JointState', '-o',
+                                        str(bag), '--storage', 'sqlite3', '--duration',
+                                        '1.5')) as recorder:
+            status, output = recorder.wait(timeout=30)
+    assert status == 0, output
+    assert 'duration reached' in output
+    check_bag(bag, 'sqlite3')
+
+
+def test_an_existing_bag_is_refused(tmp_path):
+    (tmp_path / 'bag').mkdir()
+    with NodeProcess(record_command('-o', str(tmp_path / 'bag'))) as recorder:
+        status, output = recorder.wait(timeout=30)
+    assert status == 1 and 'exists already' in output, output
