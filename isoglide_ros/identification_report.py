@@ -8,7 +8,7 @@ from isoglide_ros.identification import WARN_BIAS_SIGMA, relative_std
 from isoglide_ros.regressor import PARAMETER_NAMES, unit
 
 AXES = 'abc'
-PLOT_POINTS = 4000   # samples per curve at most (the figure stays light)
+PLOT_POINTS = 3000   # samples per curve at most (the figure stays light)
 
 
 def report_text(result, nominal_path='', output=''):
@@ -109,5 +109,5 @@ def plot_forces(path, result, title=''):
     axes[-1, 1].set(xlabel='t [s]')
     fig.suptitle(title or f'identification: {result.source}, cut-off {s.cutoff:g} Hz, '
                  f'condition number {result.fit.condition:.1f}')
-    fig.savefig(path, dpi=100)
+    fig.savefig(path, dpi=80)
     plt.close(fig)

@@ -70,12 +70,13 @@ def parse_args(argv):
 
 
 def run_identification(run_path, params_path, output, topic=DEFAULT_TOPIC, plot=None,
-                       cutoff=CUTOFF, order=FILTER_ORDER, node=None, bias_check=True):
+                       cutoff=CUTOFF, order=FILTER_ORDER, node=None, bias_check=True,
+                       csv=None):
     """Read a run, identify, write the parameter file (and the PNG): the command without its
     argument parsing and exit status, for scripts (the demo).
 
     Args:
-        run_path: a bag directory or a .csv file.
+        run_path: a bag directory, or a CSV file (csv True, or None and a .csv suffix).
         params_path: the nominal parameter file; node: its section to overlay on /**.
         output: the identified parameter file to write; plot: the PNG (None: none).
         topic, cutoff, order, bias_check: as the command's options.
@@ -90,8 +91,9 @@ def run_identification(run_path, params_path, output, topic=DEFAULT_TOPIC, plot=
     """
     nominal = RobotParams.from_yaml(params_path, node)
     names = nominal.joint_names
-    run = (read_csv(run_path, names) if str(run_path).lower().endswith('.csv')
-           else read_run(run_path, names, topic))
+    if csv is None:
+        csv = str(run_path).lower().endswith('.csv')
+    run = read_csv(run_path, names) if csv else read_run(run_path, names, topic)
     result = identify(nominal, run, cutoff, order, bias_check)
     comment = (f'Identified by isoglide_ros identify on '
                f'{datetime.datetime.now().isoformat(timespec="seconds")}\n'
@@ -115,8 +117,11 @@ def _atomic_write(path, write, suffix='.yaml'):
     os.makedirs(folder, exist_ok=True)
     handle, temporary = tempfile.mkstemp(dir=folder, suffix=suffix)
     os.close(handle)
+    umask = os.umask(0)
+    os.umask(umask)
     try:
         write(temporary)
+        os.chmod(temporary, 0o666 & ~umask)     # as open() would create it, not 0600
         os.replace(temporary, path)
     finally:
         if os.path.exists(temporary):
@@ -128,7 +133,7 @@ def main(argv=None):
     try:
         _, report = run_identification(
             args.bag or args.csv, args.params, args.output, args.topic, args.plot,
-            args.cutoff, args.order, args.node, not args.no_bias_check)
+            args.cutoff, args.order, args.node, not args.no_bias_check, bool(args.csv))
     except IdentificationError as error:
         print(f'identify: {error}', file=sys.stderr)
         return IdentificationError.EXIT_STATUS[error.kind]

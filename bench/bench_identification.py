@@ -1,0 +1,141 @@
+"""Time of `identify` on 60 s of joint states at 1 kHz (target: under 10 s), by stage,
+beside a baseline in the same run.
+
+The run: a robot off the nominal one (heavier platform, other link masses, friction) plays
+the optimized excitation in the offline simulator at 1 kHz, with effort noise 1 N; its
+joint_states are written to an MCAP bag through the record node's writer (not timed). Timed:
+the whole command as `identify --bag ... --params ... --output ...` runs it
+(cli.identify.run_identification: read the bag, identify with the bias check, write the
+parameter file and the PNG), its stages, and the baseline:
+
+- baseline: the textbook one-pass fit: accelerations by filtering and differentiating the
+  velocities, the plain regressor Y(q, qd, qdd), one unweighted least-squares fit (no
+  Lagrange form, no weights, no bias check, no report). It is biased (its error on the
+  base parameters is printed beside ours) but shows what the rest costs.
+
+    make bench            # or: PYTHONPATH=. .venv/bin/python bench/bench_identification.py
+"""
+
+import argparse
+import os
+import statistics
+import tempfile
+import time
+
+import numpy as np
+import scipy.signal
+
+from isoglide_ros.cli.identify import run_identification
+from isoglide_ros.excitation import design_excitation
+from isoglide_ros.identification import CUTOFF, fit, identify, prepare, segments
+from isoglide_ros.nodes.convert import joint_state
+from isoglide_ros.nodes.record import write_messages
+from isoglide_ros.paper import P1
+from isoglide_ros.params import RobotParams
+from isoglide_ros.regressor import barycentric, base_parameters, regressor
+from isoglide_ros.runlog import read_run
+from isoglide_ros.simulation import SensorNoise, track
+
+CONFIG = os.path.join(os.path.dirname(__file__), '..', 'config', 'isoglide_t3.yaml')
+TRUE_ROBOT = """/**:
+  ros__parameters:
+    platform: {mass: 8.5}
+    arm_a:
+      link2: {mass: 7.0, com: 0.35, inertia: 0.25}
+      friction: {coulomb: 8.0, viscous: 12.0}
+    arm_b:
+      slider_mass: 1.3
+      friction: {coulomb: 5.0, viscous: 6.0}
+    arm_c:
+      link3: {mass: 5.2, com: 0.28}
+      friction: {coulomb: 11.0, viscous: 9.0}
+"""
+
+
+def baseline(nominal, run, cutoff=CUTOFF):
+    """One pass: filtered qd, its derivative, Y(q, qd, qdd), unweighted least squares."""
+    step = float(np.median(np.diff(run.t)))
+    sos = scipy.signal.butter(4, cutoff, fs=1.0 / step, output='sos')
+    qd = scipy.signal.sosfiltfilt(sos, run.qd, axis=0)
+    qdd = np.gradient(qd, step, axis=0)
+    margin = int(3.0 / cutoff / step)
+    rows = slice(margin, len(run.t) - margin)
+    Y = regressor(nominal, run.q[rows], qd[rows], qdd[rows])
+    base = base_parameters(Y)
+    Yb = Y[..., list(base.independent)].reshape(-1, base.rank)
+    theta = np.linalg.lstsq(Yb, run.effort[rows].reshape(-1), rcond=None)[0]
+    return base, theta
+
+
+def timed(function, repeats):
+    times, result = [], None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = function()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times), result
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--repeats', type=int, default=3)
+    parser.add_argument('--rate', type=float, default=1000.0, help='sample rate [Hz]')
+    args = parser.parse_args()
+    nominal = RobotParams.from_yaml(CONFIG)
+    with tempfile.TemporaryDirectory() as folder:
+        true_file = os.path.join(folder, 'true.yaml')
+        with open(true_file, 'w', encoding='utf-8') as stream:
+            stream.write(TRUE_ROBOT)
+        true = RobotParams.from_yaml(true_file)
+        excitation, condition = design_excitation(nominal, P1, iterations=30)
+        t, q, qd, force = track(true, nominal, excitation, rate=args.rate)
+        q, qd, force = SensorNoise(effort=1.0).measure(np.random.default_rng(0), q, qd, force)
+        bag = os.path.join(folder, 'bag')
+        start = 1_760_000_000 * 10 ** 9
+        write_messages(bag, '/joint_states', [
+            (start + int(round(tk * 1e9)), joint_state(nominal.joint_names,
+                                                       start + int(round(tk * 1e9)), *row))
+            for tk, *row in zip(t, q, qd, force)])
+        output = os.path.join(folder, 'identified.yaml')
+        print(f'run: {t[-1]:.0f} s at {args.rate:g} Hz = {len(t)} joint states (MCAP bag of '
+              f'{os.path.getsize(os.path.join(bag, "bag.mcap")) / 1e6:.1f} MB), excitation '
+              f'condition number {condition:.1f}; median of {args.repeats}')
+
+        total, (result, _) = timed(lambda: run_identification(
+            bag, CONFIG, output, plot=os.path.join(folder, 'identified.png')), args.repeats)
+        run = read_run(bag, nominal.joint_names)
+        stages = [
+            ('read the bag (60k JointState)', lambda: read_run(bag, nominal.joint_names)),
+            ('Lagrange columns (8 regressors)', lambda: segments(nominal, run)),
+        ]
+        pieces = segments(nominal, run)
+        stages.append(('filter both sides (84 columns)',
+                       lambda: prepare(nominal, run, CUTOFF, pieces=pieces)))
+        samples = prepare(nominal, run, CUTOFF, pieces=pieces)
+        base = base_parameters(samples.Phi)
+        columns = list(base.independent)
+        stages += [
+            ('base parameters (QR)', lambda: base_parameters(samples.Phi)),
+            ('weighted fit', lambda: fit(samples.Phi[..., columns], samples.effort,
+                                         samples.noise_gain)),
+            ('identify() without bias check', lambda: identify(nominal, run,
+                                                               bias_check=False)),
+            ('identify() with bias check', lambda: identify(nominal, run)),
+        ]
+        print(f'{"stage":<40} {"median [s]":>10}')
+        for name, function in stages:
+            print(f'{name:<40} {timed(function, args.repeats)[0]:10.3f}')
+        print(f'{"identify command (all, with PNG)":<40} {total:10.3f}   target < 10 s')
+        base_time, (b_base, b_theta) = timed(lambda: baseline(nominal, run), args.repeats)
+        print(f'{"baseline: one-pass textbook fit":<40} {base_time:10.3f}   '
+              f'command / baseline = {total / base_time:.1f}x')
+        ours = np.abs(result.fit.theta - result.base.B @ barycentric(true)) / \
+            np.abs(result.base.B @ barycentric(true))
+        theirs = np.abs(b_theta - b_base.B @ barycentric(true)) / \
+            np.abs(b_base.B @ barycentric(true))
+        print(f'largest relative error of a base parameter: identify {ours.max():.2g}, '
+              f'baseline {theirs.max():.2g}')
+
+
+if __name__ == '__main__':
+    main()
