@@ -90,6 +90,7 @@ class IdentificationError(IsoglideError):
 
 
 __all__ = [
-    'DriveLimitError', 'IdentificationError', 'ImplausibleStateError', 'IsoglideError', 'MessageError', 'OutOfReachError', 'ParameterError',
+    'DriveLimitError', 'IdentificationError', 'ImplausibleStateError', 'IsoglideError',
+    'MessageError', 'OutOfReachError', 'ParameterError',
     'SingularityError', 'StateError', 'TrajectoryError', 'WorkspaceError',
 ]

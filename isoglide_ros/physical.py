@@ -20,6 +20,7 @@ import dataclasses
 import numpy as np
 import scipy.optimize
 
+from isoglide_ros.errors import IdentificationError
 from isoglide_ros.regressor import (
     FIRST_ARM, FIRST_FRICTION, PARAMETER_NAMES, PLATFORM, barycentric)
 
@@ -99,9 +100,10 @@ def physical_parameters(nominal, base, theta, covariance):
     candidate = pi0 + scale * result.x
     if result.success and not physical_violations(nominal, candidate, 1e-9) and np.allclose(
             base.B @ candidate, theta, rtol=1e-9, atol=1e-12 * np.abs(theta).max()):
-        return _polish(candidate), ('the minimum change from the nominal file breaks '
-                                    + '; '.join(broken) + ': the parts the data cannot '
-                                    'identify were chosen to obey the schema (fit unchanged)')
+        return _polish(nominal, candidate), (
+            'the minimum change from the nominal file breaks ' + '; '.join(broken)
+            + ': the parts the data cannot identify were chosen to obey the schema (fit '
+            'unchanged)')
     # no physical robot has these base parameters: fit under the constraints
     weight = np.linalg.inv(covariance)
     weight /= np.abs(weight).max()
@@ -111,7 +113,12 @@ def physical_parameters(nominal, base, theta, covariance):
         return d @ weight @ d + 1e-10 * (z @ z), 2.0 * (BD.T @ (weight @ d)) + 2e-10 * z
 
     result = _minimize(misfit, np.zeros_like(z), constraints)
-    pi = _polish(pi0 + scale * result.x)
+    candidate = pi0 + scale * result.x
+    left = physical_violations(nominal, candidate, 1e-6)
+    if left:
+        raise IdentificationError('data', 'no physical robot near the fit: the constrained '
+                                  f'fit ({result.message}) still breaks ' + '; '.join(left))
+    pi = _polish(nominal, candidate)
     theta_c = base.B @ pi
     std = np.sqrt(np.diag(covariance))
     moved = float(np.max(np.abs(theta_c - theta) / std))
@@ -172,10 +179,14 @@ def _minimize(objective, z0, constraints):
                                    options={'maxiter': 500, 'ftol': 1e-15})
 
 
-def _polish(pi):
-    """Clip what the solver left a hair outside a bound (friction and first moments >= 0)."""
+def _polish(params, pi):
+    """pi with what the solver left a hair outside a rule (its tolerance) put on the rule:
+    friction >= 0, 0 <= s <= m l, J >= s^2 / m."""
     pi = pi.copy()
     pi[FIRST_FRICTION:] = np.maximum(pi[FIRST_FRICTION:], 0.0)
+    for m, s, J, length in _links(params):
+        pi[s] = min(max(pi[s], 0.0), pi[m] * length)
+        pi[J] = max(pi[J], pi[s] ** 2 / pi[m])
     return pi
 
 

@@ -54,7 +54,8 @@ def parse_args(argv):
     parser.add_argument('--plot', help='PNG of measured vs predicted forces (default: the '
                         'output with .png)')
     parser.add_argument('--cutoff', type=float, default=CUTOFF,
-                        help=f'cut-off of the zero-phase low-pass filter [Hz] (default {CUTOFF:g})')
+                        help=f'cut-off of the zero-phase low-pass filter [Hz] (default '
+                             f'{CUTOFF:g})')
     parser.add_argument('--order', type=int, default=FILTER_ORDER,
                         help=f'Butterworth order (default {FILTER_ORDER})')
     parser.add_argument('--no-bias-check', action='store_true',
