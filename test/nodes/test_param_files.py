@@ -71,3 +71,21 @@ def test_wildcards_and_namespaces(ros_context, tmp_path):
         node.destroy_node()
     assert _matches('/**', '/a/b') and _matches('/**/b', '/a/b') and _matches('/*/b', '/a/b')
     assert not _matches('/*/b', '/b') and _matches('/**/b', '/b') and not _matches('/a/*', '/b/c')
+
+
+def test_the_tuning_demo_file(ros_context):
+    """config/tuning_demo.yaml: the simulator plays its own robot, the others the nominal."""
+    import os
+    from isoglide_ros.params import RobotParams
+    path = os.path.join(os.path.dirname(__file__), '..', '..', 'config', 'tuning_demo.yaml')
+    nominal = RobotParams.from_yaml(path)
+    real = RobotParams.from_yaml(path, 'simulator_node')
+    assert nominal == RobotParams.from_yaml(os.path.join(os.path.dirname(path),
+                                                         'isoglide_t3.yaml'))
+    assert real.platform.mass == 8.16 and real.arm_b.friction.coulomb == 4.0
+    node = SimulatorNode(context=ros_context, cli_args=['--ros-args', '--params-file', path])
+    try:
+        assert robot_params_of(node) == real
+        assert node.get_parameter('effort_noise').value == 1.0
+    finally:
+        node.destroy_node()
