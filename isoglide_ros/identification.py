@@ -34,7 +34,7 @@ import yaml
 
 from isoglide_ros.dynamics import drive_forces
 from isoglide_ros.errors import IdentificationError, WorkspaceError
-from isoglide_ros.params import RobotParams, parameter_specs
+from isoglide_ros.params import RobotParams, _merge, parameter_specs
 from isoglide_ros.physical import params_from_barycentric, physical_parameters, scales
 from isoglide_ros.regressor import (
     PARAMETER_NAMES, barycentric, base_parameters, lagrange_columns, regressor)
@@ -419,8 +419,43 @@ def _warnings(result, base, theta_nominal, constraints, shift, bias_cutoff, cuto
 def write_params_file(path, params, comment='', nominal_path=None):
     """Write `params` as a complete parameter file of the package's schema: the robot under
     ``/**: ros__parameters:``, every parameter spelt out, readable by RobotParams.from_yaml
-    and by every node. With `nominal_path`, its other keys and sections (node parameters)
-    are copied unchanged."""
+    and by every node.
+
+    With `nominal_path`, its other keys under ``/**`` and its other sections are copied. A
+    section that sets robot parameters for its node (``simulator_node:`` playing another
+    robot) is written with that node's whole robot spelt out, as the nominal file made it:
+    the identified ``/**`` does not leak into it, the node keeps its robot.
+
+    Raises:
+        ParameterError: such a section breaks the schema.
+    """
+    document = {'/**': {'ros__parameters': _robot_tree(params)}}
+    if nominal_path:
+        with open(nominal_path, encoding='utf-8') as stream:
+            nominal = yaml.safe_load(stream) or {}
+        shared = (nominal.get('/**') or {}).get('ros__parameters') or {}
+        robot_keys = {spec.name.split('.')[0] for spec in parameter_specs()}
+        document['/**']['ros__parameters'].update(
+            {k: v for k, v in shared.items() if k not in robot_keys})
+        for name, section in nominal.items():
+            if name == '/**':
+                continue
+            values = (section or {}).get('ros__parameters') if isinstance(section, dict) \
+                else None
+            if isinstance(values, dict) and robot_keys & set(values):
+                own = RobotParams.from_dict(_merge(shared, values))
+                values = {**{k: v for k, v in values.items() if k not in robot_keys},
+                          **_robot_tree(own)}
+                section = {**section, 'ros__parameters': values}
+            document[name] = section
+    header = ''.join(f'# {line}'.rstrip() + '\n' for line in comment.splitlines())
+    with open(path, 'w', encoding='utf-8') as stream:
+        stream.write(header)
+        yaml.safe_dump(document, stream, sort_keys=False, default_flow_style=None, width=99)
+
+
+def _robot_tree(params):
+    """Every robot parameter of `params` as the nested mapping of a parameter file."""
     robot = {}
     for spec in parameter_specs():
         node = robot
@@ -428,15 +463,5 @@ def write_params_file(path, params, comment='', nominal_path=None):
         for key in sections:
             node = node.setdefault(key, {})
         node[leaf] = spec.get(params)
-    document = {'/**': {'ros__parameters': robot}}
-    if nominal_path:
-        with open(nominal_path, encoding='utf-8') as stream:
-            nominal = yaml.safe_load(stream) or {}
-        shared = (nominal.get('/**') or {}).get('ros__parameters') or {}
-        robot_keys = {spec.name.split('.')[0] for spec in parameter_specs()}
-        robot.update({k: v for k, v in shared.items() if k not in robot_keys})
-        document.update({k: v for k, v in nominal.items() if k != '/**'})
-    header = ''.join(f'# {line}'.rstrip() + '\n' for line in comment.splitlines())
-    with open(path, 'w', encoding='utf-8') as stream:
-        stream.write(header)
-        yaml.safe_dump(document, stream, sort_keys=False, default_flow_style=None, width=99)
+    return robot
+

@@ -140,12 +140,18 @@ def test_parameter_file_round_trip(tmp_path, rng):
     nominal_file = tmp_path / 'nominal.yaml'
     nominal_file.write_text(yaml.safe_dump({
         '/**': {'ros__parameters': {'platform': {'mass': 5.66}, 'use_sim_time': False}},
-        'dynamics_node': {'ros__parameters': {'model_terms': 'full'}}}))
+        'dynamics_node': {'ros__parameters': {'model_terms': 'full'}},
+        'simulator_node': {'ros__parameters': {'kp': [1.0, 2.0, 3.0],
+                                               'arm_b': {'slider_mass': 2.5}}}}))
     path = tmp_path / 'identified.yaml'
     write_params_file(path, true, 'a comment\nsecond line', nominal_file)
     assert RobotParams.from_yaml(path) == true
     document = yaml.safe_load(path.read_text())
     assert document['dynamics_node'] == {'ros__parameters': {'model_terms': 'full'}}
+    # the simulator keeps the robot the nominal file gave it, not the identified /**
+    assert RobotParams.from_yaml(path, 'simulator_node') == RobotParams.from_yaml(
+        nominal_file, 'simulator_node')
+    assert document['simulator_node']['ros__parameters']['kp'] == [1.0, 2.0, 3.0]
     assert document['/**']['ros__parameters']['use_sim_time'] is False
     assert path.read_text().startswith('# a comment\n# second line\n')
 
