@@ -57,9 +57,10 @@ def drain(subscription, handler, limit):
 
 
 def create_draining_subscription(node, msg_type, topic, handler, qos, batch=False,
-                                 on_lost=None):
+                                 on_lost=None, raw=False):
     """node.create_subscription whose callback hands its message to `handler`, then every
-    message that queued meanwhile (at most the history depth).
+    message that queued meanwhile (at most the history depth); with `raw`, messages are
+    the serialized bytes.
 
     Why: a wake-up of rclpy's executor costs ~150 us of Python, several times the work on a
     setpoint, and rclpy's EventsExecutor may announce several queued messages with one
@@ -84,7 +85,7 @@ def create_draining_subscription(node, msg_type, topic, handler, qos, batch=Fals
             for m in msgs:
                 handler(m)
 
-    subscription = node.create_subscription(msg_type, topic, callback, qos)
+    subscription = node.create_subscription(msg_type, topic, callback, qos, raw=raw)
     draining.subscription = subscription
     subscription.drain = draining
     return subscription
