@@ -8,7 +8,6 @@ import yaml
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
-from node_helpers import NodeProcess, module_node
 from isoglide_ros.runlog import bag_messages, read_run
 
 NAMES = ('q_a', 'q_b', 'q_c')
@@ -45,34 +44,37 @@ def check_bag(path, storage, least=100):
     return len(messages)
 
 
-def test_records_the_simulator_and_closes_on_sigint(tmp_path):
+def test_records_the_simulator_and_closes_on_sigint(tmp_path, node_graph):
     bag = tmp_path / 'bag'
-    with NodeProcess(module_node('isoglide_ros.nodes.simulator_node')) as simulator:
-        assert wait_for(simulator, 'braked until', 20), simulator.output()
-        with NodeProcess(record_command('-o', str(bag))) as recorder:
-            assert wait_for(recorder, 'subscribed to /joint_states', 20), recorder.output()
-            wait_for(recorder, 'never printed', 1.5)        # ~750 messages at 500 Hz
-            status, output = recorder.stop()
+    simulator = node_graph.start('simulator_node')
+    assert wait_for(simulator, 'braked until', 20), simulator.output()
+    recorder = node_graph.start_command('record', record_command('-o', str(bag)))
+    assert wait_for(recorder, 'subscribed to /joint_states', 20), recorder.output()
+    wait_for(recorder, 'never printed', 1.5)        # ~750 messages at 500 Hz
+    status = node_graph.stop(['record'])['record']
+    output = recorder.output()
     assert status == 0, output
     count = check_bag(bag, 'mcap')
     assert f'record: {count} messages in {bag}' in output
 
 
-def test_sqlite3_with_a_type_and_a_duration(tmp_path):
+def test_sqlite3_with_a_type_and_a_duration(tmp_path, node_graph):
     bag = tmp_path / 'bag'
-    with NodeProcess(module_node('isoglide_ros.nodes.simulator_node')) as simulator:
-        assert wait_for(simulator, 'braked until', 20), simulator.output()
-        with NodeProcess(record_command('/joint_states:sensor_msgs/msg/JointState', '-o',
-                                        str(bag), '--storage', 'sqlite3', '--duration',
-                                        '4')) as recorder:
-            status, output = recorder.wait(timeout=30)
+    simulator = node_graph.start('simulator_node')
+    assert wait_for(simulator, 'braked until', 20), simulator.output()
+    recorder = node_graph.start_command('record', record_command(
+        '/joint_states:sensor_msgs/msg/JointState', '-o', str(bag), '--storage', 'sqlite3',
+        '--duration', '4'))
+    status = recorder.wait(timeout=30)
+    output = recorder.output()
     assert status == 0, output
     assert 'duration reached' in output
     check_bag(bag, 'sqlite3', least=50)   # discovery takes part of the 4 s on a busy machine
 
 
-def test_an_existing_bag_is_refused(tmp_path):
+def test_an_existing_bag_is_refused(tmp_path, node_graph):
     (tmp_path / 'bag').mkdir()
-    with NodeProcess(record_command('-o', str(tmp_path / 'bag'))) as recorder:
-        status, output = recorder.wait(timeout=30)
+    recorder = node_graph.start_command('record', record_command('-o', str(tmp_path / 'bag')))
+    status = recorder.wait(timeout=30)
+    output = recorder.output()
     assert status == 1 and 'exists already' in output, output
