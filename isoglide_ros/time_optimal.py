@@ -37,15 +37,16 @@ import math
 import numpy as np
 
 from isoglide_ros.dynamics import inverse_dynamics
-from isoglide_ros.errors import TrajectoryError, WorkspaceError
-from isoglide_ros.trajectory import _first_failing, _limits, _vector, path_spacing
+from isoglide_ros.errors import TrajectoryError
+from isoglide_ros.line_timing import Line
+from isoglide_ros.trajectory import _limits, _vector, path_spacing
 
 MIN_SEGMENTS = 200          # segments of s on any line (accuracy of the timing)
 MAX_SEGMENTS = 4000         # a line longer than this many path_spacing steps: coarser steps
-REL_MARGIN = 1e-7           # taken off every force limit: rounding of the planned forces
-CHORD_SAFETY = 4.0          # factor on the estimated force deviation inside a segment
+FRICTION_PASSES = 2         # viscous friction: a pass, then one with lines fitted to its speeds
+BRAKING_PASSES = 3          # the same for a braking (its stop moves more from pass to pass)
 COLLINEAR = 1e-9            # relative: a start velocity this close to the line is on it
-_TOL = 1e-9                 # relative slack of the planner's own feasibility checks
+_TOL = 1e-9                 # relative slack on the start velocity and the stop
 AXES = 'abc'
 
 
@@ -189,8 +190,8 @@ class _Limits:
         self.vmax = vmax
         self.amax = amax
         self.force = np.array(params.force_limits, dtype=float)
-        self.coulomb, self.viscous, _ = (np.array(c, dtype=float)
-                                         for c in params.friction_constants)
+        self.coulomb, self.viscous, self.band = (np.array(c, dtype=float)
+                                                 for c in params.friction_constants)
         self.spacing = path_spacing(params)
 
 
@@ -235,21 +236,23 @@ def _move(limits, q0, goal, sd0, can_fail=False):
     delta = goal - q0
     if not delta.any():
         return _Piece(q0, delta, np.zeros(1), np.zeros(1), np.zeros(0))
-    line = _Line(limits, q0, delta, _segments(limits, float(np.linalg.norm(delta))))
+    line = Line(limits, q0, delta, _segments(limits, float(np.linalg.norm(delta))))
     line.require_feasible(line.count + 1)
     x0 = sd0 * sd0
-    while True:
-        line.prepare()
+
+    def run():
         line.require_feasible(line.count)
-        bound = line.backward()
+        bound, _ = line.backward()
         if x0 > bound[0] * (1 + _TOL):
-            if can_fail:
-                return None
-            raise TrajectoryError(f'the start is too fast to stop at the goal '
-                                  f'{goal.tolist()}')
-        x, u = line.forward(min(x0, bound[0]), bound)
-        if not line.refine_friction(x):
-            return line.piece(line.s, x, u)
+            return None
+        return (line.s,) + line.forward(min(x0, bound[0]), bound)
+
+    timing = _best_timing(line, run)
+    if timing is None:
+        if can_fail:
+            return None
+        raise TrajectoryError(f'the start is too fast to stop at the goal {goal.tolist()}')
+    return _Piece(q0, delta, *timing)
 
 
 def _brake(limits, q0, qd0):
@@ -263,28 +266,56 @@ def _brake(limits, q0, qd0):
     length = _braking_guess(limits, q0, direction, speed)
     cut_error = None
     for _ in range(40):
-        line = _Line(limits, q0, direction * length, _segments(limits, length))
+        line = Line(limits, q0, direction * length, _segments(limits, length))
         bad = line.first_infeasible()
         if bad is not None:
             node, error = bad
-            if node == 0 or cut_error is not None:
+            if node <= 1:
                 raise error
             cut_error = error
             length *= line.s[node - 1]
             continue
         x0 = (speed / length) ** 2
-        while True:
-            line.prepare()
-            s, x, u = line.brake(x0, cut_error)
-            if not line.refine_friction(x):
-                break
-        if s is not None:
-            return line.piece(s, x, u)
+        timing = _best_timing(line, lambda: line.brake(x0), braking=True,
+                              passes=BRAKING_PASSES)
+        if timing is not None:
+            return _Piece(line.q0, line.delta, *timing)
         if cut_error is not None:
             raise cut_error
         length *= 2.0
     raise TrajectoryError(f'cannot brake to rest along the start velocity {qd0.tolist()} '
                           f'm/s within the limits')
+
+
+def _best_timing(line, run, braking=False, passes=FRICTION_PASSES):
+    """The fastest (s, x, u) of `run`, a pass on the prepared line (None: no timing).
+
+    One pass; with viscous friction up to `passes`, each with the friction lines
+    fitted to the speeds of the one before. If a pass that counts on friction's help fails
+    its check, it is run again without."""
+    best = None
+    for _ in range(passes):
+        line.prepare(braking)
+        try:
+            timing = run()
+        except TrajectoryError:
+            if len(line.tables) == 1:
+                raise
+            line.prepare(braking, slow_only=True)
+            timing = run()
+        if timing is None:
+            break
+        if best is None or _duration(*timing[:2]) < _duration(*best[:2]):
+            best = timing
+        if not line.refine_friction(timing[1]):
+            break
+    return best
+
+
+def _duration(s, x):
+    """Time [s] of a profile x = s_dot^2 (n,) on nodes s (n,), constant s_ddot between."""
+    sd = np.sqrt(x)
+    return float(np.sum(2 * np.diff(s) / (sd[1:] + sd[:-1])))
 
 
 def _braking_guess(limits, q0, direction, speed):
@@ -307,355 +338,3 @@ def _braking_guess(limits, q0, direction, speed):
         raise TrajectoryError(f'the drives cannot brake from the start velocity '
                               f'{(direction * speed).tolist()} m/s at q={q0.tolist()}')
     return 1.5 * speed ** 2 / (2 * min(decel, 1e6)) + 1e-9
-
-
-class _Line:
-    """The discretized timing problem on q0 + s delta, s in [0, 1], `count` segments.
-
-    Segment i (nodes i, i + 1) has one-sided constraints A u_i + B x_i <= E on its
-    (u_i, x_i); columns: per axis the upper and lower force limit at node i and at node i + 1
-    (where x_{i+1} = x_i + 2 ds u_i), then the acceleration limit (u <= ua, -u <= ua).
-    """
-
-    def __init__(self, limits, q0, delta, count):
-        self.limits, self.q0, self.delta, self.count = limits, q0, delta, count
-        self.ds = 1.0 / count
-        self.s = np.linspace(0.0, 1.0, count + 1)
-        self.q = q0 + self.s[:, None] * delta
-        self.moving = delta != 0
-        moving = self.moving
-        self.xv = float(np.min((limits.vmax[moving] / np.abs(delta[moving])) ** 2))
-        self.ua = (math.inf if limits.amax is None else
-                   float(np.min(limits.amax[moving] / np.abs(delta[moving]))))
-        self.workspace_error = None
-        self.a, self.b, self.c = self._coefficients()
-        self.tangent = np.full(count, 0.5 * math.sqrt(self.xv))  # s_dot of the friction lines
-        self.friction = bool(np.any(limits.viscous[moving] > 0))
-        if self.a is not None:
-            self.margin = self._chord_margin()
-        self.empty = None
-
-    def _coefficients(self):
-        """a, b, c (count + 1, 3) from one inverse_dynamics batch (None, None, None and
-        self.workspace_error = (node, error) if a node is outside the workspace)."""
-        n = len(self.q)
-        params = self.limits.params
-        zero = np.zeros((n, 3))
-        along = np.broadcast_to(self.delta, (n, 3))
-        try:
-            forces = inverse_dynamics(params, np.vstack([self.q, self.q, self.q]),
-                                      np.vstack([zero, zero, along]),
-                                      np.vstack([zero, along, zero]))
-        except WorkspaceError:
-            first = _first_failing(params, self.q)
-            try:
-                inverse_dynamics(params, self.q[first], np.zeros(3), np.zeros(3))
-            except WorkspaceError as error:
-                reason = str(error).replace('at state 0, ', 'at ')
-                failure = type(error)(
-                    f'straight path {_round(self.q[0])} -> {_round(self.q[-1])} m at '
-                    f's={self.s[first]:.4f}: {reason}')
-                failure.q = self.q[first].copy()
-                self.workspace_error = (first, failure)
-                return None, None, None
-            raise
-        c = forces[:n]
-        return forces[n:2 * n] - c, forces[2 * n:] - c, c
-
-    def first_infeasible(self, nodes=None):
-        """(node, error) of the first node outside the workspace or where the drives cannot
-        hold the robot still (friction included) or whose segment has no admissible speed;
-        None if there is none among the first `nodes` nodes."""
-        found = []
-        if self.workspace_error is not None:
-            found.append(self.workspace_error)
-        else:
-            force = self.limits.force * (1 - REL_MARGIN)
-            coulomb = np.where(self.moving, self.limits.coulomb, 0.0)
-            room = force - np.abs(self.c) - coulomb
-            room[0] = force - np.abs(self.c[0])         # at rest: no friction yet
-            room[-1] = force - np.abs(self.c[-1])
-            bad = np.argwhere(room <= 0)
-            if len(bad):
-                i, j = bad[0]
-                end = {0: 'start', self.count: 'goal'}.get(int(i))
-                where = (f'{end} q={_round(self.q[i])}: holding it' if end else
-                         f'the straight path at s={self.s[i]:.4f}, q={_round(self.q[i])}: '
-                         f'holding still (with {coulomb[j]:g} N of Coulomb friction to move)')
-                found.append((int(i), TrajectoryError(
-                    f'{where} needs {self.c[i, j]:.6g} N on axis {AXES[j]}, beyond the '
-                    f'drive\'s force_limit {self.limits.force[j]:g} N')))
-        if self.empty is not None:
-            found.append(self.empty)
-        found = [f for f in found if nodes is None or f[0] < nodes]
-        return min(found, key=lambda f: f[0]) if found else None
-
-    def require_feasible(self, nodes):
-        """Raise the first problem among the first `nodes` nodes (see first_infeasible)."""
-        bad = self.first_infeasible(nodes)
-        if bad is not None:
-            raise bad[1]
-
-    def _chord_margin(self):
-        """Per node and axis [N]: how far the force can leave its chord next to the node.
-
-        Inside a segment x is linear in s and u constant, so the force leaves the chord of
-        its end values by at most ds^2 / 8 max|F''|, F'' = a'' u + b'' x + 4 b' u + c''
-        (friction is bounded by lines in x, see `_friction_bounds`). The derivatives come
-        from the grid's differences, |u| and x from what the drives and limits allow."""
-        a, b, c = self.a, self.b, self.c
-        limits = self.limits
-        friction = np.where(self.moving, limits.coulomb + limits.viscous
-                            * np.abs(self.delta) * math.sqrt(self.xv), 0.0)
-        with np.errstate(divide='ignore'):
-            reach = (2 * limits.force + np.abs(b) * self.xv + friction) / np.abs(a)
-        u_bound = min(float(np.max(np.min(reach, axis=1))), self.ua)
-        second = [np.abs(v[:-2] - 2 * v[1:-1] + v[2:]) for v in (a, b, c)]
-        first = np.abs(b[2:] - b[:-2]) / 2
-        inner = (second[0] * u_bound + second[1] * self.xv + 4 * first * u_bound * self.ds
-                 + second[2]) / 8
-        per_node = np.vstack([inner[:1], inner[:1], inner, inner[-1:], inner[-1:]])
-        nearby = np.maximum.reduce([per_node[:-2], per_node[1:-1], per_node[2:]])
-        return CHORD_SAFETY * nearby
-
-    def prepare(self):
-        """The constraint table of every segment and the lines of the passes."""
-        ds = self.ds
-        a, b, c = self.a, self.b, self.c
-        h = self.limits.force * (1 - REL_MARGIN) - self.margin       # (count + 1, 3)
-        up0, up1, lo0, lo1 = self._friction_bounds()                 # (count, 3) each
-        columns = ([], [], [])
-        for node in (0, 1):
-            an, bn, cn, hn = (v[node:self.count + node] for v in (a, b, c, h))
-            for sign, f0, f1 in ((1.0, up0, up1), (-1.0, lo0, lo1)):
-                slope = bn + f1
-                for column, value in zip(columns, (
-                        sign * (an + 2 * ds * slope if node else an), sign * slope,
-                        hn - sign * (cn + f0))):
-                    column.append(value)
-        A, B, E = (np.concatenate(column, axis=1) for column in columns)
-        if math.isfinite(self.ua):
-            ones = np.ones((self.count, 1))
-            A = np.hstack([A, ones, -ones])
-            B = np.hstack([B, 0 * ones, 0 * ones])
-            E = np.hstack([E, self.ua * ones, self.ua * ones])
-        self.A, self.B, self.E = A, B, E
-        # rows bounding u from above (A > 0) and from below (A < 0), padded with rows that
-        # bound nothing (u <= inf, u >= -inf); rows without u (A == 0) bound x alone
-        up, low = _rows(A, B, E, A > 0, 1.0), _rows(A, B, E, A < 0, -1.0)
-        (ua, ub, ue), (la, lb, le) = up, low
-        # the range of x_i where some u is admissible: gamma x <= delta for every (lower,
-        # upper) pair, for the rows without u, and for x_{i+1} >= 0 against each upper row
-        gam = (lb[:, :, None] * ua[:, None, :] - ub[:, None, :] * la[:, :, None])
-        dlt = (le[:, :, None] * ua[:, None, :] - ue[:, None, :] * la[:, :, None])
-        flat = A == 0
-        gam = np.hstack([gam.reshape(self.count, -1), np.where(flat, B, 0.0),
-                         2 * ds * ub - ua])
-        dlt = np.hstack([dlt.reshape(self.count, -1), np.where(flat, E, 0.0), 2 * ds * ue])
-        with np.errstate(divide='ignore', invalid='ignore'):
-            ratio = dlt / gam
-        self.x_high = np.minimum(np.min(np.where(gam > 0, ratio, np.inf), axis=1), self.xv)
-        x_low = np.max(np.where(gam < 0, ratio, 0.0), axis=1)
-        never = ((gam == 0) & (dlt < 0)).any(axis=1) | (x_low > self.x_high * (1 + _TOL))
-        self.empty = None
-        if never.any():
-            i = int(np.argmax(never))
-            self.empty = (i, TrajectoryError(
-                f'the straight path cannot be timed within the drive limits: no admissible '
-                f'speed at s={self.s[i]:.4f}, q={_round(self.q[i])}'))
-        with np.errstate(divide='ignore', invalid='ignore'):
-            # backward: x_i <= alpha X_{i+1} + beta for each lower row with 2 ds B - A > 0
-            # (u >= (E - B x) / A and u <= (X_{i+1} - x) / (2 ds) admit a common u)
-            gam = 2 * ds * lb - la
-            use = gam > 0
-            alpha = np.where(use, -la / gam, 0.0)
-            beta = np.where(use, 2 * ds * le / gam, np.inf)
-            # forward: u_i <= p + r x_i per upper row; braking: u_i >= p + r x_i per lower
-            ahead = (-ub / ua, ue / ua)
-            behind = (-lb / la, le / la)
-        self.back = _envelope(alpha, beta, np.append(self.x_high[1:], 0.0))
-        self.ahead = _envelope(*ahead, self.x_high)
-        slopes, offsets = _envelope(-behind[0], -behind[1], self.x_high)
-        self.behind = ([(-r0, -p0, -r1, -p1) for r0, p0, r1, p1 in slopes],
-                       {i: ([-r for r in rs], [-p for p in ps])
-                        for i, (rs, ps) in offsets.items()})
-
-    def _friction_bounds(self):
-        """Lines in x that bound each segment's friction force, (count, 3) each:
-        friction <= up0 + up1 x and friction >= lo0 + lo1 x wherever 0 <= s_dot^2 = x.
-
-        The friction is sign(delta) phi(s_dot), phi = coulomb tanh(|delta| s_dot / band)
-        + viscous |delta| s_dot, and viscous |delta| x / s_dot_max <= phi (the chord of the
-        square root, x up to the velocity limit) <= coulomb + viscous |delta| (t / 2 + x /
-        (2 t)) (its tangent at any t > 0: here t = self.tangent, the planned speed)."""
-        limits = self.limits
-        d = np.abs(self.delta)
-        t = self.tangent[:, None]
-        hi0 = np.where(self.moving, limits.coulomb, 0.0) + limits.viscous * d * t / 2
-        hi1 = limits.viscous * d / (2 * t)
-        lo1 = np.broadcast_to(limits.viscous * d / math.sqrt(self.xv), hi0.shape)
-        lo0 = np.zeros_like(hi0)
-        positive = self.delta > 0
-        return (np.where(positive, hi0, -lo0), np.where(positive, hi1, -lo1),
-                np.where(positive, lo0, -hi0), np.where(positive, lo1, -hi1))
-
-    def refine_friction(self, x):
-        """Move the friction tangents to the planned speeds; True if a new pass is due."""
-        if not self.friction:
-            return False
-        sd = np.sqrt(np.maximum(x, 0.0))
-        mean = np.maximum(0.5 * (sd[:-1] + sd[1:]), 1e-3 * math.sqrt(self.xv))
-        tangent = self.tangent.copy()
-        tangent[:len(mean)] = mean
-        if np.allclose(tangent, self.tangent, rtol=0.05):
-            return False
-        self.tangent = tangent
-        return True
-
-    def backward(self):
-        """The largest x at each node from which the goal is reached at rest, (count + 1,)."""
-        bound = [0.0] * (self.count + 1)
-        X = 0.0
-        highs = self.x_high.tolist()
-        lines, extra = self.back
-        for i in range(self.count - 1, -1, -1):
-            best = highs[i]
-            a0, b0, a1, b1 = lines[i]
-            value = a0 * X + b0
-            if value < best:
-                best = value
-            value = a1 * X + b1
-            if value < best:
-                best = value
-            if extra and i in extra:
-                for alpha, beta in zip(*extra[i]):
-                    best = min(best, alpha * X + beta)
-            X = best
-            bound[i] = X
-        bound = np.array(bound)
-        if (bound < 0).any():
-            i = int(np.flatnonzero(bound < 0)[-1])
-            raise TrajectoryError(f'the straight path cannot be timed within the drive '
-                                  f'limits: no way to stop after s={self.s[i]:.4f}, '
-                                  f'q={_round(self.q[i])}')
-        return bound
-
-    def forward(self, x0, bound):
-        """Accelerate as hard as the limits allow, within `bound`: x (count + 1,), u (count,)."""
-        ds2 = 2 * self.ds
-        x = [x0]
-        X = x0
-        lines, extra = self.ahead
-        for i, (target, (r0, p0, r1, p1)) in enumerate(zip(bound.tolist()[1:], lines)):
-            best = (target - X) / ds2
-            value = p0 + r0 * X
-            if value < best:
-                best = value
-            value = p1 + r1 * X
-            if value < best:
-                best = value
-            if extra and i in extra:
-                for r, p in zip(*extra[i]):
-                    best = min(best, p + r * X)
-            X += ds2 * best
-            x.append(X if X > 0.0 else 0.0)
-        x = np.array(x)
-        x[-1] = 0.0
-        stall = np.flatnonzero(x[1:-1] <= 0.0)
-        if len(stall):
-            i = int(stall[0]) + 1
-            raise TrajectoryError(f'the straight path cannot be timed within the drive '
-                                  f'limits: it stalls at s={self.s[i]:.4f}, '
-                                  f'q={_round(self.q[i])}')
-        return x, self._checked(x, np.diff(x) / ds2)
-
-    def brake(self, x0, cut_error=None):
-        """Decelerate as hard as the limits allow from x0 to rest.
-
-        Returns (s, x, u) up to the stop, the last segment cut where x reaches 0, or
-        (None, x, None) if the line is too short to stop on."""
-        ds2 = 2 * self.ds
-        x = [x0]
-        X = x0
-        lines, extra = self.behind
-        for i, (r0, p0, r1, p1) in enumerate(lines):
-            if self.empty is not None and self.empty[0] <= i:
-                raise self.empty[1]
-            best = max(p0 + r0 * X, p1 + r1 * X)
-            if extra and i in extra:
-                for r, p in zip(*extra[i]):
-                    best = max(best, p + r * X)
-            if not best < 0:
-                raise TrajectoryError(
-                    f'the drives cannot brake along the start velocity at s={self.s[i]:.4f} '
-                    f'of the braking line, q={_round(self.q[i])}')
-            following = X + ds2 * best
-            if following <= 0.0:
-                s = np.append(self.s[:i + 1], self.s[i] + X / (-2 * best))
-                x.append(0.0)
-                x = np.array(x)
-                u = np.append(np.diff(x[:-1]) / ds2, best)
-                return s, x, self._checked(x, u)
-            X = following
-            x.append(X)
-        return None, np.array(x), None
-
-    def _checked(self, x, u):
-        """u, after checking every constraint of every segment of the profile."""
-        count = len(u)
-        A, B, E = self.A[:count], self.B[:count], self.E[:count]
-        slack = A * u[:, None] + B * x[:count, None] - E
-        scale = np.abs(A * u[:, None]) + np.abs(B * x[:count, None]) + np.abs(E)
-        bad = slack > _TOL * np.maximum(scale, 1.0)
-        if bad.any():
-            i, k = np.argwhere(bad)[0]
-            raise TrajectoryError(
-                f'the straight path cannot be timed within the drive limits: constraint '
-                f'{k} broken by {slack[i, k]:.3g} at s={self.s[i]:.4f}, q={_round(self.q[i])}')
-        return u
-
-    def piece(self, s, x, u):
-        """The _Piece of a planned profile."""
-        return _Piece(self.q0, self.delta, s, x, u)
-
-
-def _round(q):
-    """q as a short list for messages."""
-    return [round(float(v), 6) for v in q]
-
-
-def _rows(A, B, E, mask, sign):
-    """The rows of A u + B x <= E where `mask`, gathered to the left of each segment's row
-    and padded with sign u <= inf (rows that bound nothing): three (count, width) arrays."""
-    width = max(int(mask.sum(axis=1).max()), 1)
-    order = np.argsort(~mask, axis=1, kind='stable')[:, :width]
-    kept = np.take_along_axis(mask, order, axis=1)
-    return (np.where(kept, np.take_along_axis(A, order, axis=1), sign),
-            np.where(kept, np.take_along_axis(B, order, axis=1), 0.0),
-            np.where(kept, np.take_along_axis(E, order, axis=1), np.inf))
-
-
-def _envelope(slopes, offsets, high):
-    """The lines y = offset + slope t (a row per segment) whose minimum over t in
-    [0, high[row]] matters.
-
-    Mostly two lines make the minimum: the lowest at t = 0 and the lowest at t = high (one
-    line if it is the same). Their minimum is concave, so every other line is above it on
-    the whole range if it is above it at the ends and at their crossing. Returns the two
-    lines of every row as a list of (slope0, offset0, slope1, offset1) and, for the rows
-    where two are not enough, every line: {row: (slopes, offsets)}."""
-    high = np.where(np.isfinite(high), high, 0.0)
-    rows = np.arange(len(slopes))
-    k0 = np.argmin(offsets, axis=1)
-    k1 = np.argmin(offsets + slopes * high[:, None], axis=1)
-    s0, o0, s1, o1 = slopes[rows, k0], offsets[rows, k0], slopes[rows, k1], offsets[rows, k1]
-    with np.errstate(divide='ignore', invalid='ignore'):
-        cross = (o1 - o0) / (s0 - s1)
-        cross = np.where(np.isfinite(cross) & (cross > 0) & (cross < high), cross, 0.0)
-        envelope = np.minimum(o0 + s0 * cross, o1 + s1 * cross)
-        values = offsets + slopes * cross[:, None]
-    tolerance = 1e-12 * np.abs(envelope)
-    bad = ~np.all((values >= (envelope - tolerance)[:, None]) | np.isnan(values), axis=1)
-    bad &= np.isfinite(envelope)
-    extra = {int(i): (slopes[i].tolist(), offsets[i].tolist()) for i in np.flatnonzero(bad)}
-    return np.stack([s0, o0, s1, o1], axis=1).tolist(), extra

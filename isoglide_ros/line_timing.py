@@ -1,0 +1,458 @@
+"""The timing problem of one straight joint-space line, discretized (for time_optimal).
+
+On q(s) = q0 + s delta, s in [0, 1], cut into `count` equal segments, segment i (nodes i and
+i + 1) has a constant u_i = s_ddot, so x = s_dot^2 is linear in s: x_{i+1} = x_i + 2 ds u_i.
+The drive forces F = a(s) u + b(s) x + c(s) + friction must stay within the limits at BOTH
+ends of every segment, with that segment's u: one-sided rows A u_i + B x_i <= E per segment
+(`_Table`), per axis the upper and the lower force limit at node i and at node i + 1, and the
+acceleration limit. The velocity limit caps x. Friction enters through lines in x that bound
+it from above and below (`_friction_lines`).
+
+Three passes use the rows, each a Python loop over precomputed lines (a few per segment):
+`Line.backward` (the largest x at each node that can still stop at the end: for each
+segment a linear programme in (u_i, x_i) solved in closed form), `Line.forward` (accelerate
+as hard as the rows allow without leaving it) and `Line.brake` (decelerate as hard as they
+allow until rest). Each profile is checked row by row afterwards.
+
+Friction helps braking (and hinders accelerating) by an amount that depends on the speed:
+Coulomb friction rises from 0 at rest to nearly `coulomb` within a few velocity bands, the
+viscous term grows with the speed. The lower bound of friction that counts on it holds only
+in a range of x: each pass chooses, segment by segment, between a table of rows whose
+friction lines hold for x in [floor, ceiling] of that segment (the floor at least `fast`,
+4 bands on every axis: tanh(4) = 0.9993) and a table that holds at any speed, from the end
+it knows and the end it computes.
+"""
+
+import math
+
+import numpy as np
+
+from isoglide_ros.dynamics import inverse_dynamics
+from isoglide_ros.errors import TrajectoryError, WorkspaceError
+from isoglide_ros.trajectory import _first_failing
+
+REL_MARGIN = 1e-7           # taken off every force limit: rounding of the planned forces
+CHORD_SAFETY = 4.0          # factor on the estimated force deviation inside a segment
+COULOMB_RISE = 4.0          # velocity bands after which Coulomb friction is counted on
+_TOL = 1e-9                 # relative slack of the checks of a profile
+AXES = 'abc'
+
+
+class Line:
+    """The timing problem of q0 + s delta (delta != 0), s in [0, 1], in `count` segments.
+
+    Args:
+        limits: the plan's limits (time_optimal._Limits: params, force, vmax, amax,
+            coulomb, viscous, band).
+        q0: start (3,) [m]; delta: the line (3,) [m]; count: number of segments.
+    """
+
+    def __init__(self, limits, q0, delta, count):
+        self.limits, self.q0, self.delta, self.count = limits, q0, delta, count
+        self.ds = 1.0 / count
+        self.s = np.linspace(0.0, 1.0, count + 1)
+        self.q = q0 + self.s[:, None] * delta
+        self.moving = moving = delta != 0
+        length = np.abs(delta[moving])
+        self.xv = float(np.min((limits.vmax[moving] / length) ** 2))
+        self.ua = (math.inf if limits.amax is None else
+                   float(np.min(limits.amax[moving] / length)))
+        rubbing = moving & (limits.coulomb > 0)
+        fast = (float(np.max((COULOMB_RISE * limits.band[rubbing]
+                              / np.abs(delta[rubbing])) ** 2)) if rubbing.any() else 0.0)
+        self.fast = fast if fast < self.xv else 0.0
+        self.viscous = bool(np.any(limits.viscous[moving] > 0))
+        self.tangent = np.full(count, 0.5 * math.sqrt(self.xv))  # s_dot of the friction lines
+        self.floor = np.full(count, self.fast)                   # the range of x in which the
+        self.ceiling = np.full(count, self.xv)                   # fast table's lines hold
+        self.refined = False
+        self.workspace_error = None
+        self.a, self.b, self.c = self._coefficients()
+        if self.a is not None:
+            self.margin = self._chord_margin()
+        self.tables = None
+
+    def _coefficients(self):
+        """a, b, c (count + 1, 3) from one inverse_dynamics batch, or Nones and
+        self.workspace_error = (node, error) if a node is outside the workspace."""
+        n = len(self.q)
+        params = self.limits.params
+        zero = np.zeros((n, 3))
+        along = np.broadcast_to(self.delta, (n, 3))
+        try:
+            forces = inverse_dynamics(params, np.vstack([self.q, self.q, self.q]),
+                                      np.vstack([zero, zero, along]),
+                                      np.vstack([zero, along, zero]))
+        except WorkspaceError:
+            first = _first_failing(params, self.q)
+            try:
+                inverse_dynamics(params, self.q[first], np.zeros(3), np.zeros(3))
+            except WorkspaceError as error:
+                reason = str(error).replace('at state 0, ', 'at ')
+                failure = type(error)(
+                    f'straight path {_round(self.q[0])} -> {_round(self.q[-1])} m at '
+                    f's={self.s[first]:.4f}: {reason}')
+                failure.q = self.q[first].copy()
+                self.workspace_error = (int(first), failure)
+                return None, None, None
+            raise
+        c = forces[:n]
+        return forces[n:2 * n] - c, forces[2 * n:] - c, c
+
+    def first_infeasible(self, nodes=None):
+        """(node, error) of the first node outside the workspace or where the drives cannot
+        hold the robot still (and overcome Coulomb friction, inside), or whose segment has
+        no admissible speed (after prepare); None if none among the first `nodes` nodes."""
+        found = []
+        if self.workspace_error is not None:
+            found.append(self.workspace_error)
+        else:
+            force = self.limits.force * (1 - REL_MARGIN)
+            coulomb = np.where(self.moving, self.limits.coulomb, 0.0)
+            room = force - np.abs(self.c) - coulomb
+            room[[0, -1]] = force - np.abs(self.c[[0, -1]])     # at rest: no friction yet
+            bad = np.argwhere(room <= 0)
+            if len(bad):
+                i, j = (int(v) for v in bad[0])
+                end = {0: 'start', self.count: 'goal'}.get(i)
+                where = (f'{end} q={_round(self.q[i])}: holding it' if end else
+                         f'the straight path at s={self.s[i]:.4f}, q={_round(self.q[i])}: '
+                         f'holding still (with {coulomb[j]:g} N of Coulomb friction to move)')
+                found.append((i, TrajectoryError(
+                    f'{where} needs {self.c[i, j]:.6g} N on axis {AXES[j]}, beyond the '
+                    f'drive\'s force_limit {self.limits.force[j]:g} N')))
+        for table in self.tables or ():
+            if table.empty is not None:
+                found.append(table.empty)
+        found = [f for f in found if nodes is None or f[0] < nodes]
+        return min(found, key=lambda f: f[0]) if found else None
+
+    def require_feasible(self, nodes):
+        """Raise the first problem among the first `nodes` nodes (see first_infeasible)."""
+        bad = self.first_infeasible(nodes)
+        if bad is not None:
+            raise bad[1]
+
+    def _chord_margin(self):
+        """Per node and axis [N]: how far the force can leave its chord next to the node.
+
+        Inside a segment x is linear in s and u constant, so the force leaves the chord of
+        its end values by at most ds^2 / 8 max|F''|, F'' = a'' u + b'' x + 4 b' u + c''
+        (friction is bounded by lines in x). The derivatives come from the grid's
+        differences; |u| and x from what the drives and the limits allow."""
+        a, b, c = self.a, self.b, self.c
+        limits = self.limits
+        friction = np.where(self.moving, limits.coulomb + limits.viscous
+                            * np.abs(self.delta) * math.sqrt(self.xv), 0.0)
+        with np.errstate(divide='ignore'):
+            reach = (2 * limits.force + np.abs(b) * self.xv + friction) / np.abs(a)
+        u_bound = min(float(np.max(np.min(reach, axis=1))), self.ua)
+        second = [np.abs(v[:-2] - 2 * v[1:-1] + v[2:]) for v in (a, b, c)]
+        first = np.abs(b[2:] - b[:-2]) / 2
+        inner = (second[0] * u_bound + second[1] * self.xv + 4 * first * u_bound * self.ds
+                 + second[2]) / 8
+        per_node = np.vstack([inner[:1], inner[:1], inner, inner[-1:], inner[-1:]])
+        return CHORD_SAFETY * np.maximum.reduce([per_node[:-2], per_node[1:-1], per_node[2:]])
+
+    def prepare(self, braking=False, slow_only=False):
+        """Build the tables of rows, each for friction lines that hold in a range of x per
+        segment: the fitted ranges (after refine_friction), x >= fast (with Coulomb
+        friction), and any x (always, last); lines for the braking pass if `braking`, else
+        for the backward and forward passes."""
+        ranges = []
+        if not slow_only:
+            if self.refined:
+                ranges.append((self.floor, self.ceiling))
+            if self.fast:
+                ranges.append((np.full(self.count, self.fast), np.full(self.count, self.xv)))
+        ranges.append((np.zeros(self.count), np.full(self.count, self.xv)))
+        self.tables = [_Table(self, floor, ceiling, braking) for floor, ceiling in ranges]
+        self._ranges = [(floor.tolist(), ceiling.tolist()) for floor, ceiling in ranges]
+
+    def backward(self):
+        """The largest x at each node from which the line's end is reached at rest,
+        (count + 1,), and the table used on each segment (count,)."""
+        bound = [0.0] * (self.count + 1)
+        used = [0] * self.count
+        ranges = self._ranges
+        last = len(self.tables) - 1
+        tables = [(t.x_high.tolist(), *t.back) for t in self.tables]
+        X = 0.0
+        for i in range(self.count - 1, -1, -1):
+            for k, (highs, lines, extra) in enumerate(tables):
+                a0, b0, a1, b1 = lines[i]
+                best = min(highs[i], a0 * X + b0, a1 * X + b1)
+                if extra and i in extra:
+                    best = min([best] + [a * X + b for a, b in zip(*extra[i])])
+                if k == last or (ranges[k][0][i] <= min(X, best)
+                                 and max(X, best) <= ranges[k][1][i]):
+                    break
+            X = best
+            bound[i] = X
+            used[i] = k
+        bound = np.array(bound)
+        if (bound < 0).any():
+            i = int(np.flatnonzero(bound < 0)[-1])
+            raise TrajectoryError(f'the straight path cannot be timed within the drive '
+                                  f'limits: no way to stop after s={self.s[i]:.4f}, '
+                                  f'q={_round(self.q[i])}')
+        return bound, used
+
+    def forward(self, x0, bound):
+        """Accelerate as hard as the rows allow from x0, within `bound`: x (count + 1,),
+        u (count,) (checked)."""
+        ds2 = 2 * self.ds
+        ranges = self._ranges
+        last = len(self.tables) - 1
+        tables = [t.ahead for t in self.tables]
+        x, used = [x0], []
+        X = x0
+        for i, target in enumerate(bound.tolist()[1:]):
+            for k, (lines, extra) in enumerate(tables):
+                r0, p0, r1, p1 = lines[i]
+                best = min((target - X) / ds2, p0 + r0 * X, p1 + r1 * X)
+                if extra and i in extra:
+                    best = min([best] + [p + r * X for r, p in zip(*extra[i])])
+                following = X + ds2 * best
+                if k == last or (ranges[k][0][i] <= min(X, following)
+                                 and max(X, following) <= ranges[k][1][i]):
+                    break
+            X = following if following > 0.0 else 0.0
+            x.append(X)
+            used.append(k)
+        x = np.array(x)
+        x[-1] = 0.0
+        stall = np.flatnonzero(x[1:-1] <= 0.0)
+        if len(stall):
+            i = int(stall[0]) + 1
+            raise TrajectoryError(f'the straight path cannot be timed within the drive '
+                                  f'limits: it stalls at s={self.s[i]:.4f}, '
+                                  f'q={_round(self.q[i])}')
+        return x, self.checked(x, np.diff(x) / ds2, used)
+
+    def brake(self, x0):
+        """Decelerate as hard as the rows allow from x0 to rest.
+
+        Returns (s, x, u) up to the stop (the last segment cut where x reaches 0; u
+        checked), or None if the line is too short to stop on."""
+        ds2 = 2 * self.ds
+        ranges = self._ranges
+        last = len(self.tables) - 1
+        tables = [t.behind for t in self.tables]
+        x, used = [x0], []
+        X = x0
+        for i in range(self.count):
+            for k, (lines, extra) in enumerate(tables):
+                r0, p0, r1, p1 = lines[i]
+                best = max(p0 + r0 * X, p1 + r1 * X)
+                if extra and i in extra:
+                    best = max([best] + [p + r * X for r, p in zip(*extra[i])])
+                following = X + ds2 * best
+                if k == last or (ranges[k][0][i] <= min(X, following)
+                                 and max(X, following) <= ranges[k][1][i]):
+                    break
+            empty = self.tables[k].empty
+            if empty is not None and empty[0] <= i:
+                raise empty[1]
+            if not best < 0:
+                raise TrajectoryError(
+                    f'the drives cannot brake along the start velocity at s={self.s[i]:.4f} '
+                    f'of the braking line, q={_round(self.q[i])}')
+            used.append(k)
+            if following <= 0.0:
+                s = np.append(self.s[:i + 1], self.s[i] + X / (-2 * best))
+                x.append(0.0)
+                x = np.array(x)
+                u = np.append(np.diff(x[:-1]) / ds2, best)
+                return s, x, self.checked(x, u, used)
+            X = following
+            x.append(X)
+        return None
+
+    def checked(self, x, u, used):
+        """u, after checking the profile (x (n + 1,), u (n,)) against every row of the table
+        each segment used, and that each segment kept in the range of x where the friction
+        lines of its table hold."""
+        n = len(u)
+        used = np.array(used)
+        rows = [np.where(used[:, None] == k, getattr(self.tables[k], name)[:n], 0.0)
+                for k in range(len(self.tables)) for name in ('A', 'B', 'E')]
+        A, B, E = (sum(rows[m::3]) for m in range(3))
+        slack = A * u[:, None] + B * x[:n, None] - E
+        scale = np.abs(A * u[:, None]) + np.abs(B * x[:n, None]) + np.abs(E)
+        bad = slack > _TOL * np.maximum(scale, 1.0)
+        low, high = np.minimum(x[:-1], x[1:]), np.maximum(x[:-1], x[1:])
+        slow = np.zeros(n, bool)
+        for k, (floor, ceiling) in enumerate(self._ranges[:-1]):
+            slow |= (used == k) & ((low < np.array(floor[:n])) | (high > np.array(ceiling[:n])))
+        if bad.any() or slow.any():
+            i = int(np.argmax(bad.any(axis=1) | slow))
+            raise TrajectoryError(
+                f'the straight path cannot be timed within the drive limits: the timing '
+                f'fails its check at s={self.s[i]:.4f}, q={_round(self.q[i])}')
+        return u
+
+    def refine_friction(self, x):
+        """Fit the viscous friction lines to profile x: tangents at each segment's mean
+        speed, its range of x to [half, twice] its own. True if they moved enough for
+        another pass (never without viscous friction)."""
+        if not self.viscous:
+            return False
+        sd = np.sqrt(np.maximum(x, 0.0))
+        n = len(x) - 1
+        tangent, floor, ceiling = self.tangent.copy(), self.floor.copy(), self.ceiling.copy()
+        tangent[:n] = np.maximum(0.5 * (sd[:-1] + sd[1:]), 1e-3 * math.sqrt(self.xv))
+        floor[:n] = np.maximum(0.5 * np.minimum(x[:-1], x[1:]), self.fast)
+        ceiling[:n] = np.minimum(2 * np.maximum(x[:-1], x[1:]), self.xv)
+        moved = not (np.allclose(tangent, self.tangent, rtol=0.05)
+                     and np.allclose(floor, self.floor, rtol=0.5)
+                     and np.allclose(ceiling, self.ceiling, rtol=0.5))
+        self.tangent, self.floor, self.ceiling = tangent, floor, ceiling
+        self.refined = True
+        return moved
+
+
+class _Table:
+    """The rows A u + B x <= E of every segment of a line (count, 12 or 14), with the lines
+    of its passes, for friction lines that hold for x in [floor, ceiling] (count,) each.
+
+    Attributes:
+        A, B, E: the rows; x_high: the largest x_i with an admissible u (count,);
+        empty: (segment, TrajectoryError) of the first segment without one, or None;
+        back, ahead or behind: the passes' lines (see `_envelope`).
+    """
+
+    def __init__(self, line, floor, ceiling, braking):
+        ds, a, b, c = line.ds, line.a, line.b, line.c
+        h = line.limits.force * (1 - REL_MARGIN) - line.margin       # (count + 1, 3)
+        sides = []      # the upper (sign +1) and the lower (-1) force limits: (A, B, E)
+        for sign, f0, f1 in zip((1.0, -1.0), *_friction_lines(line, floor, ceiling)):
+            slope0, slope1 = b[:-1] + f1, b[1:] + f1
+            sides.append((sign * np.hstack([a[:-1], a[1:] + 2 * ds * slope1]),
+                          sign * np.hstack([slope0, slope1]),
+                          np.hstack([h[:-1] - sign * (c[:-1] + f0),
+                                     h[1:] - sign * (c[1:] + f0)])))
+        (pa, pb, pe), (ma, mb, me) = sides
+        rows = (np.hstack([pa, ma]), np.hstack([pb, mb]), np.hstack([pe, me]))
+        ones = np.ones((line.count, 1))
+        accel = math.isfinite(line.ua)
+        if accel:
+            rows = tuple(np.hstack([r, ones * v, ones * w]) for r, v, w in
+                         zip(rows, (1.0, 0.0, line.ua), (-1.0, 0.0, line.ua)))
+        self.A, self.B, self.E = A, B, E = rows
+        # rows bounding u from above (A > 0) and from below (A < 0); rows without u bound x
+        plus = pa > 0
+        if np.all(plus == (ma < 0)) and np.all(plus | (pa < 0)):   # one of each, always
+            up = [np.where(plus, p, m) for p, m in zip((pa, pb, pe), (ma, mb, me))]
+            low = [np.where(plus, m, p) for p, m in zip((pa, pb, pe), (ma, mb, me))]
+            if accel:
+                up = [np.hstack([v, ones * w]) for v, w in zip(up, (1.0, 0.0, line.ua))]
+                low = [np.hstack([v, ones * w]) for v, w in zip(low, (-1.0, 0.0, line.ua))]
+        else:
+            up, low = _rows(A, B, E, A > 0, 1.0), _rows(A, B, E, A < 0, -1.0)
+        (ua, ub, ue), (la, lb, le) = up, low
+        # the range of x_i where some u is admissible: gamma x <= delta for every (lower,
+        # upper) pair, for the rows without u, and for x_{i+1} >= 0 against each upper row
+        gam = lb[:, :, None] * ua[:, None, :] - ub[:, None, :] * la[:, :, None]
+        dlt = le[:, :, None] * ua[:, None, :] - ue[:, None, :] * la[:, :, None]
+        flat = A == 0
+        gam = np.hstack([gam.reshape(line.count, -1), np.where(flat, B, 0.0),
+                         2 * ds * ub - ua])
+        dlt = np.hstack([dlt.reshape(line.count, -1), np.where(flat, E, 0.0), 2 * ds * ue])
+        with np.errstate(divide='ignore', invalid='ignore'):
+            ratio = dlt / gam
+        self.x_high = np.minimum(np.min(np.where(gam > 0, ratio, np.inf), axis=1), line.xv)
+        x_low = np.max(np.where(gam < 0, ratio, 0.0), axis=1)
+        never = ((gam == 0) & (dlt < 0)).any(axis=1) | (x_low > self.x_high * (1 + _TOL))
+        self.empty = None
+        if never.any():
+            i = int(np.argmax(never))
+            self.empty = (i, TrajectoryError(
+                f'the straight path cannot be timed within the drive limits: no admissible '
+                f'speed at s={line.s[i]:.4f}, q={_round(line.q[i])}'))
+        with np.errstate(divide='ignore', invalid='ignore'):
+            if braking:     # u_i >= p + r x_i per lower row: the max, as -min(-p - r x_i)
+                lines, extra = _envelope(lb / la, -le / la, self.x_high)
+                self.behind = ([(-r0, -p0, -r1, -p1) for r0, p0, r1, p1 in lines],
+                               {i: ([-r for r in rs], [-p for p in ps])
+                                for i, (rs, ps) in extra.items()})
+                return
+            # backward: x_i <= alpha X_{i+1} + beta for each lower row with 2 ds B - A > 0
+            # (u >= (E - B x) / A and u <= (X_{i+1} - x) / (2 ds) admit a common u)
+            gam = 2 * ds * lb - la
+            use = gam > 0
+            alpha = np.where(use, -la / gam, 0.0)
+            beta = np.where(use, 2 * ds * le / gam, np.inf)
+            self.back = _envelope(alpha, beta, np.append(self.x_high[1:], 0.0))
+            # forward: u_i <= p + r x_i per upper row
+            self.ahead = _envelope(-ub / ua, ue / ua, self.x_high)
+
+
+def _friction_lines(line, floor, ceiling):
+    """Lines in x that bound each segment's friction force where floor <= x <= ceiling
+    ((count,) each):
+    ((up0, low0), (up1, low1)), each (count, 3): friction <= up0 + up1 x and
+    friction >= low0 + low1 x.
+
+    The friction is sign(delta) phi(s_dot), phi = coulomb tanh(|delta| s_dot / band) +
+    viscous |delta| s_dot, increasing and concave in x = s_dot^2. Above: coulomb +
+    viscous |delta| (t / 2 + x / (2 t)), the tangent of the viscous term at any t > 0 (here
+    line.tangent, the planned speed). Below, for x in [floor, ceiling]: coulomb
+    tanh(|delta| sqrt(floor) / band) plus the chord of the viscous term."""
+    limits = line.limits
+    d = np.abs(line.delta)
+    t, floor, ceiling = line.tangent[:, None], floor[:, None], ceiling[:, None]
+    root = np.sqrt(floor)
+    chord = 1 / (np.sqrt(ceiling) + root)                 # slope of the square root's chord
+    coulomb = np.where(line.moving, limits.coulomb, 0.0)
+    hi0 = coulomb + limits.viscous * d * t / 2
+    hi1 = np.broadcast_to(limits.viscous * d, hi0.shape) / (2 * t)
+    lo0 = coulomb * np.tanh(d * root / limits.band) + limits.viscous * d * (root
+                                                                           - floor * chord)
+    lo1 = limits.viscous * d * chord
+    positive = line.delta > 0
+    up0, up1 = np.where(positive, hi0, -lo0), np.where(positive, hi1, -lo1)
+    low0, low1 = np.where(positive, lo0, -hi0), np.where(positive, lo1, -hi1)
+    return (up0, low0), (up1, low1)
+
+
+def _rows(A, B, E, mask, sign):
+    """The rows of A u + B x <= E where `mask`, gathered to the left of each segment's row
+    and padded with sign u <= inf (rows that bound nothing): three (count, width) arrays."""
+    width = max(int(mask.sum(axis=1).max()), 1)
+    order = np.argsort(~mask, axis=1, kind='stable')[:, :width]
+    kept = np.take_along_axis(mask, order, axis=1)
+    return (np.where(kept, np.take_along_axis(A, order, axis=1), sign),
+            np.where(kept, np.take_along_axis(B, order, axis=1), 0.0),
+            np.where(kept, np.take_along_axis(E, order, axis=1), np.inf))
+
+
+def _envelope(slopes, offsets, high):
+    """The lines y = offset + slope t (a row per segment) whose minimum over t in
+    [0, high[row]] matters.
+
+    Mostly two lines make the minimum: the lowest at t = 0 and the lowest at t = high (one
+    line if it is the same). Their minimum is concave, so every other line is above it on
+    the whole range if it is above it at the ends and at their crossing. Returns the two
+    lines of every row as a list of (slope0, offset0, slope1, offset1) and, for the rows
+    where two are not enough, every line: {row: (slopes, offsets)}."""
+    high = np.where(np.isfinite(high), high, 0.0)
+    rows = np.arange(len(slopes))
+    k0 = np.argmin(offsets, axis=1)
+    k1 = np.argmin(offsets + slopes * high[:, None], axis=1)
+    s0, o0, s1, o1 = slopes[rows, k0], offsets[rows, k0], slopes[rows, k1], offsets[rows, k1]
+    with np.errstate(divide='ignore', invalid='ignore'):
+        cross = (o1 - o0) / (s0 - s1)
+        cross = np.where(np.isfinite(cross) & (cross > 0) & (cross < high), cross, 0.0)
+        envelope = np.minimum(o0 + s0 * cross, o1 + s1 * cross)
+        values = offsets + slopes * cross[:, None]
+    tolerance = 1e-12 * np.abs(envelope)
+    bad = ~np.all((values >= (envelope - tolerance)[:, None]) | np.isnan(values), axis=1)
+    bad &= np.isfinite(envelope)
+    extra = {int(i): (slopes[i].tolist(), offsets[i].tolist()) for i in np.flatnonzero(bad)}
+    return np.stack([s0, o0, s1, o1], axis=1).tolist(), extra
+
+
+def _round(q):
+    """q as a short list for messages."""
+    return [round(float(v), 6) for v in q]
