@@ -1,7 +1,9 @@
 """The timing problem of one straight joint-space line, discretized (for time_optimal).
 
-On q(s) = q0 + s delta, s in [0, 1], cut into `count` equal segments, segment i (nodes i and
-i + 1) has a constant u_i = s_ddot, so x = s_dot^2 is linear in s: x_{i+1} = x_i + 2 ds u_i.
+On q(s) = q0 + s delta, s in [0, 1], cut into segments (equal ones, the first and the last
+cut again into geometrically shorter ones towards the ends: see `Line`), segment i (nodes i
+and i + 1, length ds_i) has a constant u_i = s_ddot, so x = s_dot^2 is linear in s:
+x_{i+1} = x_i + 2 ds_i u_i.
 The drive forces F = a(s) u + b(s) x + c(s) + friction must stay within the limits at BOTH
 ends of every segment, with that segment's u: one-sided rows A u_i + B x_i <= E per segment
 (`_Table`), per axis the upper and the lower force limit at node i and at node i + 1, and the
@@ -34,23 +36,37 @@ from isoglide_ros.trajectory import _first_failing
 REL_MARGIN = 1e-7           # taken off every force limit: rounding of the planned forces
 CHORD_SAFETY = 4.0          # factor on the estimated force deviation inside a segment
 COULOMB_RISE = 4.0          # velocity bands after which Coulomb friction is counted on
+END_NODES = 6               # extra nodes in the first and in the last segment
+END_RATIO = 1.0 / 3.0       # each of them that much closer to the end than the one before
 _TOL = 1e-9                 # relative slack of the checks of a profile
 AXES = 'abc'
 
 
 class Line:
-    """The timing problem of q0 + s delta (delta != 0), s in [0, 1], in `count` segments.
+    """The timing problem of q0 + s delta (delta != 0), s in [0, 1].
+
+    The grid: `count` equal segments, the first and the last cut again at END_NODES nodes
+    ds END_RATIO^k from the ends (k = 1 .. END_NODES). On a segment u is constant, so the
+    force limit holds at the segment's worst point; next to rest that is where friction has
+    not risen yet, and short end segments keep that stretch short.
 
     Args:
         limits: the plan's limits (time_optimal._Limits: params, force, vmax, amax,
             coulomb, viscous, band).
-        q0: start (3,) [m]; delta: the line (3,) [m]; count: number of segments.
+        q0: start (3,) [m]; delta: the line (3,) [m]; count: number of equal segments.
+        name: what the messages call the line.
     """
 
-    def __init__(self, limits, q0, delta, count):
-        self.limits, self.q0, self.delta, self.count = limits, q0, delta, count
-        self.ds = 1.0 / count
-        self.s = np.linspace(0.0, 1.0, count + 1)
+    def __init__(self, limits, q0, delta, count, name='straight path'):
+        self.limits, self.q0, self.delta, self.name = limits, q0, delta, name
+        base = np.linspace(0.0, 1.0, count + 1)
+        ends = base[1] * END_RATIO ** np.arange(END_NODES, 0, -1)    # ascending
+        self.s = np.concatenate([[0.0], ends, base[1:-1], 1.0 - ends[::-1], [1.0]])
+        self.base = np.arange(count + 1) + END_NODES                 # base nodes in s
+        self.base[0], self.base[-1] = 0, len(self.s) - 1
+        self.count = count = len(self.s) - 1
+        self.ds = np.diff(self.s)
+        self.step = 1.0 / (len(base) - 1)
         self.q = q0 + self.s[:, None] * delta
         self.moving = moving = delta != 0
         length = np.abs(delta[moving])
@@ -90,8 +106,8 @@ class Line:
             except WorkspaceError as error:
                 reason = str(error).replace('at state 0, ', 'at ')
                 failure = type(error)(
-                    f'straight path {_round(self.q[0])} -> {_round(self.q[-1])} m at '
-                    f's={self.s[first]:.4f}: {reason}')
+                    f'{self.name} {_round(self.q[0])} -> {_round(self.q[-1])} m at '
+                    f's={self.s[first]:.6g}: {reason}')
                 failure.q = self.q[first].copy()
                 self.workspace_error = (int(first), failure)
                 return None, None, None
@@ -115,9 +131,11 @@ class Line:
             if len(bad):
                 i, j = (int(v) for v in bad[0])
                 end = {0: 'start', self.count: 'goal'}.get(i)
+                rubbing = (f' (and {coulomb[j]:g} N of Coulomb friction to move)'
+                           if coulomb[j] else '')
                 where = (f'{end} q={_round(self.q[i])}: holding it' if end else
-                         f'the straight path at s={self.s[i]:.4f}, q={_round(self.q[i])}: '
-                         f'holding still (with {coulomb[j]:g} N of Coulomb friction to move)')
+                         f'the {self.name} at s={self.s[i]:.6g}, q={_round(self.q[i])}: '
+                         f'holding still{rubbing}')
                 found.append((i, TrajectoryError(
                     f'{where} needs {self.c[i, j]:.6g} N on axis {AXES[j]}, beyond the '
                     f'drive\'s force_limit {self.limits.force[j]:g} N')))
@@ -140,7 +158,7 @@ class Line:
         its end values by at most ds^2 / 8 max|F''|, F'' = a'' u + b'' x + 4 b' u + c''
         (friction is bounded by lines in x). The derivatives come from the grid's
         differences; |u| and x from what the drives and the limits allow."""
-        a, b, c = self.a, self.b, self.c
+        a, b, c = self.a[self.base], self.b[self.base], self.c[self.base]
         limits = self.limits
         friction = np.where(self.moving, limits.coulomb + limits.viscous
                             * np.abs(self.delta) * math.sqrt(self.xv), 0.0)
@@ -149,10 +167,16 @@ class Line:
         u_bound = min(float(np.max(np.min(reach, axis=1))), self.ua)
         second = [np.abs(v[:-2] - 2 * v[1:-1] + v[2:]) for v in (a, b, c)]
         first = np.abs(b[2:] - b[:-2]) / 2
-        inner = (second[0] * u_bound + second[1] * self.xv + 4 * first * u_bound * self.ds
+        inner = (second[0] * u_bound + second[1] * self.xv + 4 * first * u_bound * self.step
                  + second[2]) / 8
         per_node = np.vstack([inner[:1], inner[:1], inner, inner[-1:], inner[-1:]])
-        return CHORD_SAFETY * np.maximum.reduce([per_node[:-2], per_node[1:-1], per_node[2:]])
+        base = np.maximum.reduce([per_node[:-2], per_node[1:-1], per_node[2:]])
+        # the nodes inside the end segments: the margin of those segments (shorter: less)
+        margin = np.empty((len(self.s), 3))
+        margin[:END_NODES + 1] = np.maximum(base[0], base[1])
+        margin[-END_NODES - 1:] = np.maximum(base[-1], base[-2])
+        margin[self.base] = base
+        return CHORD_SAFETY * margin
 
     def prepare(self, braking=False, slow_only=False):
         """Build the tables of rows, each for friction lines that hold in a range of x per
@@ -193,21 +217,21 @@ class Line:
         bound = np.array(bound)
         if (bound < 0).any():
             i = int(np.flatnonzero(bound < 0)[-1])
-            raise TrajectoryError(f'the straight path cannot be timed within the drive '
-                                  f'limits: no way to stop after s={self.s[i]:.4f}, '
+            raise TrajectoryError(f'the {self.name} cannot be timed within the drive '
+                                  f'limits: no way to stop after s={self.s[i]:.6g}, '
                                   f'q={_round(self.q[i])}')
         return bound, used
 
     def forward(self, x0, bound):
         """Accelerate as hard as the rows allow from x0, within `bound`: x (count + 1,),
         u (count,) (checked)."""
-        ds2 = 2 * self.ds
+        steps = (2 * self.ds).tolist()
         ranges = self._ranges
         last = len(self.tables) - 1
         tables = [t.ahead for t in self.tables]
         x, used = [x0], []
         X = x0
-        for i, target in enumerate(bound.tolist()[1:]):
+        for i, (target, ds2) in enumerate(zip(bound.tolist()[1:], steps)):
             for k, (lines, extra) in enumerate(tables):
                 r0, p0, r1, p1 = lines[i]
                 best = min((target - X) / ds2, p0 + r0 * X, p1 + r1 * X)
@@ -225,23 +249,23 @@ class Line:
         stall = np.flatnonzero(x[1:-1] <= 0.0)
         if len(stall):
             i = int(stall[0]) + 1
-            raise TrajectoryError(f'the straight path cannot be timed within the drive '
-                                  f'limits: it stalls at s={self.s[i]:.4f}, '
+            raise TrajectoryError(f'the {self.name} cannot be timed within the drive '
+                                  f'limits: it stalls at s={self.s[i]:.6g}, '
                                   f'q={_round(self.q[i])}')
-        return x, self.checked(x, np.diff(x) / ds2, used)
+        return x, self.checked(x, np.diff(x) / (2 * self.ds), used)
 
     def brake(self, x0):
         """Decelerate as hard as the rows allow from x0 to rest.
 
         Returns (s, x, u) up to the stop (the last segment cut where x reaches 0; u
         checked), or None if the line is too short to stop on."""
-        ds2 = 2 * self.ds
+        steps = (2 * self.ds).tolist()
         ranges = self._ranges
         last = len(self.tables) - 1
         tables = [t.behind for t in self.tables]
         x, used = [x0], []
         X = x0
-        for i in range(self.count):
+        for i, ds2 in enumerate(steps):
             for k, (lines, extra) in enumerate(tables):
                 r0, p0, r1, p1 = lines[i]
                 best = max(p0 + r0 * X, p1 + r1 * X)
@@ -256,14 +280,14 @@ class Line:
                 raise empty[1]
             if not best < 0:
                 raise TrajectoryError(
-                    f'the drives cannot brake along the start velocity at s={self.s[i]:.4f} '
-                    f'of the braking line, q={_round(self.q[i])}')
+                    f'the drives cannot brake along the start velocity at s={self.s[i]:.6g} '
+                    f'of the {self.name}, q={_round(self.q[i])}')
             used.append(k)
             if following <= 0.0:
                 s = np.append(self.s[:i + 1], self.s[i] + X / (-2 * best))
                 x.append(0.0)
                 x = np.array(x)
-                u = np.append(np.diff(x[:-1]) / ds2, best)
+                u = np.append(np.diff(x[:-1]) / (2 * self.ds[:i]), best)
                 return s, x, self.checked(x, u, used)
             X = following
             x.append(X)
@@ -288,8 +312,8 @@ class Line:
         if bad.any() or slow.any():
             i = int(np.argmax(bad.any(axis=1) | slow))
             raise TrajectoryError(
-                f'the straight path cannot be timed within the drive limits: the timing '
-                f'fails its check at s={self.s[i]:.4f}, q={_round(self.q[i])}')
+                f'the {self.name} cannot be timed within the drive limits: the timing '
+                f'fails its check at s={self.s[i]:.6g}, q={_round(self.q[i])}')
         return u
 
     def refine_friction(self, x):
@@ -323,7 +347,7 @@ class _Table:
     """
 
     def __init__(self, line, floor, ceiling, braking):
-        ds, a, b, c = line.ds, line.a, line.b, line.c
+        ds, a, b, c = line.ds[:, None], line.a, line.b, line.c
         h = line.limits.force * (1 - REL_MARGIN) - line.margin       # (count + 1, 3)
         sides = []      # the upper (sign +1) and the lower (-1) force limits: (A, B, E)
         for sign, f0, f1 in zip((1.0, -1.0), *_friction_lines(line, floor, ceiling)):
@@ -368,8 +392,8 @@ class _Table:
         if never.any():
             i = int(np.argmax(never))
             self.empty = (i, TrajectoryError(
-                f'the straight path cannot be timed within the drive limits: no admissible '
-                f'speed at s={line.s[i]:.4f}, q={_round(line.q[i])}'))
+                f'the {line.name} cannot be timed within the drive limits: no admissible '
+                f'speed at s={line.s[i]:.6g}, q={_round(line.q[i])}'))
         with np.errstate(divide='ignore', invalid='ignore'):
             if braking:     # u_i >= p + r x_i per lower row: the max, as -min(-p - r x_i)
                 lines, extra = _envelope(lb / la, -le / la, self.x_high)

@@ -266,7 +266,8 @@ def _brake(limits, q0, qd0):
     length = _braking_guess(limits, q0, direction, speed)
     cut_error = None
     for _ in range(40):
-        line = Line(limits, q0, direction * length, _segments(limits, length))
+        line = Line(limits, q0, direction * length, _segments(limits, length),
+                    'braking line')
         bad = line.first_infeasible()
         if bad is not None:
             node, error = bad

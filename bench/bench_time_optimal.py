@@ -1,0 +1,175 @@
+"""time_optimal beside TOPP-RA and the quintic, on the same straight paths and drive limits.
+
+For each path (the paper's P1 -> P2, a move mostly along Z, a diagonal) and force limit
+(300, 450, 600 N on every axis; velocity limit 2 m/s), from rest to rest:
+
+- time_optimal: isoglide_ros.time_optimal.plan_time_optimal.
+- TOPP-RA (toppra 0.6.10, 1000 grid segments, the drive forces as a second-order linear
+  constraint from the same model, Interpolation discretization; see
+  test/model/toppra_reference.py), with its default output parametrizer (a cubic spline
+  through the grid states) and with ParametrizeConstAccel (s_ddot constant per segment).
+- quintic: the paper's rest-to-rest polynomial at the shortest duration that keeps the drive
+  forces and velocities within the limits (bisection on the duration with
+  feedforward.check_move, to 1e-4 relative).
+
+Columns: duration [s]; the worst force over the limit, max |F_j| / force_limit_j - 1 [%],
+with F the model's drive forces at the sampled (q, qd, qdd), sampled at 1 kHz and 10 kHz
+(time_optimal also at 100 kHz: between the 10 kHz samples); the largest force step between
+two 1 kHz samples [N]; planning time p50/p99 [ms]. The targets are asserted before anything
+is timed: time_optimal within 1 % of TOPP-RA's duration or shorter, within every limit to
+0.1 % at every sample.
+
+    make bench    # or: PYTHONPATH=. .venv/bin/python bench/bench_time_optimal.py [--quick]
+"""
+
+import argparse
+import dataclasses
+import os
+import sys
+import time
+
+import numpy as np
+
+from isoglide_ros.errors import DriveLimitError
+from isoglide_ros.feedforward import check_move, model_forces
+from isoglide_ros.paper import P1, P2
+from isoglide_ros.params import RobotParams
+from isoglide_ros.time_optimal import plan_time_optimal
+from isoglide_ros.trajectory import plan_quintic
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'test',
+                                'model'))
+from toppra_reference import ToppraMove  # noqa: E402
+
+PATHS = {
+    'P1 -> P2': (P1, P2),
+    'along Z': ((0.8, 0.9, 1.0), (0.82, 0.88, 0.5)),
+    'diagonal': ((0.6, 0.7, 0.6), (1.0, 1.1, 1.0)),
+}
+FORCE_LIMITS = (300.0, 450.0, 600.0)   # N, every axis
+VELOCITY_LIMIT = 2.0                   # m/s, every axis
+ZERO = np.zeros(3)
+
+
+def robot(force_limit, velocity_limit=VELOCITY_LIMIT, **friction):
+    """The default robot with these drive ratings (and friction) on every arm."""
+    params = RobotParams()
+    arms = {}
+    for name in ('arm_a', 'arm_b', 'arm_c'):
+        arm = getattr(params, name)
+        arms[name] = dataclasses.replace(
+            arm, drive=dataclasses.replace(arm.drive, force_limit=force_limit,
+                                           velocity_limit=velocity_limit),
+            friction=dataclasses.replace(arm.friction, **friction))
+    return dataclasses.replace(params, **arms)
+
+
+def shortest_quintic(params, start, goal):
+    """The shortest rest-to-rest quintic within the drive limits (check_move), to 1e-4."""
+    def fits(duration):
+        try:
+            check_move(params, plan_quintic(start, ZERO, ZERO, goal, duration))
+            return True
+        except DriveLimitError:
+            return False
+    high = 0.1
+    while not fits(high):
+        high *= 2
+    low = high / 2
+    while high - low > 1e-4 * high:
+        middle = 0.5 * (low + high)
+        low, high = (low, middle) if fits(middle) else (middle, high)
+    return plan_quintic(start, ZERO, ZERO, goal, high)
+
+
+def excess(params, move, rate):
+    """(worst force over the limit [%], worst velocity over it [%], largest force step [N])
+    of `move` sampled at `rate` [Hz], ends included."""
+    t = np.append(np.arange(0.0, move.duration, 1.0 / rate), move.duration)
+    q, qd, qdd = move.at(t)
+    forces = model_forces(params, 'full', q, qd, qdd)
+    force = float(np.max(np.abs(forces) / np.array(params.force_limits))) - 1
+    speed = float(np.max(np.abs(qd) / np.array(params.velocity_limits))) - 1
+    return 100 * force, 100 * speed, float(np.max(np.abs(np.diff(forces, axis=0))))
+
+
+def planning_ms(plan, repeat):
+    """p50 and p99 of the planning time [ms] over `repeat` calls."""
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        plan()
+        times.append(time.perf_counter() - start)
+    return tuple(1e3 * float(v) for v in np.percentile(times, [50, 99]))
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--quick', action='store_true', help='fewer repeats (a smoke run)')
+    args = parser.parse_args(argv)
+    repeat = {'time_optimal': 10, 'toppra': 3, 'quintic': 2} if args.quick else \
+        {'time_optimal': 100, 'toppra': 20, 'quintic': 5}
+    rows, timings, steps = [], {}, {}
+    for name, (start, goal) in PATHS.items():
+        for limit in FORCE_LIMITS:
+            params = robot(limit)
+            moves = {
+                'time_optimal': plan_time_optimal(params, start, ZERO, ZERO, goal),
+                'TOPP-RA spline': ToppraMove(params, start, goal, 1000, 'ParametrizeSpline'),
+                'TOPP-RA const': ToppraMove(params, start, goal, 1000, 'ParametrizeConstAccel'),
+                'quintic': shortest_quintic(params, start, goal),
+            }
+            over = {k: [excess(params, m, rate) for rate in (1e3, 1e4)]
+                    for k, m in moves.items()}
+            fine = excess(params, moves['time_optimal'], 1e5)
+            ours, theirs = moves['time_optimal'].duration, moves['TOPP-RA const'].duration
+            # the targets, before any timing
+            assert ours <= 1.01 * theirs, (name, limit, ours, theirs)
+            worst = max(fine[0], fine[1], *(v for r in over['time_optimal'] for v in r[:2]))
+            assert worst <= 0.1, (name, limit, worst)
+            check_move(params, moves['time_optimal'])
+            rows.append((name, limit, moves, over, fine))
+            for k, m in moves.items():
+                steps.setdefault(k, []).append(over[k][0][2])
+            if limit == FORCE_LIMITS[0]:
+                timings[name] = {
+                    'time_optimal': planning_ms(
+                        lambda: plan_time_optimal(params, start, ZERO, ZERO, goal),
+                        repeat['time_optimal']),
+                    'TOPP-RA 1000': planning_ms(
+                        lambda: ToppraMove(params, start, goal, 1000), repeat['toppra']),
+                    'TOPP-RA 100': planning_ms(
+                        lambda: ToppraMove(params, start, goal, 100), repeat['toppra']),
+                    'quintic (bisection)': planning_ms(
+                        lambda: shortest_quintic(params, start, goal), repeat['quintic']),
+                }
+    print('durations [s] and the worst force over the limit, max |F| / limit - 1 [%], '
+          'sampled at 1 kHz / 10 kHz')
+    print(f'{"path":<10} {"F_max":>5} | {"time_opt":>8} {"TOPP-RA":>8} {"ratio":>7} '
+          f'{"quintic":>8} | {"time_optimal":>19} {"TOPP-RA spline":>17} '
+          f'{"TOPP-RA const":>17} {"quintic":>17}')
+    for name, limit, moves, over, fine in rows:
+        cells = ' '.join(f'{over[k][0][0]:+8.3f}/{over[k][1][0]:+8.3f}'
+                         for k in ('TOPP-RA spline', 'TOPP-RA const', 'quintic'))
+        print(f'{name:<10} {limit:5.0f} | {moves["time_optimal"].duration:8.4f} '
+              f'{moves["TOPP-RA const"].duration:8.4f} '
+              f'{moves["time_optimal"].duration / moves["TOPP-RA const"].duration:7.4f} '
+              f'{moves["quintic"].duration:8.4f} | '
+              f'{over["time_optimal"][0][0]:+9.5f}/{over["time_optimal"][1][0]:+9.5f} {cells}')
+    worst = max(max(r[4][0], r[3]['time_optimal'][1][0]) for r in rows)
+    speed = max(max(v[1] for v in r[3]['time_optimal']) for r in rows)
+    print(f'\ntime_optimal at 100 kHz: worst force {worst:+.5f} % over the limit, worst '
+          f'velocity {speed:+.5f} %')
+    print('largest force step between two 1 kHz samples [N], over all rows: '
+          + ', '.join(f'{k} {max(v):.1f}' for k, v in steps.items()))
+    print(f'\nplanning time [ms] p50 / p99, force limit {FORCE_LIMITS[0]:g} N '
+          f'({repeat["time_optimal"]} / {repeat["toppra"]} / {repeat["quintic"]} runs)')
+    names = list(next(iter(timings.values())))
+    print(f'{"path":<10} ' + ' '.join(f'{n:>21}' for n in names))
+    for path, cells in timings.items():
+        print(f'{path:<10} ' + ' '.join(f'{cells[n][0]:10.2f} /{cells[n][1]:8.2f}'
+                                        for n in names))
+
+
+if __name__ == '__main__':
+    main()
