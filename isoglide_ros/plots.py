@@ -8,7 +8,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 JOINTS = ('a', 'b', 'c')
 
 
-def plot_profiles(path, t, q, qd, qdd, forces, title, reference=None):
+def plot_profiles(path, t, q, qd, qdd, forces, title, reference=None, force_limits=None,
+                  velocity_limits=None):
     """Write q, qd, qdd (one row) and F_Aa, F_Ab, F_Ac (one row) against time.
 
     Args:
@@ -16,6 +17,9 @@ def plot_profiles(path, t, q, qd, qdd, forces, title, reference=None):
         t: times [s], shape (N,); q, qd, qdd, forces: shape (N, 3).
         reference: optional {label: value [N]} horizontal lines drawn on the force panels,
             keyed 'F_Aa ...', 'F_Ab ...', 'F_Ac ...'.
+        force_limits: optional (3,) drive force limits [N]: +-limit drawn on the force
+            panels (named in a corner when far off the profile's scale).
+        velocity_limits: optional (3,) [m/s]: +-limit on the velocity panel, the same way.
     """
     fig, axes = plt.subplots(2, 3, figsize=(13, 7), constrained_layout=True)
     for ax, values, label in zip(axes[0], (q, qd, qdd),
@@ -26,6 +30,12 @@ def plot_profiles(path, t, q, qd, qdd, forces, title, reference=None):
         ax.set(xlabel='t [s]', ylabel=label)
         ax.grid(True, alpha=0.3)
         ax.legend()
+    if velocity_limits is not None:
+        for row, limit in enumerate(sorted(set(velocity_limits))):
+            axis = [k for k in range(3) if velocity_limits[k] == limit]
+            label = '' if len(axis) == 3 else ' (' + ', '.join(f'q_{JOINTS[k]}' for k in axis)
+            _limit_lines(axes[0][1], qd[:, axis], limit, 'red', 'm/s' + (label and label + ')'),
+                         row)
     for k, (ax, joint) in enumerate(zip(axes[1], JOINTS)):
         ax.plot(t, forces[:, k], color=f'C{k}')
         for label, value in (reference or {}).items():
@@ -33,8 +43,26 @@ def plot_profiles(path, t, q, qd, qdd, forces, title, reference=None):
                 ax.axhline(value, ls='--', color='gray', lw=0.8)
                 ax.annotate(f'paper {label}', (t[0], value), fontsize=8, color='gray',
                             xytext=(2, 2), textcoords='offset points')
+        if force_limits is not None:
+            _limit_lines(ax, forces[:, k:k + 1], force_limits[k], 'red', 'N', 0)
         ax.set(xlabel='t [s]', ylabel=f'F_A{joint} [N]', title=f'driving force F_A{joint}')
         ax.grid(True, alpha=0.3)
     fig.suptitle(title)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _limit_lines(ax, values, limit, color, unit, row):
+    """+-limit as dotted lines on ax if they are near the values' scale (within twice their
+    span), else the limit named in the lower left corner (line `row` of such notes)."""
+    low, high = float(values.min()), float(values.max())
+    span = max(high - low, 1e-9 * max(abs(low), abs(high), 1.0))
+    near = [v for v in (-limit, limit) if low - 2 * span <= v <= high + 2 * span]
+    for value in near:
+        ax.axhline(value, ls=':', color=color, lw=1.2)
+    if near:
+        ax.annotate(f'limit ±{limit:g} {unit}', (0.01, 0.99 - 0.06 * row),
+                    xycoords='axes fraction', va='top', fontsize=8, color=color)
+    else:
+        ax.annotate(f'limit ±{limit:g} {unit} (off scale)', (0.01, 0.01 + 0.06 * row),
+                    xycoords='axes fraction', fontsize=8, color=color)

@@ -1,15 +1,18 @@
 """`force_profile` / `ros2 run isoglide_ros force_profile`: offline force profile of a move.
 
 A parameter file and a move in (start, goal, generator, duration or limits); a CSV and a PNG
-of q, qd, qdd and the driving forces F_Aa, F_Ab, F_Ac, and the peak forces, out. No ROS
-graph is needed. The whole path is checked against the workspace first: a move that leaves
-it (out of reach or inside the singularity margin) is refused with its first failing point.
+of q, qd, qdd and the driving forces F_Aa, F_Ab, F_Ac (the full model: rigid body and
+friction), the peak forces and the drives' limits, out. No ROS graph is needed. Every move
+is checked first as the trajectory node checks it (feedforward.check_move): a move that
+leaves the workspace (out of reach or inside the singularity margin) or breaks a drive's
+force_limit or velocity_limit is refused with its first failing point.
 
 Examples:
   force_profile                                   # the paper's move, P1 -> P2 in 10 s
   force_profile --goal 0.8 0.9 0.7 --duration 2
   force_profile --generator ruckig --goal 0.8 0.9 0.7 --max-velocity 0.2 \\
       --max-acceleration 1 --max-jerk 10 --params-file config/isoglide_t3.yaml
+  force_profile --generator time_optimal --dt 0.001   # the fastest move within the drives
 """
 
 import argparse
@@ -18,12 +21,13 @@ import sys
 
 import numpy as np
 
-from isoglide_ros.dynamics import inverse_dynamics
-from isoglide_ros.errors import IsoglideError, WorkspaceError
+from isoglide_ros.errors import DriveLimitError, IsoglideError, WorkspaceError
+from isoglide_ros.feedforward import check_move, model_forces
 from isoglide_ros.paper import DURATION, P1, P2
 from isoglide_ros.params import RobotParams
 from isoglide_ros.plots import plot_profiles
-from isoglide_ros.trajectory import check_path, plan_quintic, plan_ruckig
+from isoglide_ros.time_optimal import plan_time_optimal
+from isoglide_ros.trajectory import plan_quintic, plan_ruckig
 
 AXES = ('a', 'b', 'c')
 COLUMNS = (['t'] + [f'q_{j}' for j in AXES] + [f'qd_{j}' for j in AXES]
@@ -45,9 +49,12 @@ def parse_args(argv):
                         help='start q at rest [m] (default: the paper\'s P1 = %(default)s)')
     parser.add_argument('--goal', type=float, nargs=3, default=list(P2), metavar='Q',
                         help='goal q [m] (default: the paper\'s P2 = %(default)s)')
-    parser.add_argument('--generator', choices=('quintic', 'ruckig'), default='quintic',
-                        help='quintic (rest to rest, the paper\'s) or ruckig (time-optimal, '
-                             'jerk-limited); default quintic')
+    parser.add_argument('--generator', choices=('quintic', 'ruckig', 'time_optimal'),
+                        default='quintic',
+                        help='quintic (rest to rest, the paper\'s), ruckig (time-optimal, '
+                             'jerk-limited) or time_optimal (the shortest timing of the '
+                             'straight path within the drives\' force and velocity limits, '
+                             'and the kinematic ones if given); default quintic')
     parser.add_argument('--duration', type=float,
                         help='quintic duration [s] (default: the shortest within the limits '
                              f'if given, else {DURATION:g} s)')
@@ -73,19 +80,22 @@ def parse_args(argv):
     if args.generator == 'ruckig':
         if None in (args.max_velocity, args.max_acceleration, args.max_jerk):
             parser.error('ruckig needs --max-velocity, --max-acceleration and --max-jerk')
-        if args.duration is not None:
-            parser.error('ruckig finds its own duration: give limits, not --duration')
     elif args.max_jerk is not None:
         parser.error('--max-jerk is for --generator ruckig')
+    if args.generator != 'quintic' and args.duration is not None:
+        parser.error(f'{args.generator} finds its own duration: give limits, not --duration')
     return args
 
 
-def plan(args):
+def plan(args, params):
     """The trajectory the arguments describe (from rest at --start)."""
     zero = np.zeros(3)
     if args.generator == 'ruckig':
         return plan_ruckig(args.start, zero, zero, args.goal, args.max_velocity,
                            args.max_acceleration, args.max_jerk)
+    if args.generator == 'time_optimal':
+        return plan_time_optimal(params, args.start, zero, zero, args.goal,
+                                 args.max_velocity, args.max_acceleration)
     limited = args.max_velocity is not None or args.max_acceleration is not None
     duration = args.duration if args.duration is not None or limited else DURATION
     return plan_quintic(args.start, zero, zero, args.goal, duration,
@@ -93,12 +103,14 @@ def plan(args):
 
 
 def profile(params, trajectory, dt):
-    """(t, q, qd, qdd, forces) sampled every dt [s], ends included; the path is checked."""
-    check_path(params, trajectory)
+    """(t, q, qd, qdd, forces) sampled every dt [s], ends included, forces of the full
+    model; the move is checked first (workspace and drive limits, check_move) and the
+    samples against the drive limits too."""
+    check_move(params, trajectory)
     count = max(2, int(np.ceil(trajectory.duration / dt - 1e-9)) + 1)
     t = np.linspace(0.0, trajectory.duration, count)
     q, qd, qdd = trajectory.at(t)
-    return t, q, qd, qdd, inverse_dynamics(params, q, qd, qdd)
+    return t, q, qd, qdd, model_forces(params, 'full', q, qd, qdd)
 
 
 def write_csv(path, t, q, qd, qdd, forces):
@@ -112,10 +124,14 @@ def main(argv=None):
     try:
         params = (RobotParams.from_yaml(args.params_file, args.node) if args.params_file
                   else RobotParams())
-        trajectory = plan(args)
+        trajectory = plan(args, params)
         t, q, qd, qdd, forces = profile(params, trajectory, args.dt)
     except WorkspaceError as error:
         print(f'force_profile: move refused, it leaves the workspace: {error}', file=sys.stderr)
+        return 1
+    except DriveLimitError as error:
+        print(f'force_profile: move refused, it needs more than the drives: {error}',
+              file=sys.stderr)
         return 1
     except IsoglideError as error:
         print(f'force_profile: {error}', file=sys.stderr)
@@ -124,16 +140,21 @@ def main(argv=None):
     title = (f'{args.generator} {np.round(args.start, 4).tolist()} -> '
              f'{np.round(args.goal, 4).tolist()} m in {trajectory.duration:.3f} s, {robot}')
     print(f'force_profile: {title}\n')
-    print(f'{"force":<6} {"min [N]":>10} {"max [N]":>10} {"peak |F| [N]":>13} {"at t [s]":>9}')
+    print(f'{"force":<6} {"min [N]":>10} {"max [N]":>10} {"peak |F| [N]":>13} {"at t [s]":>9} '
+          f'{"limit [N]":>10} {"peak/limit":>10}   {"peak |qd| [m/s]":>15} {"limit":>6}')
     for k, joint in enumerate(AXES):
         peak = int(np.argmax(np.abs(forces[:, k])))
+        limit, speed = params.force_limits[k], float(np.max(np.abs(qd[:, k])))
         print(f'F_A{joint:<3} {forces[:, k].min():10.3f} {forces[:, k].max():10.3f} '
-              f'{abs(forces[peak, k]):13.3f} {t[peak]:9.3f}')
+              f'{abs(forces[peak, k]):13.3f} {t[peak]:9.3f} {limit:10g} '
+              f'{abs(forces[peak, k]) / limit:10.4f}   {speed:15.4f} '
+              f'{params.velocity_limits[k]:6g}')
     os.makedirs(args.output, exist_ok=True)
     csv_path = os.path.join(args.output, args.name + '.csv')
     png_path = os.path.join(args.output, args.name + '.png')
     write_csv(csv_path, t, q, qd, qdd, forces)
-    plot_profiles(png_path, t, q, qd, qdd, forces, f'Isoglide T3: {title}')
+    plot_profiles(png_path, t, q, qd, qdd, forces, f'Isoglide T3: {title}',
+                  force_limits=params.force_limits, velocity_limits=params.velocity_limits)
     print(f'\ncsv:  {csv_path} ({len(t)} samples every {t[1] - t[0]:.4g} s)\nplot: {png_path}')
     return 0
 

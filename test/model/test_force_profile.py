@@ -1,13 +1,17 @@
 """The force_profile command: files and peaks of a move, refusal of a move that leaves the
-workspace, argument errors (no ROS graph)."""
+workspace or needs more than the drives, the time-optimal generator, the limits on the plot,
+argument errors (no ROS graph)."""
 
 import os
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
+import yaml
 
+from isoglide_ros import plots
 from isoglide_ros.cli import force_profile
-from isoglide_ros.dynamics import inverse_dynamics
+from isoglide_ros.dynamics import drive_forces, inverse_dynamics
 from isoglide_ros.paper import P1, P2, PAPER_LEVELS, paper_move
 from isoglide_ros.params import RobotParams
 
@@ -73,8 +77,84 @@ def test_move_leaving_the_workspace_is_refused_at_its_first_failing_point(tmp_pa
     assert not (tmp_path / 'force_profile.csv').exists()
 
 
+def friction_config(tmp_path, force_limit=400.0, coulomb=10.0, viscous=20.0):
+    """The shipped parameter file with other drive ratings and friction on every arm."""
+    with open(CONFIG, encoding='utf-8') as stream:
+        config = yaml.safe_load(stream)
+    for arm in ('arm_a', 'arm_b', 'arm_c'):
+        robot = config['/**']['ros__parameters'][arm]
+        robot['drive']['force_limit'] = force_limit
+        robot['friction'].update(coulomb=coulomb, viscous=viscous)
+    path = tmp_path / 'friction.yaml'
+    path.write_text(yaml.safe_dump(config), encoding='utf-8')
+    return str(path)
+
+
+def test_time_optimal_move_within_the_drive_limits(tmp_path, capsys):
+    """The fastest move within the file's drives (400 N, 2 m/s, friction): every sample
+    within the limits, the forces those of the full model (friction included), some at
+    the limit, and far shorter than the paper's 10 s."""
+    path = friction_config(tmp_path)
+    code = force_profile.main(['--output', str(tmp_path), '--generator', 'time_optimal',
+                               '--params-file', path, '--dt', '0.0005'])
+    assert code == 0, capsys.readouterr().err
+    out = capsys.readouterr().out
+    _, data = read_csv(tmp_path / 'force_profile.csv')
+    params = RobotParams.from_yaml(path, 'force_profile')
+    q, qd, qdd, forces = data[:, 1:4], data[:, 4:7], data[:, 7:10], data[:, 10:]
+    np.testing.assert_allclose(forces, drive_forces(params, q, qd, qdd), rtol=1e-7, atol=1e-5)
+    assert np.abs(forces).max() <= 400.0 * (1 + 1e-8)
+    assert np.abs(forces).max() >= 399.0
+    assert np.abs(qd).max() <= 2.0 + 1e-9
+    assert data[-1, 0] < 0.5
+    np.testing.assert_allclose(data[-1, 1:4], P2, atol=1e-12)
+    assert 'time_optimal' in out and 'peak/limit' in out and '400' in out
+    assert (tmp_path / 'force_profile.png').stat().st_size > 10_000
+
+
+def test_time_optimal_with_kinematic_limits(tmp_path, capsys):
+    code = force_profile.main(['--output', str(tmp_path), '--generator', 'time_optimal',
+                               '--max-velocity', '0.3', '--max-acceleration', '2',
+                               '--dt', '0.001'])
+    assert code == 0, capsys.readouterr().err
+    _, data = read_csv(tmp_path / 'force_profile.csv')
+    assert np.abs(data[:, 4:7]).max() <= 0.3 + 1e-9
+    assert np.abs(data[:, 7:10]).max() <= 2.0 + 1e-9
+    assert np.abs(data[:, 4:7]).max() > 0.299
+
+
+def test_move_beyond_the_drives_is_refused(tmp_path, capsys):
+    """A quintic of 0.3 s needs more than 400 N: refused with its first failing sample, as
+    the trajectory node would refuse it; no files."""
+    code = force_profile.main(['--output', str(tmp_path), '--duration', '0.3',
+                               '--params-file', friction_config(tmp_path)])
+    assert code == 1
+    err = capsys.readouterr().err
+    assert 'move refused, it needs more than the drives' in err
+    assert 'force limit at t=' in err and 'beyond the drive\'s force_limit 400 N' in err
+    assert not (tmp_path / 'force_profile.csv').exists()
+
+
+def test_the_plot_shows_the_limits(tmp_path):
+    """+-limit lines where they are near the profile, a note where they are far off."""
+    fig, (near, far) = plt.subplots(1, 2)
+    values = np.array([[-250.0], [280.0]])
+    plots._limit_lines(near, values, 300.0, 'red', 'N', 0)
+    plots._limit_lines(far, values / 100, 300.0, 'red', 'N', 0)
+    assert sorted(line.get_ydata()[0] for line in near.lines) == [-300.0, 300.0]
+    assert not far.lines and 'off scale' in far.texts[0].get_text()
+    plt.close(fig)
+    t = np.linspace(0.0, 1.0, 11)
+    q = np.zeros((11, 3))
+    plots.plot_profiles(str(tmp_path / 'p.png'), t, q, q, q, q + 1.0, 'limits',
+                        force_limits=(1.0, 2.0, 3.0), velocity_limits=(2.0, 2.0, 1.0))
+    assert (tmp_path / 'p.png').stat().st_size > 10_000
+
+
 @pytest.mark.parametrize('argv, message', [
     (['--generator', 'ruckig'], 'ruckig needs --max-velocity'),
+    (['--generator', 'time_optimal', '--duration', '1'], 'time_optimal finds its own duration'),
+    (['--generator', 'time_optimal', '--max-jerk', '1'], '--max-jerk is for --generator ruckig'),
     (['--max-jerk', '3'], '--max-jerk is for --generator ruckig'),
     (['--max-velocity', '1', '2'], 'give 1 or 3 values'),
     (['--dt', '0'], '--dt must be > 0'),
