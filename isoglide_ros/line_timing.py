@@ -39,7 +39,12 @@ COULOMB_RISE = 4.0          # velocity bands after which Coulomb friction is cou
 END_NODES = 6               # extra nodes in the first and in the last segment
 END_RATIO = 1.0 / 3.0       # each of them that much closer to the end than the one before
 _TOL = 1e-9                 # relative slack of the checks of a profile
+_RANGE = 1e-12              # relative slack on the range of x of friction lines (rounding)
 AXES = 'abc'
+
+
+class OutOfRange(Exception):
+    """A pass left the range of x where its friction lines hold, at segment `args[0]`."""
 
 
 class Line:
@@ -61,13 +66,24 @@ class Line:
         self.limits, self.q0, self.delta, self.name = limits, q0, delta, name
         base = np.linspace(0.0, 1.0, count + 1)
         ends = base[1] * END_RATIO ** np.arange(END_NODES, 0, -1)    # ascending
-        self.s = np.concatenate([[0.0], ends, base[1:-1], 1.0 - ends[::-1], [1.0]])
-        self.base = np.arange(count + 1) + END_NODES                 # base nodes in s
-        self.base[0], self.base[-1] = 0, len(self.s) - 1
-        self.count = count = len(self.s) - 1
-        self.ds = np.diff(self.s)
+        s = np.concatenate([[0.0], ends, base[1:-1], 1.0 - ends[::-1], [1.0]])
+        indices = np.arange(count + 1) + END_NODES                   # base nodes in s
+        indices[0], indices[-1] = 0, len(s) - 1
+        self._grid(s, indices)
+        self.workspace_error = None
+        self.a, self.b, self.c = self._coefficients()
+        if self.a is not None:
+            self.margin = self._chord_margin()
+
+    def _grid(self, s, base):
+        """Set the nodes s, the equal-step ones among them (indices `base`) and what depends
+        on the line and its grid only."""
+        limits, delta = self.limits, self.delta
+        self.s, self.base = s, base
+        self.count = count = len(s) - 1
+        self.ds = np.diff(s)
         self.step = 1.0 / (len(base) - 1)
-        self.q = q0 + self.s[:, None] * delta
+        self.q = self.q0 + s[:, None] * delta
         self.moving = moving = delta != 0
         length = np.abs(delta[moving])
         self.xv = float(np.min((limits.vmax[moving] / length) ** 2))
@@ -78,15 +94,30 @@ class Line:
                               / np.abs(delta[rubbing])) ** 2)) if rubbing.any() else 0.0)
         self.fast = fast if fast < self.xv else 0.0
         self.viscous = bool(np.any(limits.viscous[moving] > 0))
+        self.friction = self.viscous or bool(np.any(limits.coulomb[moving] > 0))
         self.tangent = np.full(count, 0.5 * math.sqrt(self.xv))  # s_dot of the friction lines
         self.floor = np.full(count, self.fast)                   # the range of x in which the
         self.ceiling = np.full(count, self.xv)                   # fast table's lines hold
         self.refined = False
-        self.workspace_error = None
-        self.a, self.b, self.c = self._coefficients()
-        if self.a is not None:
-            self.margin = self._chord_margin()
         self.tables = None
+
+    def coarse(self, every):
+        """The same line on every `every`-th equal-step node and the last (None if that
+        leaves fewer than 20 segments): a cheap first estimate of the speeds, not checked
+        against the limits between its nodes."""
+        base = self.base[::every]
+        if base[-1] != self.base[-1]:
+            base = np.append(base, self.base[-1])
+        if len(base) < 21:
+            return None
+        line = object.__new__(Line)
+        line.limits, line.q0, line.delta, line.name = (self.limits, self.q0, self.delta,
+                                                       self.name)
+        line._grid(self.s[base], np.arange(len(base)))
+        line.workspace_error = None
+        line.a, line.b, line.c = self.a[base], self.b[base], self.c[base]
+        line.margin = line._chord_margin()
+        return line
 
     def _coefficients(self):
         """a, b, c (count + 1, 3) from one inverse_dynamics batch, or Nones and
@@ -178,38 +209,73 @@ class Line:
         margin[self.base] = base
         return CHORD_SAFETY * margin
 
-    def prepare(self, braking=False, slow_only=False):
+    def prepare(self, braking=False, fallback=False, slow_only=False):
         """Build the tables of rows, each for friction lines that hold in a range of x per
-        segment: the fitted ranges (after refine_friction), x >= fast (with Coulomb
-        friction), and any x (always, last); lines for the braking pass if `braking`, else
-        for the backward and forward passes."""
+        segment; lines for the braking pass if `braking`, else for the backward and forward
+        passes.
+
+        Without friction one table (valid at any speed). With friction first one table that
+        counts on it, in the fitted ranges (after refine_friction) or above `fast` (less
+        next to the ends, see _near_rest): a pass that leaves its ranges raises OutOfRange.
+        With `fallback` that table, then the one above `fast` and the one for any speed (no
+        range), the first that holds taken on each segment; with `slow_only` the last
+        alone."""
+        count = self.count
+        anywhere = (np.zeros(count), np.full(count, self.xv))
         ranges = []
-        if not slow_only:
+        if self.friction and not slow_only:
             if self.refined:
                 ranges.append((self.floor, self.ceiling))
-            if self.fast:
-                ranges.append((np.full(self.count, self.fast), np.full(self.count, self.xv)))
-        ranges.append((np.zeros(self.count), np.full(self.count, self.xv)))
+            else:
+                ranges.append((np.minimum(self.fast, self._near_rest()), anywhere[1]))
+            if fallback and self.refined and self.fast:
+                ranges.append((np.full(count, self.fast), anywhere[1]))
+        if fallback or slow_only or not ranges:
+            ranges.append(anywhere)
+        self.strict = not (fallback or slow_only or not self.friction)
         self.tables = [_Table(self, floor, ceiling, braking) for floor, ceiling in ranges]
         self._ranges = [(floor.tolist(), ceiling.tolist()) for floor, ceiling in ranges]
+
+    def _near_rest(self):
+        """Per segment, half the x it would have at the slowest acceleration the drives
+        allow everywhere from rest at either end (2 u s): where a move from or to rest
+        cannot be faster (an estimate for the first floors: a pass that goes slower raises
+        OutOfRange)."""
+        reach = ((self.limits.force - np.abs(self.c) - self.limits.coulomb)
+                 / np.maximum(np.abs(self.a), 1e-300))
+        slowest = max(float(np.min(np.max(reach, axis=1))), 0.0)
+        distance = np.minimum(self.s[:-1], 1.0 - self.s[1:])
+        return slowest * distance
+
+    def _out_of_range(self, k, i, x0, x1):
+        """Whether table k cannot be used on segment i with end values x0, x1; with a
+        single strict table, OutOfRange instead of True."""
+        low, high = self._ranges[k]
+        if low[i] * (1 - _RANGE) <= min(x0, x1) and max(x0, x1) <= high[i] * (1 + _RANGE):
+            return False
+        if k == len(self.tables) - 1:
+            if self.strict:
+                raise OutOfRange(i)
+            return False
+        return True
 
     def backward(self):
         """The largest x at each node from which the line's end is reached at rest,
         (count + 1,), and the table used on each segment (count,)."""
         bound = [0.0] * (self.count + 1)
         used = [0] * self.count
-        ranges = self._ranges
-        last = len(self.tables) - 1
-        tables = [(t.x_high.tolist(), *t.back) for t in self.tables]
+        tables = [(t.x_high.tolist(), *t.back, *r) for t, r in zip(self.tables, self._ranges)]
         X = 0.0
         for i in range(self.count - 1, -1, -1):
-            for k, (highs, lines, extra) in enumerate(tables):
+            for k, (highs, lines, extra, floors, ceilings) in enumerate(tables):
+                # within the table's range: x_i up to its ceiling, aiming at most there
+                ceiling = ceilings[i]
+                target = X if X <= ceiling else ceiling
                 a0, b0, a1, b1 = lines[i]
-                best = min(highs[i], a0 * X + b0, a1 * X + b1)
+                best = min(highs[i], ceiling, a0 * target + b0, a1 * target + b1)
                 if extra and i in extra:
-                    best = min([best] + [a * X + b for a, b in zip(*extra[i])])
-                if k == last or (ranges[k][0][i] <= min(X, best)
-                                 and max(X, best) <= ranges[k][1][i]):
+                    best = min([best] + [a * target + b for a, b in zip(*extra[i])])
+                if not self._out_of_range(k, i, target, best):
                     break
             X = best
             bound[i] = X
@@ -226,8 +292,6 @@ class Line:
         """Accelerate as hard as the rows allow from x0, within `bound`: x (count + 1,),
         u (count,) (checked)."""
         steps = (2 * self.ds).tolist()
-        ranges = self._ranges
-        last = len(self.tables) - 1
         tables = [t.ahead for t in self.tables]
         x, used = [x0], []
         X = x0
@@ -238,8 +302,7 @@ class Line:
                 if extra and i in extra:
                     best = min([best] + [p + r * X for r, p in zip(*extra[i])])
                 following = X + ds2 * best
-                if k == last or (ranges[k][0][i] <= min(X, following)
-                                 and max(X, following) <= ranges[k][1][i]):
+                if not self._out_of_range(k, i, X, following):
                     break
             X = following if following > 0.0 else 0.0
             x.append(X)
@@ -260,8 +323,6 @@ class Line:
         Returns (s, x, u) up to the stop (the last segment cut where x reaches 0; u
         checked), or None if the line is too short to stop on."""
         steps = (2 * self.ds).tolist()
-        ranges = self._ranges
-        last = len(self.tables) - 1
         tables = [t.behind for t in self.tables]
         x, used = [x0], []
         X = x0
@@ -272,8 +333,7 @@ class Line:
                 if extra and i in extra:
                     best = max([best] + [p + r * X for r, p in zip(*extra[i])])
                 following = X + ds2 * best
-                if k == last or (ranges[k][0][i] <= min(X, following)
-                                 and max(X, following) <= ranges[k][1][i]):
+                if not self._out_of_range(k, i, X, following):
                     break
             empty = self.tables[k].empty
             if empty is not None and empty[0] <= i:
@@ -307,8 +367,9 @@ class Line:
         bad = slack > _TOL * np.maximum(scale, 1.0)
         low, high = np.minimum(x[:-1], x[1:]), np.maximum(x[:-1], x[1:])
         slow = np.zeros(n, bool)
-        for k, (floor, ceiling) in enumerate(self._ranges[:-1]):
-            slow |= (used == k) & ((low < np.array(floor[:n])) | (high > np.array(ceiling[:n])))
+        for k, (floor, ceiling) in enumerate(self._ranges):
+            slow |= (used == k) & ((low < np.array(floor[:n]) * (1 - 2 * _RANGE))
+                                   | (high > np.array(ceiling[:n]) * (1 + 2 * _RANGE)))
         if bad.any() or slow.any():
             i = int(np.argmax(bad.any(axis=1) | slow))
             raise TrajectoryError(
@@ -316,18 +377,20 @@ class Line:
                 f'fails its check at s={self.s[i]:.6g}, q={_round(self.q[i])}')
         return u
 
-    def refine_friction(self, x):
-        """Fit the viscous friction lines to profile x: tangents at each segment's mean
-        speed, its range of x to [half, twice] its own. True if they moved enough for
-        another pass (never without viscous friction)."""
-        if not self.viscous:
+    def refine_friction(self, x, s=None):
+        """Fit the friction lines to profile x (on nodes s, default this line's): tangents
+        at each segment's mean speed, its range of x to [half, twice] its own. True if they
+        moved enough for another pass (never without friction)."""
+        if not self.friction:
             return False
+        if s is not None:                   # a profile on another grid: x linear in s
+            x = np.interp(self.s, s, x, right=0.0)
         sd = np.sqrt(np.maximum(x, 0.0))
         n = len(x) - 1
         tangent, floor, ceiling = self.tangent.copy(), self.floor.copy(), self.ceiling.copy()
         tangent[:n] = np.maximum(0.5 * (sd[:-1] + sd[1:]), 1e-3 * math.sqrt(self.xv))
-        floor[:n] = np.maximum(0.5 * np.minimum(x[:-1], x[1:]), self.fast)
-        ceiling[:n] = np.minimum(2 * np.maximum(x[:-1], x[1:]), self.xv)
+        floor[:n] = 0.5 * np.minimum(x[:-1], x[1:])
+        ceiling[:n] = np.clip(2 * np.maximum(x[:-1], x[1:]), 1e-9 * self.xv, self.xv)
         moved = not (np.allclose(tangent, self.tangent, rtol=0.05)
                      and np.allclose(floor, self.floor, rtol=0.5)
                      and np.allclose(ceiling, self.ceiling, rtol=0.5))
@@ -375,41 +438,74 @@ class _Table:
         else:
             up, low = _rows(A, B, E, A > 0, 1.0), _rows(A, B, E, A < 0, -1.0)
         (ua, ub, ue), (la, lb, le) = up, low
-        # the range of x_i where some u is admissible: gamma x <= delta for every (lower,
-        # upper) pair, for the rows without u, and for x_{i+1} >= 0 against each upper row
-        gam = lb[:, :, None] * ua[:, None, :] - ub[:, None, :] * la[:, :, None]
-        dlt = le[:, :, None] * ua[:, None, :] - ue[:, None, :] * la[:, :, None]
-        flat = A == 0
-        gam = np.hstack([gam.reshape(line.count, -1), np.where(flat, B, 0.0),
-                         2 * ds * ub - ua])
-        dlt = np.hstack([dlt.reshape(line.count, -1), np.where(flat, E, 0.0), 2 * ds * ue])
+        top = np.full(line.count, line.xv)
         with np.errstate(divide='ignore', invalid='ignore'):
-            ratio = dlt / gam
-        self.x_high = np.minimum(np.min(np.where(gam > 0, ratio, np.inf), axis=1), line.xv)
-        x_low = np.max(np.where(gam < 0, ratio, 0.0), axis=1)
-        never = ((gam == 0) & (dlt < 0)).any(axis=1) | (x_low > self.x_high * (1 + _TOL))
+            # u_i <= p + r x_i per upper row, u_i >= p + r x_i per lower row (as -(-p - r x))
+            ahead, ahead_extra = _envelope(-ub / ua, ue / ua, top)
+            behind, behind_extra = _envelope(lb / la, -le / la, top)
+        behind = -behind    # (r0, p0, r1, p1) of the two lines whose max is the lower bound
+        self.x_high, x_low, never = self._admissible(line, ahead, behind, A, B, E, ds)
+        rows = sorted(set(ahead_extra) | set(behind_extra))
+        if rows:                            # more than two lines: every pair
+            self.x_high[rows], x_low[rows], never[rows] = self._admissible_rows(
+                line, rows, up, low, A, B, E)
+        never |= x_low > self.x_high * (1 + _TOL)
         self.empty = None
         if never.any():
             i = int(np.argmax(never))
             self.empty = (i, TrajectoryError(
                 f'the {line.name} cannot be timed within the drive limits: no admissible '
                 f'speed at s={line.s[i]:.6g}, q={_round(line.q[i])}'))
+        if braking:
+            self.behind = (behind.tolist(), _lines(-lb / la, le / la, behind_extra))
+            return
         with np.errstate(divide='ignore', invalid='ignore'):
-            if braking:     # u_i >= p + r x_i per lower row: the max, as -min(-p - r x_i)
-                lines, extra = _envelope(lb / la, -le / la, self.x_high)
-                self.behind = ([(-r0, -p0, -r1, -p1) for r0, p0, r1, p1 in lines],
-                               {i: ([-r for r in rs], [-p for p in ps])
-                                for i, (rs, ps) in extra.items()})
-                return
             # backward: x_i <= alpha X_{i+1} + beta for each lower row with 2 ds B - A > 0
             # (u >= (E - B x) / A and u <= (X_{i+1} - x) / (2 ds) admit a common u)
             gam = 2 * ds * lb - la
             use = gam > 0
             alpha = np.where(use, -la / gam, 0.0)
             beta = np.where(use, 2 * ds * le / gam, np.inf)
-            self.back = _envelope(alpha, beta, np.append(self.x_high[1:], 0.0))
-            # forward: u_i <= p + r x_i per upper row
-            self.ahead = _envelope(-ub / ua, ue / ua, self.x_high)
+        back, back_extra = _envelope(alpha, beta, top)
+        self.back = (back.tolist(), _lines(alpha, beta, back_extra))
+        self.ahead = (ahead.tolist(), _lines(-ub / ua, ue / ua, ahead_extra))
+
+    @staticmethod
+    def _admissible(line, ahead, behind, A, B, E, ds):
+        """The range of x_i in which some u_i is admissible, per segment: (x_high, x_low,
+        never) from the two lines of the upper and of the lower bound of u (each pair
+        gamma x <= delta), the rows without u, and x_{i+1} >= 0 against the upper lines."""
+        (ur0, up0, ur1, up1), (lr0, lp0, lr1, lp1) = ahead.T, behind.T
+        gam = np.stack([lr0 - ur0, lr1 - ur0, lr0 - ur1, lr1 - ur1,
+                        -1 / (2 * ds[:, 0]) - ur0, -1 / (2 * ds[:, 0]) - ur1], axis=1)
+        dlt = np.stack([up0 - lp0, up0 - lp1, up1 - lp0, up1 - lp1, up0, up1], axis=1)
+        flat = A == 0
+        gam = np.hstack([gam, np.where(flat, B, 0.0)])
+        dlt = np.hstack([dlt, np.where(flat, E, 0.0)])
+        return _range(gam, dlt, line.xv)
+
+    @staticmethod
+    def _admissible_rows(line, rows, up, low, A, B, E):
+        """_admissible for some segments from every (lower, upper) pair of their rows."""
+        (ua, ub, ue), (la, lb, le) = ((v[rows] for v in side) for side in (up, low))
+        A, B, E, ds = A[rows], B[rows], E[rows], line.ds[rows, None]
+        gam = (lb[:, :, None] * ua[:, None, :] - ub[:, None, :] * la[:, :, None])
+        dlt = (le[:, :, None] * ua[:, None, :] - ue[:, None, :] * la[:, :, None])
+        flat = A == 0
+        gam = np.hstack([gam.reshape(len(rows), -1), np.where(flat, B, 0.0),
+                         2 * ds * ub - ua])
+        dlt = np.hstack([dlt.reshape(len(rows), -1), np.where(flat, E, 0.0), 2 * ds * ue])
+        return _range(gam, dlt, line.xv)
+
+
+def _range(gam, dlt, xv):
+    """Per row of gamma x <= delta (rows, k): the largest x (at most xv), the smallest x (at
+    least 0) and whether some inequality holds for no x."""
+    with np.errstate(divide='ignore', invalid='ignore'):
+        ratio = dlt / gam
+    high = np.minimum(np.min(np.where(gam > 0, ratio, np.inf), axis=1), xv)
+    low = np.max(np.where(gam < 0, ratio, 0.0), axis=1)
+    return high, low, ((gam == 0) & (dlt < 0)).any(axis=1)
 
 
 def _friction_lines(line, floor, ceiling):
@@ -458,8 +554,8 @@ def _envelope(slopes, offsets, high):
     Mostly two lines make the minimum: the lowest at t = 0 and the lowest at t = high (one
     line if it is the same). Their minimum is concave, so every other line is above it on
     the whole range if it is above it at the ends and at their crossing. Returns the two
-    lines of every row as a list of (slope0, offset0, slope1, offset1) and, for the rows
-    where two are not enough, every line: {row: (slopes, offsets)}."""
+    lines of every row, (rows, 4) as (slope0, offset0, slope1, offset1), and the rows where
+    two are not enough (a list)."""
     high = np.where(np.isfinite(high), high, 0.0)
     rows = np.arange(len(slopes))
     k0 = np.argmin(offsets, axis=1)
@@ -473,8 +569,14 @@ def _envelope(slopes, offsets, high):
     tolerance = 1e-12 * np.abs(envelope)
     bad = ~np.all((values >= (envelope - tolerance)[:, None]) | np.isnan(values), axis=1)
     bad &= np.isfinite(envelope)
-    extra = {int(i): (slopes[i].tolist(), offsets[i].tolist()) for i in np.flatnonzero(bad)}
-    return np.stack([s0, o0, s1, o1], axis=1).tolist(), extra
+    return np.stack([s0, o0, s1, o1], axis=1), np.flatnonzero(bad).tolist()
+
+
+def _lines(slopes, offsets, rows):
+    """{row: (slopes, offsets)} of the given rows, as lists (for the passes)."""
+    if not rows:
+        return {}
+    return dict(zip(rows, zip(slopes[rows].tolist(), offsets[rows].tolist())))
 
 
 def _round(q):

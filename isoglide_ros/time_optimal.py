@@ -38,13 +38,14 @@ import numpy as np
 
 from isoglide_ros.dynamics import inverse_dynamics
 from isoglide_ros.errors import TrajectoryError
-from isoglide_ros.line_timing import Line
+from isoglide_ros.line_timing import Line, OutOfRange
 from isoglide_ros.trajectory import _limits, _vector, path_spacing
 
 MIN_SEGMENTS = 200          # segments of s on any line (accuracy of the timing)
 MAX_SEGMENTS = 4000         # a line longer than this many path_spacing steps: coarser steps
-FRICTION_PASSES = 2         # viscous friction: a pass, then one with lines fitted to its speeds
-BRAKING_PASSES = 3          # the same for a braking (its stop moves more from pass to pass)
+FRICTION_PASSES = 1         # with friction: passes with lines fitted to the speeds before
+BRAKING_PASSES = 3          # the same for a braking (its stop moves from pass to pass)
+COARSE = 4                  # with friction: a first estimate of the speeds on every 4th node
 COLLINEAR = 1e-9            # relative: a start velocity this close to the line is on it
 _TOL = 1e-9                 # relative slack on the start velocity and the stop
 AXES = 'abc'
@@ -229,21 +230,21 @@ def _segments(limits, length):
     return int(min(MAX_SEGMENTS, max(MIN_SEGMENTS, math.ceil(length / limits.spacing))))
 
 
-def _move(limits, q0, goal, sd0, can_fail=False):
+def _move(limits, q0, goal, sd0, can_fail=False, name='straight path'):
     """The time-optimal piece from q0 (s_dot = sd0 along goal - q0) to goal at rest.
 
     With can_fail, None when the start is too fast to stop at the goal."""
     delta = goal - q0
     if not delta.any():
         return _Piece(q0, delta, np.zeros(1), np.zeros(1), np.zeros(0))
-    line = Line(limits, q0, delta, _segments(limits, float(np.linalg.norm(delta))))
+    line = Line(limits, q0, delta, _segments(limits, float(np.linalg.norm(delta))), name)
     line.require_feasible(line.count + 1)
     x0 = sd0 * sd0
 
-    def run():
+    def run(line, estimate=False):
         line.require_feasible(line.count)
         bound, _ = line.backward()
-        if x0 > bound[0] * (1 + _TOL):
+        if x0 > bound[0] * (1 + _TOL) and not estimate:
             return None
         return (line.s,) + line.forward(min(x0, bound[0]), bound)
 
@@ -277,8 +278,7 @@ def _brake(limits, q0, qd0):
             length *= line.s[node - 1]
             continue
         x0 = (speed / length) ** 2
-        timing = _best_timing(line, lambda: line.brake(x0), braking=True,
-                              passes=BRAKING_PASSES)
+        timing = _best_timing(line, lambda line, estimate=False: line.brake(x0), braking=True)
         if timing is not None:
             return _Piece(line.q0, line.delta, *timing)
         if cut_error is not None:
@@ -289,21 +289,22 @@ def _brake(limits, q0, qd0):
 
 
 def _best_timing(line, run, braking=False, passes=FRICTION_PASSES):
-    """The fastest (s, x, u) of `run`, a pass on the prepared line (None: no timing).
+    """The fastest (s, x, u) of `run(line)`, a pass on a prepared line (None: no timing).
 
-    One pass; with viscous friction up to `passes`, each with the friction lines
-    fitted to the speeds of the one before. If a pass that counts on friction's help fails
-    its check, it is run again without."""
+    One pass. With friction, a first pass on a coarse grid (every COARSE-th node)
+    estimates the speeds, then up to `passes` passes on the line, each with the friction
+    lines fitted to the speeds before. A pass that leaves the range of speeds its friction
+    lines hold in is run again with the fallback tables; one that counts on friction's
+    help and fails its check, without that help."""
+    if line.friction:
+        coarse = line.coarse(COARSE)
+        if coarse is not None:
+            estimate = _pass(coarse, run, braking, estimate=True)
+            if estimate is not None:
+                line.refine_friction(estimate[1], estimate[0])
     best = None
-    for _ in range(passes):
-        line.prepare(braking)
-        try:
-            timing = run()
-        except TrajectoryError:
-            if len(line.tables) == 1:
-                raise
-            line.prepare(braking, slow_only=True)
-            timing = run()
+    for _ in range(passes if line.friction else 1):
+        timing = _pass(line, run, braking)
         if timing is None:
             break
         if best is None or _duration(*timing[:2]) < _duration(*best[:2]):
@@ -313,6 +314,23 @@ def _best_timing(line, run, braking=False, passes=FRICTION_PASSES):
     return best
 
 
+def _pass(line, run, braking, estimate=False):
+    """run(line) on its tables, its fallback tables, or without friction's help (an
+    `estimate` of the speeds: a move from a start too fast to stop starts slower)."""
+    line.prepare(braking)
+    try:
+        return run(line, estimate)
+    except OutOfRange:
+        line.prepare(braking, fallback=True)
+    try:
+        return run(line, estimate)
+    except TrajectoryError:
+        if not line.friction:
+            raise
+    line.prepare(braking, slow_only=True)
+    return run(line, estimate)
+
+
 def _duration(s, x):
     """Time [s] of a profile x = s_dot^2 (n,) on nodes s (n,), constant s_ddot between."""
     sd = np.sqrt(x)
@@ -320,16 +338,19 @@ def _duration(s, x):
 
 
 def _braking_guess(limits, q0, direction, speed):
-    """A first braking length [m]: the start's deceleration, held, and half again."""
+    """A first braking length [m]: the deceleration the drives allow at the start (friction
+    helping), held, and half again (the line is doubled if it is too short)."""
     params = limits.params
     zero = np.zeros(3)
     c = inverse_dynamics(params, q0, zero, zero)
     a = inverse_dynamics(params, q0, zero, direction) - c
     b = inverse_dynamics(params, q0, direction, zero) - c
-    decel = math.inf    # u < 0 within |F_j| <= limit, friction taken against
+    friction = np.sign(direction) * (limits.coulomb + limits.viscous * np.abs(direction)
+                                     * speed)
+    decel = math.inf    # u < 0 within |F_j| <= limit
     for j in range(3):
-        force = b[j] * speed ** 2 + c[j]
-        room = limits.force[j] - (force if a[j] < 0 else -force) - limits.coulomb[j]
+        force = b[j] * speed ** 2 + c[j] + friction[j]
+        room = limits.force[j] - (force if a[j] < 0 else -force)
         if abs(a[j]) > 1e-12 * limits.force[j]:
             decel = min(decel, max(room, 0.0) / abs(a[j]))
     if limits.amax is not None:
