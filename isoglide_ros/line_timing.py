@@ -235,6 +235,9 @@ class Line:
         self.strict = not (fallback or slow_only or not self.friction)
         self.tables = [_Table(self, floor, ceiling, braking) for floor, ceiling in ranges]
         self._ranges = [(floor.tolist(), ceiling.tolist()) for floor, ceiling in ranges]
+        # the ranges with their rounding slack, for the passes' tests
+        self._bands = [((floor * (1 - _RANGE)).tolist(), (ceiling * (1 + _RANGE)).tolist())
+                       for floor, ceiling in ranges]
 
     def _near_rest(self):
         """Per segment, half the x it would have at the slowest acceleration the drives
@@ -247,27 +250,17 @@ class Line:
         distance = np.minimum(self.s[:-1], 1.0 - self.s[1:])
         return slowest * distance
 
-    def _out_of_range(self, k, i, x0, x1):
-        """Whether table k cannot be used on segment i with end values x0, x1; with a
-        single strict table, OutOfRange instead of True."""
-        low, high = self._ranges[k]
-        if low[i] * (1 - _RANGE) <= min(x0, x1) and max(x0, x1) <= high[i] * (1 + _RANGE):
-            return False
-        if k == len(self.tables) - 1:
-            if self.strict:
-                raise OutOfRange(i)
-            return False
-        return True
-
     def backward(self):
         """The largest x at each node from which the line's end is reached at rest,
         (count + 1,), and the table used on each segment (count,)."""
         bound = [0.0] * (self.count + 1)
         used = [0] * self.count
-        tables = [(t.x_high.tolist(), *t.back, *r) for t, r in zip(self.tables, self._ranges)]
+        tables = [(t.x_high.tolist(), *t.back, *r, *band)
+                  for t, r, band in zip(self.tables, self._ranges, self._bands)]
+        last, strict = len(tables) - 1, self.strict
         X = 0.0
         for i in range(self.count - 1, -1, -1):
-            for k, (highs, lines, extra, floors, ceilings) in enumerate(tables):
+            for k, (highs, lines, extra, _, ceilings, lows, tops) in enumerate(tables):
                 # within the table's range: x_i up to its ceiling, aiming at most there
                 ceiling = ceilings[i]
                 target = X if X <= ceiling else ceiling
@@ -275,7 +268,11 @@ class Line:
                 best = min(highs[i], ceiling, a0 * target + b0, a1 * target + b1)
                 if extra and i in extra:
                     best = min([best] + [a * target + b for a, b in zip(*extra[i])])
-                if not self._out_of_range(k, i, target, best):
+                if lows[i] <= min(target, best) and max(target, best) <= tops[i]:
+                    break
+                if k == last:
+                    if strict:
+                        raise OutOfRange(i)
                     break
             X = best
             bound[i] = X
@@ -292,17 +289,22 @@ class Line:
         """Accelerate as hard as the rows allow from x0, within `bound`: x (count + 1,),
         u (count,) (checked)."""
         steps = (2 * self.ds).tolist()
-        tables = [t.ahead for t in self.tables]
+        tables = [(*t.ahead, *band) for t, band in zip(self.tables, self._bands)]
+        last, strict = len(tables) - 1, self.strict
         x, used = [x0], []
         X = x0
         for i, (target, ds2) in enumerate(zip(bound.tolist()[1:], steps)):
-            for k, (lines, extra) in enumerate(tables):
+            for k, (lines, extra, lows, tops) in enumerate(tables):
                 r0, p0, r1, p1 = lines[i]
                 best = min((target - X) / ds2, p0 + r0 * X, p1 + r1 * X)
                 if extra and i in extra:
                     best = min([best] + [p + r * X for r, p in zip(*extra[i])])
                 following = X + ds2 * best
-                if not self._out_of_range(k, i, X, following):
+                if lows[i] <= min(X, following) and max(X, following) <= tops[i]:
+                    break
+                if k == last:
+                    if strict:
+                        raise OutOfRange(i)
                     break
             X = following if following > 0.0 else 0.0
             x.append(X)
@@ -323,17 +325,23 @@ class Line:
         Returns (s, x, u) up to the stop (the last segment cut where x reaches 0; u
         checked), or None if the line is too short to stop on."""
         steps = (2 * self.ds).tolist()
-        tables = [t.behind for t in self.tables]
+        tables = [(*t.behind, *band) for t, band in zip(self.tables, self._bands)]
+        last, strict = len(tables) - 1, self.strict
         x, used = [x0], []
         X = x0
         for i, ds2 in enumerate(steps):
-            for k, (lines, extra) in enumerate(tables):
+            for k, (lines, extra, lows, tops) in enumerate(tables):
                 r0, p0, r1, p1 = lines[i]
                 best = max(p0 + r0 * X, p1 + r1 * X)
                 if extra and i in extra:
                     best = max([best] + [p + r * X for r, p in zip(*extra[i])])
                 following = X + ds2 * best
-                if not self._out_of_range(k, i, X, following):
+                # x reaching 0 inside the segment: the floor is met by X (and 0 if 0)
+                if lows[i] <= min(X, max(following, 0.0)) and X <= tops[i]:
+                    break
+                if k == last:
+                    if strict:
+                        raise OutOfRange(i)
                     break
             empty = self.tables[k].empty
             if empty is not None and empty[0] <= i:
@@ -379,24 +387,14 @@ class Line:
 
     def refine_friction(self, x, s=None):
         """Fit the friction lines to profile x (on nodes s, default this line's): tangents
-        at each segment's mean speed, its range of x to [half, twice] its own. True if they
-        moved enough for another pass (never without friction)."""
-        if not self.friction:
-            return False
+        at each segment's mean speed, its range of x to [half, twice] its own."""
         if s is not None:                   # a profile on another grid: x linear in s
             x = np.interp(self.s, s, x, right=0.0)
         sd = np.sqrt(np.maximum(x, 0.0))
-        n = len(x) - 1
-        tangent, floor, ceiling = self.tangent.copy(), self.floor.copy(), self.ceiling.copy()
-        tangent[:n] = np.maximum(0.5 * (sd[:-1] + sd[1:]), 1e-3 * math.sqrt(self.xv))
-        floor[:n] = 0.5 * np.minimum(x[:-1], x[1:])
-        ceiling[:n] = np.clip(2 * np.maximum(x[:-1], x[1:]), 1e-9 * self.xv, self.xv)
-        moved = not (np.allclose(tangent, self.tangent, rtol=0.05)
-                     and np.allclose(floor, self.floor, rtol=0.5)
-                     and np.allclose(ceiling, self.ceiling, rtol=0.5))
-        self.tangent, self.floor, self.ceiling = tangent, floor, ceiling
+        self.tangent = np.maximum(0.5 * (sd[:-1] + sd[1:]), 1e-3 * math.sqrt(self.xv))
+        self.floor = 0.5 * np.minimum(x[:-1], x[1:])
+        self.ceiling = np.clip(2 * np.maximum(x[:-1], x[1:]), 1e-9 * self.xv, self.xv)
         self.refined = True
-        return moved
 
 
 class _Table:

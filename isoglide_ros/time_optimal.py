@@ -8,20 +8,18 @@ Along it q_dot = delta s_dot and q_ddot = delta s_ddot, so the drive forces are
 with a = M(q) delta, b the velocity-quadratic terms along delta and c gravity, all from the
 model (one batch of inverse_dynamics). Each drive's |F_j| <= force_limit_j, its speed
 |q_dot_j| <= velocity_limit_j and, where given, the kinematic max_velocity and
-max_acceleration bound (u, x) linearly at every s; friction is bounded by lines in x (see
-`_friction_bounds`).
+max_acceleration bound (u, x) linearly at every s; friction is bounded by lines in x.
 
-The path is cut into equal segments of s; on each one u is constant (so x is linear in s, as
-in TOPP-RA), and the constraints are enforced at BOTH ends of every segment with the
-segment's u (TOPP-RA's collocation enforces them at one end only, which is why its profiles
-exceed the limits between grid points). Between the ends the force departs from the chord
-by the curvature of a, b, c only, bounded from their second differences and taken off the
-limits beforehand (`_chord_margin`); the planned move is then checked against the model at
-every segment's middle. The timing is the largest x at every s that can still stop at the
-goal: a backward pass computes, segment by segment, the largest controllable x (exact for the
-discretized problem: a small linear programme in (u, x) solved in closed form), and a
-forward pass accelerates as hard as the limits allow without leaving it. Both passes are
-loops over precomputed lines, a few microseconds per segment.
+The path is cut into segments of s (path_spacing long, shorter ones next to the ends); on
+each one u is constant (so x is linear in s, as in TOPP-RA), and the constraints hold at
+BOTH ends of every segment with the segment's u. Between the ends the force leaves the
+chord of its end values by the curvature of a, b, c only, bounded from their second
+differences and taken off the limits beforehand: the timed move keeps every limit at every
+instant, not only at grid points. The timing is the largest x at every s that can still
+stop at the goal: a backward pass computes, segment by segment, the largest controllable x
+(exact for the discretized problem: a small linear programme in (u, x) solved in closed
+form) and a forward pass accelerates as hard as the limits allow without leaving it; both
+are loops over precomputed lines (isoglide_ros.line_timing).
 
 A start that moves (a goal that arrives during a move) continues along its line if the goal
 lies ahead on it and can still be reached at rest; otherwise the move brakes time-optimally
@@ -43,8 +41,6 @@ from isoglide_ros.trajectory import _limits, _vector, path_spacing
 
 MIN_SEGMENTS = 200          # segments of s on any line (accuracy of the timing)
 MAX_SEGMENTS = 4000         # a line longer than this many path_spacing steps: coarser steps
-FRICTION_PASSES = 1         # with friction: passes with lines fitted to the speeds before
-BRAKING_PASSES = 3          # the same for a braking (its stop moves from pass to pass)
 COARSE = 4                  # with friction: a first estimate of the speeds on every 4th node
 COLLINEAR = 1e-9            # relative: a start velocity this close to the line is on it
 _TOL = 1e-9                 # relative slack on the start velocity and the stop
@@ -288,45 +284,36 @@ def _brake(limits, q0, qd0):
                           f'm/s within the limits')
 
 
-def _best_timing(line, run, braking=False, passes=FRICTION_PASSES):
-    """The fastest (s, x, u) of `run(line)`, a pass on a prepared line (None: no timing).
+def _best_timing(line, run, braking=False):
+    """(s, x, u) of `run(line)`, a pass on the prepared line (None: no timing).
 
-    One pass. With friction, a first pass on a coarse grid (every COARSE-th node)
-    estimates the speeds, then up to `passes` passes on the line, each with the friction
-    lines fitted to the speeds before. A pass that leaves the range of speeds its friction
-    lines hold in is run again with the fallback tables; one that counts on friction's
-    help and fails its check, without that help."""
+    With friction, a first pass on a coarse grid (every COARSE-th node) estimates the
+    speeds, and the friction lines are fitted to them before the pass on the line."""
     if line.friction:
         coarse = line.coarse(COARSE)
         if coarse is not None:
             estimate = _pass(coarse, run, braking, estimate=True)
             if estimate is not None:
                 line.refine_friction(estimate[1], estimate[0])
-    best = None
-    for _ in range(passes if line.friction else 1):
-        timing = _pass(line, run, braking)
-        if timing is None:
-            break
-        if best is None or _duration(*timing[:2]) < _duration(*best[:2]):
-            best = timing
-        if not line.refine_friction(timing[1]):
-            break
-    return best
+    return _pass(line, run, braking)
 
 
 def _pass(line, run, braking, estimate=False):
-    """run(line) on its tables, its fallback tables, or without friction's help (an
-    `estimate` of the speeds: a move from a start too fast to stop starts slower)."""
+    """run(line) on its table; with friction, if the pass leaves the range of speeds its
+    friction lines hold in (or fails), again with the fallback tables, and if that fails,
+    without friction's help. For an `estimate` of the speeds, a move from a start too fast
+    to stop starts slower."""
     line.prepare(braking)
     try:
         return run(line, estimate)
-    except OutOfRange:
-        line.prepare(braking, fallback=True)
+    except (OutOfRange, TrajectoryError):
+        if not line.friction:
+            raise
+    line.prepare(braking, fallback=True)
     try:
         return run(line, estimate)
     except TrajectoryError:
-        if not line.friction:
-            raise
+        pass
     line.prepare(braking, slow_only=True)
     return run(line, estimate)
 
