@@ -15,9 +15,12 @@ For each path (the paper's P1 -> P2, a move mostly along Z, a diagonal) and forc
 Columns: duration [s]; the worst force over the limit, max |F_j| / force_limit_j - 1 [%],
 with F the model's drive forces at the sampled (q, qd, qdd), sampled at 1 kHz and 10 kHz
 (time_optimal also at 100 kHz: between the 10 kHz samples); the largest force step between
-two 1 kHz samples [N]; planning time p50/p99 [ms]. The targets are asserted before anything
-is timed: time_optimal within 1 % of TOPP-RA's duration or shorter, within every limit to
-0.1 % at every sample.
+two 1 kHz samples [N]; planning time p50/p99 [ms]. Then time_optimal with friction (TOPP-RA
+models neither tanh nor viscous friction), replanning from a state mid-move (a new goal:
+braking then the move; the same goal: carrying on), and the cost of one setpoint, at(t) on
+a Python float, beside the quintic's. The targets are asserted before anything is timed:
+time_optimal within 1 % of TOPP-RA's duration or shorter, within every limit to 0.1 % at
+every sample (here: within the limit to 1e-9, what feedforward.check_move allows).
 
     make bench    # or: PYTHONPATH=. .venv/bin/python bench/bench_time_optimal.py [--quick]
 """
@@ -27,6 +30,7 @@ import dataclasses
 import os
 import sys
 import time
+import timeit
 
 import numpy as np
 
@@ -103,6 +107,60 @@ def planning_ms(plan, repeat):
     return tuple(1e3 * float(v) for v in np.percentile(times, [50, 99]))
 
 
+def friction_rows(repeat):
+    """time_optimal with friction (20 N Coulomb, 30 N s/m viscous on every axis, 300 N)."""
+    rows = []
+    params = robot(300.0, coulomb=20.0, viscous=30.0)
+    for name, (start, goal) in PATHS.items():
+        move = plan_time_optimal(params, start, ZERO, ZERO, goal)
+        worst = max(max(excess(params, move, rate)[:2]) for rate in (1e3, 1e4, 1e5))
+        assert worst <= 1e-7, (name, worst)        # [%]: within the limit to 1e-9
+        check_move(params, move)
+        quintic = shortest_quintic(params, start, goal)
+        timing = planning_ms(lambda: plan_time_optimal(params, start, ZERO, ZERO, goal),
+                             repeat)
+        rows.append((name, move.duration, worst, excess(params, move, 1e3)[2],
+                     quintic.duration, timing))
+    return rows
+
+
+def replan_rows(repeat):
+    """Planning from the state 0.2 s into the paper's move: a goal off the line (braking,
+    then the move) and the same goal again (carrying on), without and with friction."""
+    rows = []
+    for label, friction in (('no friction', {}), ('friction', {'coulomb': 20.0,
+                                                               'viscous': 30.0})):
+        params = robot(300.0, **friction)
+        move = plan_time_optimal(params, P1, ZERO, ZERO, P2)
+        state = move.at(0.2)
+        for goal_name, goal in (('new goal', np.array([0.8, 0.9, 0.75])), ('same goal', P2)):
+            new = plan_time_optimal(params, *state, goal)
+            q, qd, _ = new.at(0.0)
+            assert np.array_equal(q, state[0]) and np.array_equal(qd, state[1])
+            worst = max(max(excess(params, new, rate)[:2]) for rate in (1e3, 1e4, 1e5))
+            assert worst <= 1e-7, (label, goal_name, worst)
+            check_move(params, new)
+            timing = planning_ms(lambda: plan_time_optimal(params, *state, goal), repeat)
+            rows.append((label, goal_name, new.braking, new.duration,
+                         move.duration - 0.2, timing))
+    return rows
+
+
+def setpoint_us():
+    """One setpoint, at(t) on a Python float [us]: time_optimal and the paper's quintic."""
+    params = robot(300.0)
+    moves = {'time_optimal': plan_time_optimal(params, P1, ZERO, ZERO, P2),
+             'quintic': plan_quintic(P1, ZERO, ZERO, P2, 10.0)}
+    out = {}
+    for name, move in moves.items():
+        times = (np.arange(1000) / 1000.0 * move.duration).tolist()
+        def stream(move=move, times=times):
+            for t in times:
+                move.at(t)
+        out[name] = min(timeit.repeat(stream, number=5, repeat=5)) / 5000 * 1e6
+    return out
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--quick', action='store_true', help='fewer repeats (a smoke run)')
@@ -169,6 +227,20 @@ def main(argv=None):
     for path, cells in timings.items():
         print(f'{path:<10} ' + ' '.join(f'{cells[n][0]:10.2f} /{cells[n][1]:8.2f}'
                                         for n in names))
+    print('\nwith friction (Coulomb 20 N, band 1 mm/s, viscous 30 N s/m; 300 N, 2 m/s)')
+    print(f'{"path":<10} {"time_opt [s]":>12} {"worst [%]":>10} {"step [N]":>9} '
+          f'{"quintic [s]":>11} {"plan p50 / p99 [ms]":>20}')
+    for name, duration, worst, step, quintic, timing in friction_rows(repeat['time_optimal']):
+        print(f'{name:<10} {duration:12.4f} {worst:+10.5f} {step:9.1f} {quintic:11.4f} '
+              f'{timing[0]:11.2f} /{timing[1]:7.2f}')
+    print('\nreplanning 0.2 s into P1 -> P2 (300 N): braking [s], whole new move [s] (the old '
+          'move had that left), planning [ms]')
+    for label, goal, braking, duration, left, timing in replan_rows(repeat['time_optimal']):
+        print(f'{label:<12} {goal:<10} braking {braking:7.4f}  move {duration:7.4f} '
+              f'(old: {left:7.4f})  plan p50 / p99 {timing[0]:6.2f} /{timing[1]:7.2f}')
+    cost = setpoint_us()
+    print('\none setpoint, at(t) on a float [us]: ' + ', '.join(
+        f'{name} {value:.2f}' for name, value in cost.items()))
 
 
 if __name__ == '__main__':

@@ -18,11 +18,12 @@ allow until rest). Each profile is checked row by row afterwards.
 
 Friction helps braking (and hinders accelerating) by an amount that depends on the speed:
 Coulomb friction rises from 0 at rest to nearly `coulomb` within a few velocity bands, the
-viscous term grows with the speed. The lower bound of friction that counts on it holds only
-in a range of x: each pass chooses, segment by segment, between a table of rows whose
-friction lines hold for x in [floor, ceiling] of that segment (the floor at least `fast`,
-4 bands on every axis: tanh(4) = 0.9993) and a table that holds at any speed, from the end
-it knows and the end it computes.
+viscous term grows with the speed. Its upper bound is valid at any speed; the lower bound
+that counts on its help holds only in a range of x per segment, fitted to an estimate of
+the speeds (a first pass on a coarse grid) or, before that, above `fast` (4 bands on every
+axis: tanh(4) = 0.9993). A pass that leaves those ranges raises OutOfRange and is run again
+choosing, segment by segment, between that table, the one above `fast` and one that holds
+at any speed, from the end it knows and the end it computes (`Line.prepare`).
 """
 
 import math
