@@ -205,7 +205,7 @@ def main(argv=None):
           'sampled at 1 kHz / 10 kHz')
     print(f'{"path":<10} {"F_max":>5} | {"time_opt":>8} {"TOPP-RA":>8} {"ratio":>7} '
           f'{"quintic":>8} | {"time_optimal":>19} {"TOPP-RA spline":>17} '
-          f'{"TOPP-RA const":>17} {"quintic":>17}')
+          f'{"TOPP-RA const":>17} {"quintic":>17} | {"step [N]":>13}')
     for name, limit, moves, over, fine in rows:
         cells = ' '.join(f'{over[k][0][0]:+8.3f}/{over[k][1][0]:+8.3f}'
                          for k in ('TOPP-RA spline', 'TOPP-RA const', 'quintic'))
@@ -213,13 +213,15 @@ def main(argv=None):
               f'{moves["TOPP-RA const"].duration:8.4f} '
               f'{moves["time_optimal"].duration / moves["TOPP-RA const"].duration:7.4f} '
               f'{moves["quintic"].duration:8.4f} | '
-              f'{over["time_optimal"][0][0]:+9.5f}/{over["time_optimal"][1][0]:+9.5f} {cells}')
+              f'{over["time_optimal"][0][0]:+9.5f}/{over["time_optimal"][1][0]:+9.5f} {cells} | '
+              f'{over["time_optimal"][0][2]:6.1f}/{over["TOPP-RA const"][0][2]:6.1f}')
     worst = max(max(r[4][0], r[3]['time_optimal'][1][0]) for r in rows)
     speed = max(max(v[1] for v in r[3]['time_optimal']) for r in rows)
     print(f'\ntime_optimal at 100 kHz: worst force {worst:+.5f} % over the limit, worst '
           f'velocity {speed:+.5f} %')
-    print('largest force step between two 1 kHz samples [N], over all rows: '
-          + ', '.join(f'{k} {max(v):.1f}' for k, v in steps.items()))
+    print('step: the largest force step between two 1 kHz samples [N], time_optimal / '
+          'TOPP-RA const; over all rows: ' + ', '.join(f'{k} {max(v):.1f}'
+                                                       for k, v in steps.items()))
     print(f'\nplanning time [ms] p50 / p99, force limit {FORCE_LIMITS[0]:g} N '
           f'({repeat["time_optimal"]} / {repeat["toppra"]} / {repeat["quintic"]} runs)')
     names = list(next(iter(timings.values())))

@@ -96,9 +96,9 @@ class Line:
         self.fast = fast if fast < self.xv else 0.0
         self.viscous = bool(np.any(limits.viscous[moving] > 0))
         self.friction = self.viscous or bool(np.any(limits.coulomb[moving] > 0))
-        self.tangent = np.full(count, 0.5 * math.sqrt(self.xv))  # s_dot of the friction lines
-        self.floor = np.full(count, self.fast)                   # the range of x in which the
-        self.ceiling = np.full(count, self.xv)                   # fast table's lines hold
+        self.tangent = np.full(count, 0.5 * math.sqrt(self.xv))  # s_dot of the viscous lines
+        self.floor = np.zeros(count)             # the range of x the fitted friction lines
+        self.ceiling = np.full(count, self.xv)   # hold in (refine_friction)
         self.refined = False
         self.tables = None
 
@@ -117,7 +117,7 @@ class Line:
         line._grid(self.s[base], np.arange(len(base)))
         line.workspace_error = None
         line.a, line.b, line.c = self.a[base], self.b[base], self.c[base]
-        line.margin = line._chord_margin()
+        line.margin = tuple(m[base] for m in self.margin)     # the fine line's
         return line
 
     def _coefficients(self):
@@ -184,12 +184,14 @@ class Line:
             raise bad[1]
 
     def _chord_margin(self):
-        """Per node and axis [N]: how far the force can leave its chord next to the node.
+        """Per node and axis: how far the force can leave its chord next to the node, as
+        m0 + m1 x ([N], [N per unit of x], (count + 1, 3) each).
 
         Inside a segment x is linear in s and u constant, so the force leaves the chord of
         its end values by at most ds^2 / 8 max|F''|, F'' = a'' u + b'' x + 4 b' u + c''
         (friction is bounded by lines in x). The derivatives come from the grid's
-        differences; |u| and x from what the drives and the limits allow."""
+        differences, |u| from what the drives and the limits allow; the b'' x part stays a
+        line in x (large where b curves fast, as near a stretched arm, but only at speed)."""
         a, b, c = self.a[self.base], self.b[self.base], self.c[self.base]
         limits = self.limits
         friction = np.where(self.moving, limits.coulomb + limits.viscous
@@ -199,16 +201,18 @@ class Line:
         u_bound = min(float(np.max(np.min(reach, axis=1))), self.ua)
         second = [np.abs(v[:-2] - 2 * v[1:-1] + v[2:]) for v in (a, b, c)]
         first = np.abs(b[2:] - b[:-2]) / 2
-        inner = (second[0] * u_bound + second[1] * self.xv + 4 * first * u_bound * self.step
-                 + second[2]) / 8
-        per_node = np.vstack([inner[:1], inner[:1], inner, inner[-1:], inner[-1:]])
-        base = np.maximum.reduce([per_node[:-2], per_node[1:-1], per_node[2:]])
-        # the nodes inside the end segments: the margin of those segments (shorter: less)
-        margin = np.empty((len(self.s), 3))
-        margin[:END_NODES + 1] = np.maximum(base[0], base[1])
-        margin[-END_NODES - 1:] = np.maximum(base[-1], base[-2])
-        margin[self.base] = base
-        return CHORD_SAFETY * margin
+        margins = []
+        for inner in ((second[0] * u_bound + 4 * first * u_bound * self.step + second[2]) / 8,
+                      second[1] / 8):
+            per_node = np.vstack([inner[:1], inner[:1], inner, inner[-1:], inner[-1:]])
+            base = np.maximum.reduce([per_node[:-2], per_node[1:-1], per_node[2:]])
+            # the nodes inside the end segments: the margin of those segments (shorter)
+            margin = np.empty((len(self.s), 3))
+            margin[:END_NODES + 1] = np.maximum(base[0], base[1])
+            margin[-END_NODES - 1:] = np.maximum(base[-1], base[-2])
+            margin[self.base] = base
+            margins.append(CHORD_SAFETY * margin)
+        return tuple(margins)
 
     def prepare(self, braking=False, fallback=False, slow_only=False):
         """Build the tables of rows, each for friction lines that hold in a range of x per
@@ -247,7 +251,7 @@ class Line:
         OutOfRange)."""
         reach = ((self.limits.force - np.abs(self.c) - self.limits.coulomb)
                  / np.maximum(np.abs(self.a), 1e-300))
-        slowest = max(float(np.min(np.max(reach, axis=1))), 0.0)
+        slowest = max(float(np.min(reach)), 0.0)        # every axis, every node
         distance = np.minimum(self.s[:-1], 1.0 - self.s[1:])
         return slowest * distance
 
@@ -410,12 +414,15 @@ class _Table:
 
     def __init__(self, line, floor, ceiling, braking):
         ds, a, b, c = line.ds[:, None], line.a, line.b, line.c
-        h = line.limits.force * (1 - REL_MARGIN) - line.margin       # (count + 1, 3)
+        m0, m1 = line.margin                                         # (count + 1, 3) each
+        h = line.limits.force * (1 - REL_MARGIN) - m0
         sides = []      # the upper (sign +1) and the lower (-1) force limits: (A, B, E)
         for sign, f0, f1 in zip((1.0, -1.0), *_friction_lines(line, floor, ceiling)):
-            slope0, slope1 = b[:-1] + f1, b[1:] + f1
-            sides.append((sign * np.hstack([a[:-1], a[1:] + 2 * ds * slope1]),
-                          sign * np.hstack([slope0, slope1]),
+            # sign (a u + (b + f1) x + c + f0) + m1 x <= h at both ends, x_{i+1} = x + 2 ds u
+            slope0 = sign * (b[:-1] + f1) + m1[:-1]
+            slope1 = sign * (b[1:] + f1) + m1[1:]
+            sides.append((np.hstack([sign * a[:-1], sign * a[1:] + 2 * ds * slope1]),
+                          np.hstack([slope0, slope1]),
                           np.hstack([h[:-1] - sign * (c[:-1] + f0),
                                      h[1:] - sign * (c[1:] + f0)])))
         (pa, pb, pe), (ma, mb, me) = sides

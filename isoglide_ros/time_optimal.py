@@ -292,7 +292,10 @@ def _best_timing(line, run, braking=False):
     if line.friction:
         coarse = line.coarse(COARSE)
         if coarse is not None:
-            estimate = _pass(coarse, run, braking, estimate=True)
+            try:
+                estimate = _pass(coarse, run, braking, estimate=True)
+            except TrajectoryError:
+                estimate = None
             if estimate is not None:
                 line.refine_friction(estimate[1], estimate[0])
     return _pass(line, run, braking)

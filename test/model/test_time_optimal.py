@@ -102,6 +102,35 @@ def test_every_limit_at_every_sample(case):
     assert at_limit.mean() > 0.95
 
 
+def test_random_robots_keep_every_limit(rng, make_robot, make_states, to_params):
+    """Random robots (masses, lengths, offsets, elbows, gravity in any direction), random
+    drives, friction and short moves, from rest or moving: every plan keeps every limit at
+    20 kHz, starts at the given state and ends exactly at the goal, at rest."""
+    from isoglide_ros.dynamics import gravity_forces
+    planned = 0
+    for _ in range(12):
+        ref = make_robot(rng)
+        base = to_params(ref)
+        start = make_states(rng, ref, 1, clearance=0.1)[0]
+        goal = start + rng.uniform(-0.15, 0.15, 3)
+        try:
+            hold = np.abs(gravity_forces(base, np.vstack([start, goal]))).max()
+        except WorkspaceError:
+            continue
+        params = robot(float(hold * rng.uniform(1.2, 4.0) + 20), float(rng.uniform(0.3, 3)),
+                       base, coulomb=float(rng.choice([0, rng.uniform(0, 20)])),
+                       viscous=float(rng.choice([0, rng.uniform(0, 50)])))
+        qd0 = ZERO if rng.random() < 0.5 else rng.uniform(-0.3, 0.3, 3)
+        move = plan_time_optimal(params, start, qd0, ZERO, goal)
+        assert worst(params, move, 2e4) <= 1 + TOL
+        q, qd, _ = move.at(0.0)
+        assert np.array_equal(q, start) and np.array_equal(qd, qd0)
+        q, qd, _ = move.at(move.duration)
+        assert np.array_equal(q, goal) and not qd.any()
+        planned += 1
+    assert planned >= 8
+
+
 def test_kinematic_limits_are_kept_too():
     params = robot(600.0)
     vmax, amax = np.array([0.5, 0.4, 0.6]), np.array([4.0, 3.0, 5.0])
