@@ -244,16 +244,31 @@ class Line:
         self._bands = [((floor * (1 - _RANGE)).tolist(), (ceiling * (1 + _RANGE)).tolist())
                        for floor, ceiling in ranges]
 
-    def _near_rest(self):
-        """Per segment, half the x it would have at the slowest acceleration the drives
-        allow everywhere from rest at either end (2 u s): where a move from or to rest
-        cannot be faster (an estimate for the first floors: a pass that goes slower raises
-        OutOfRange)."""
+    def _slowest(self):
+        """The smallest |u| the drives allow anywhere on the line at rest (every axis, every
+        node, Coulomb friction against), >= 0."""
         reach = ((self.limits.force - np.abs(self.c) - self.limits.coulomb)
                  / np.maximum(np.abs(self.a), 1e-300))
-        slowest = max(float(np.min(reach)), 0.0)        # every axis, every node
-        distance = np.minimum(self.s[:-1], 1.0 - self.s[1:])
-        return slowest * distance
+        return max(float(np.min(reach)), 0.0)
+
+    def _near_rest(self):
+        """Per segment, half the x it would have at the slowest acceleration from rest at
+        either end (2 u s): where a move from or to rest cannot be faster (an estimate for
+        the first floors: a pass that goes slower raises OutOfRange)."""
+        return self._slowest() * np.minimum(self.s[:-1], 1.0 - self.s[1:])
+
+    def guess_speeds(self, x0, braking):
+        """First viscous tangents from a guess of x: from x0 at the slowest acceleration up
+        and, for a move, down to rest at the end; a braking from x0 to rest at s = 2/3 (its
+        line is half again as long as the braking guessed). The tangent at the guessed
+        speed: its excess at rest (viscous |delta| t / 2) stays small next to rest."""
+        if braking:
+            x = x0 * np.clip(1.0 - 1.5 * self.s, 0.0, 1.0)
+        else:
+            slowest = self._slowest()
+            x = np.minimum(x0 + 2 * slowest * self.s, 2 * slowest * (1.0 - self.s))
+        x = np.clip(0.5 * (x[:-1] + x[1:]), 1e-6 * self.xv, self.xv)
+        self.tangent = np.sqrt(x)
 
     def backward(self):
         """The largest x at each node from which the line's end is reached at rest,

@@ -244,7 +244,7 @@ def _move(limits, q0, goal, sd0, can_fail=False, name='straight path'):
             return None
         return (line.s,) + line.forward(min(x0, bound[0]), bound)
 
-    timing = _best_timing(line, run)
+    timing = _best_timing(line, run, x0)
     if timing is None:
         if can_fail:
             return None
@@ -274,7 +274,8 @@ def _brake(limits, q0, qd0):
             length *= line.s[node - 1]
             continue
         x0 = (speed / length) ** 2
-        timing = _best_timing(line, lambda line, estimate=False: line.brake(x0), braking=True)
+        timing = _best_timing(line, lambda line, estimate=False: line.brake(x0), x0,
+                              braking=True)
         if timing is not None:
             return _Piece(line.q0, line.delta, *timing)
         if cut_error is not None:
@@ -284,14 +285,16 @@ def _brake(limits, q0, qd0):
                           f'm/s within the limits')
 
 
-def _best_timing(line, run, braking=False):
-    """(s, x, u) of `run(line)`, a pass on the prepared line (None: no timing).
+def _best_timing(line, run, x0, braking=False):
+    """(s, x, u) of `run(line)`, a pass on the prepared line from x0 (None: no timing).
 
     With friction, a first pass on a coarse grid (every COARSE-th node) estimates the
     speeds, and the friction lines are fitted to them before the pass on the line."""
     if line.friction:
+        line.guess_speeds(x0, braking)
         coarse = line.coarse(COARSE)
         if coarse is not None:
+            coarse.guess_speeds(x0, braking)
             try:
                 estimate = _pass(coarse, run, braking, estimate=True)
             except TrajectoryError:
