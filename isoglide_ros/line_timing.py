@@ -259,11 +259,11 @@ class Line:
 
     def guess_speeds(self, x0, braking):
         """First viscous tangents from a guess of x: from x0 at the slowest acceleration up
-        and, for a move, down to rest at the end; a braking from x0 to rest at s = 2/3 (its
-        line is half again as long as the braking guessed). The tangent at the guessed
-        speed: its excess at rest (viscous |delta| t / 2) stays small next to rest."""
-        if braking:
-            x = x0 * np.clip(1.0 - 1.5 * self.s, 0.0, 1.0)
+        and, for a move, down to rest at the end; a braking from x0 down to a tenth of it at
+        the end of its line. The tangent at the guessed speed: its excess at rest (viscous
+        |delta| t / 2) stays small next to rest."""
+        if braking:     # (too slow a guess would overrate friction at speed: no lower)
+            x = x0 * np.clip(1.0 - self.s, 0.1, 1.0)
         else:
             slowest = self._slowest()
             x = np.minimum(x0 + 2 * slowest * self.s, 2 * slowest * (1.0 - self.s))
@@ -345,19 +345,21 @@ class Line:
         Returns (s, x, u) up to the stop (the last segment cut where x reaches 0; u
         checked), or None if the line is too short to stop on."""
         steps = (2 * self.ds).tolist()
-        tables = [(*t.behind, *band) for t, band in zip(self.tables, self._bands)]
+        tables = [(*t.behind, (t.x_high * (1 + _TOL)).tolist(), *band)
+                  for t, band in zip(self.tables, self._bands)]
         last, strict = len(tables) - 1, self.strict
         x, used = [x0], []
         X = x0
         for i, ds2 in enumerate(steps):
-            for k, (lines, extra, lows, tops) in enumerate(tables):
+            for k, (lines, extra, highs, lows, tops) in enumerate(tables):
                 r0, p0, r1, p1 = lines[i]
                 best = max(p0 + r0 * X, p1 + r1 * X)
                 if extra and i in extra:
                     best = max([best] + [p + r * X for r, p in zip(*extra[i])])
                 following = X + ds2 * best
-                # x reaching 0 inside the segment: the floor is met by X (and 0 if 0)
-                if lows[i] <= min(X, max(following, 0.0)) and X <= tops[i]:
+                # x reaching 0 inside the segment: the floor is met by X (and 0 if 0); and
+                # X admissible on the segment (some u within every row)
+                if lows[i] <= min(X, max(following, 0.0)) and X <= tops[i] and X <= highs[i]:
                     break
                 if k == last:
                     if strict:
@@ -366,7 +368,7 @@ class Line:
             empty = self.tables[k].empty
             if empty is not None and empty[0] <= i:
                 raise empty[1]
-            if not best < 0:
+            if not (best < 0 and X <= tables[k][2][i]):
                 raise TrajectoryError(
                     f'the drives cannot brake along the start velocity at s={self.s[i]:.6g} '
                     f'of the {self.name}, q={_round(self.q[i])}')

@@ -341,9 +341,9 @@ def test_braking_out_of_the_workspace_is_refused():
     reach, sin2 = ref_model.arm_status(ref_model.from_params(params), info.value.q[None])
     assert np.all(reach > 0) and np.abs(sin2).min() < 0.5
     # close to a stretched arm (margin 0.1) the dynamics outgrow the drives first
-    with pytest.raises(TrajectoryError, match=r'the braking line cannot be timed within the '
-                                              r'drive limits: .* at s=\S+, q=\[0.8, 0.9, '
-                                              r'1.2[45]'):
+    with pytest.raises(TrajectoryError, match=r'the drives cannot brake along the start '
+                                              r'velocity at s=\S+ of the braking line, '
+                                              r'q=\[0.8, 0.9, 1.2[345]'):
         plan_time_optimal(robot(400.0), [0.8, 0.9, 1.2], [0.0, 0.0, 1.9], ZERO, P2)
 
 
