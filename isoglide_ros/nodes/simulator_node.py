@@ -141,7 +141,9 @@ class SimulatorNode(Node):
         self._steps = 0            # steps taken in the current run
         self._fault = ''
         self._counts = dict.fromkeys(('commands', 'dropped', 'published', 'steps',
-                                      'slipped_steps'), 0)
+                                      'slipped_steps', 'late_commands',
+                                      'superseded_commands'), 0)
+        self._reported = dict(self._counts)   # the counts at the last diagnostics
         self._last_warn = {}
         self._step_time = 0.0      # s of CPU in steps since the last diagnostics
         RobotParameterGuard(self, self._apply_robot)
@@ -217,6 +219,10 @@ class SimulatorNode(Node):
         effect = stamp if 0 < stamp <= now + STAMP_WINDOW * NS_PER_S else now - self._delay
         if self._pending:   # never before the one queued last
             effect = max(effect, self._pending[-1][0])
+        if self._start_ns is not None and effect < self._stamp():
+            # its time has passed in the simulation: it acts from the next step (late), or
+            # not at all if a newer one is due by then
+            self._counts['late_commands'] += 1
         self._pending.append((effect, Command(tuple(position.tolist()),
                                               tuple(velocity.tolist()),
                                               tuple(effort.tolist()))))
@@ -259,10 +265,15 @@ class SimulatorNode(Node):
         self._step_time += time.perf_counter() - started
 
     def _take_effect(self, t):
-        """Make the last command due at `t` [ns] the one in force."""
+        """Make the last command due at `t` [ns] the one in force; those due before it
+        never act (superseded: the newest is served)."""
         pending = self._pending
+        taken = 0
         while pending and pending[0][0] <= t:
             self._command = pending.popleft()[1]
+            taken += 1
+        if taken > 1:
+            self._counts['superseded_commands'] += taken - 1
 
     def _stop(self, reason):
         self._fault = reason
@@ -278,6 +289,8 @@ class SimulatorNode(Node):
             stamp, state = self._stamp(), (sim.q, (0.0,) * 3, (0.0,) * 3)
         else:
             stamp, state = self._stamp(), (sim.q, sim.qd, sim.applied_force(self._command))
+        if not self._pub.get_subscription_count():   # nobody listens: nothing to build
+            return
         if self._noise != _EXACT:         # what the drives measure of it
             state = self._noise.measure(self._rng, *state)
         self._pub.publish(joint_state(names, stamp, *state))
@@ -302,6 +315,13 @@ class SimulatorNode(Node):
             level, message = DiagnosticStatus.OK, f'braked, waiting for {COMMAND_TOPIC}'
         else:
             level, message = DiagnosticStatus.OK, 'running'
+        behind = {k: self._counts[k] - self._reported[k]
+                  for k in ('slipped_steps', 'late_commands', 'superseded_commands')}
+        self._reported = dict(self._counts)
+        if not self._fault and any(behind.values()):   # overload, seen, not silent
+            level = DiagnosticStatus.WARN
+            message = 'behind: ' + ', '.join(f'{n} {k.replace("_", " ")}'
+                                             for k, n in behind.items() if n)
         values = {'simulated time [s]': f'{self._sim.t:.4f}',
                   'position [m]': str(list(self._sim.q)),
                   'feedforward': str(self._sim.drive.feedforward),

@@ -254,3 +254,20 @@ def test_measures_like_a_drive(ros_context, executor):
     assert rig.sim._noise.effort == 0.0
     result = rig.sim.set_parameters([Parameter('velocity_noise', value=-1.0)])
     assert not result[0].successful
+
+
+def test_late_and_superseded_commands_are_counted(rig):
+    """Commands whose time has passed in the simulation act late (counted); several due
+    within one step: only the newest acts, the others are counted as superseded."""
+    hold = gravity_forces(PARAMS, np.array(P1))
+    rig.command(P1, effort=hold)
+    rig.settle(0.2)
+    now = rig.io.get_clock().now().nanoseconds
+    stale = joint_state(NAMES, now - 10**9, P1, (0.0,) * 3, hold)     # 1 s ago
+    rig.pub.publish(stale)
+    ahead = now + 100_000_000                                         # 0.1 s ahead
+    for k in range(5):                                                # within 5 us
+        rig.pub.publish(joint_state(NAMES, ahead + 1000 * k, P1, (0.0,) * 3, hold))
+    rig.settle(0.4)
+    assert rig.sim._counts['late_commands'] >= 1
+    assert rig.sim._counts['superseded_commands'] >= 4
