@@ -21,7 +21,7 @@ class MessageError(StateError):
     """A message that cannot become a state; `reason` is one of REASONS."""
 
     REASONS = ('missing_joint', 'unknown_joint', 'duplicate_joint', 'length_mismatch',
-               'not_finite', 'point_count')
+               'not_finite', 'point_count', 'mixed_fields')
 
     def __init__(self, reason, message):
         super().__init__(message)

@@ -3,20 +3,24 @@
 A JointState or a JointTrajectory names its joints; the model wants arrays in the order
 of the robot's ``joint_names``. The readers here match by name, in any order, and raise
 :class:`MessageError` with a short `reason` (for counting) and a message that says what
-was wrong; :func:`fill_message` turns a nested dict (YAML as ``ros2 topic pub`` takes it)
-into a message.
+was wrong; :func:`trajectory_arrays` reads a whole JointTrajectory and
+:func:`annotated_message` writes it back with efforts; :func:`fill_message` turns a nested
+dict (YAML as ``ros2 topic pub`` takes it) into a message.
 """
 
 import functools
 import importlib
 import math
+from typing import NamedTuple
 
 import numpy as np
-from builtin_interfaces.msg import Time
+from builtin_interfaces.msg import Duration, Time
 from rosidl_parser.definition import AbstractSequence, Array, BasicType, NamespacedType
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from isoglide_ros.errors import MessageError
+from isoglide_ros.errors import MessageError, TrajectoryError
+from isoglide_ros.jtc import KINDS, joint_permutation
 
 NS_PER_S = 1_000_000_000
 
@@ -73,6 +77,189 @@ def trajectory_point_arrays(msg, joint_names, index=0,
     if not lists:
         arrays = tuple(np.array(a) for a in arrays)
     return (duration_ns(point.time_from_start),) + arrays
+
+
+class TrajectoryArrays(NamedTuple):
+    """A JointTrajectory's points as arrays in the robot's joint order.
+
+    Attributes:
+        times_ns: (N,) int64, each point's time_from_start [ns], as given.
+        kind: 'linear' (positions), 'cubic' (+ velocities) or 'quintic' (+ accelerations):
+            the segments JTC runs through the points.
+        positions: (N, 3) [m]; velocities (N, 3) [m/s] and accelerations (N, 3) [m/s^2], or
+            None where the points carry none.
+        permutation: (3,) int, the message's column of each robot joint:
+            ``message_values[:, permutation]`` is in robot order, ``np.argsort`` goes back.
+    """
+
+    times_ns: np.ndarray
+    kind: str
+    positions: np.ndarray
+    velocities: object
+    accelerations: object
+    permutation: np.ndarray
+
+    @property
+    def times(self):
+        """time_from_start of the points [s], (N,)."""
+        return self.times_ns / NS_PER_S
+
+
+_POINT_FIELDS = ('positions', 'velocities', 'accelerations', 'effort')
+
+
+def trajectory_arrays(msg, joint_names):
+    """A trajectory_msgs/JointTrajectory with any number of points, as arrays.
+
+    Every point must carry the same fields, one finite value per joint: positions, and
+    optionally velocities, velocities and accelerations (JTC's segment kind follows from
+    the fields both ends of a segment carry: a mixture would make JTC run a mix of kinds,
+    and accelerations without velocities zero commands). ``effort`` may be empty or one
+    value per joint (JTC does not check its length). Times are not checked here
+    (isoglide_ros.jtc.JointTrajectorySpline refuses times that do not increase).
+
+    Args:
+        msg: the JointTrajectory; its joints matched by name, in any order.
+        joint_names: the robot's joint names (a, b, c).
+
+    Returns:
+        TrajectoryArrays.
+
+    Raises:
+        MessageError: 'point_count' (no point), 'missing_joint', 'unknown_joint',
+            'duplicate_joint', 'length_mismatch' (a field with a number of values other
+            than 0 or one per joint, or positions missing), 'mixed_fields' (a field given
+            at some points and not at others, or accelerations without velocities),
+            'not_finite'; the message names the point, the field and the joint.
+    """
+    points = msg.points
+    if not len(points):
+        raise MessageError('point_count', 'trajectory has no points')
+    names = list(msg.joint_names)
+    permutation = joint_permutation(names, joint_names)
+    count = len(names)
+    given = {}
+    for field in _POINT_FIELDS:
+        lengths = [len(getattr(p, field)) for p in points]
+        bad = next((k for k, n in enumerate(lengths)
+                    if n != count and (n or field == 'positions')), None)
+        if bad is not None:
+            raise MessageError('length_mismatch', f'{field} of point {bad}: {lengths[bad]} '
+                               f'values for {count} joint names')
+        given[field] = bool(lengths[0])
+        if any(bool(n) != given[field] for n in lengths):
+            k = next(k for k, n in enumerate(lengths) if bool(n) != given[field])
+            have, lack = (0, k) if given[field] else (k, 0)
+            raise MessageError('mixed_fields', f'{field} given at point {have} but not at '
+                               f'point {lack}: every point must carry the same fields (JTC '
+                               'would run a mix of segment kinds)')
+    if given['accelerations'] and not given['velocities']:
+        raise MessageError('mixed_fields', 'accelerations without velocities: JTC has no '
+                           'segment for them and would command zeros; give velocities too')
+    arrays = {}
+    for field in _POINT_FIELDS:
+        if not given[field]:
+            continue
+        values = np.frombuffer(b''.join(_buffer(getattr(p, field)) for p in points),
+                               dtype=np.float64).reshape(len(points), count)
+        finite = np.isfinite(values)
+        if not finite.all():
+            k, j = np.argwhere(~finite)[0]
+            raise MessageError('not_finite', f'{field} of point {k}, joint {names[j]!r} is '
+                               f'{values[k, j]}')
+        arrays[field] = values[:, permutation]
+    times = np.array([duration_ns(p.time_from_start) for p in points], dtype=np.int64)
+    kind = KINDS[given['velocities'] + given['accelerations']]
+    return TrajectoryArrays(times, kind, arrays['positions'], arrays.get('velocities'),
+                            arrays.get('accelerations'), permutation)
+
+
+def _buffer(values):
+    """The bytes of a float64 sequence field (array.array from rclpy; a list if a user set
+    one)."""
+    if hasattr(values, 'tobytes') and getattr(values, 'typecode', 'd') == 'd':
+        return values.tobytes()
+    return np.asarray(values, dtype=np.float64).tobytes()
+
+
+def annotated_message(msg, arrays, annotated):
+    """The trajectory `msg` again, with the efforts of `annotated` and its inserted points.
+
+    The header and the joint order of `msg` are kept, and its own points keep their fields
+    and time_from_start exactly (effort filled); inserted points get the spline's state
+    with the same fields, at times on the nanosecond grid.
+
+    Args:
+        msg: the JointTrajectory `arrays` was read from (trajectory_arrays).
+        arrays: its TrajectoryArrays.
+        annotated: isoglide_ros.jtc.AnnotatedTrajectory of the spline through `arrays`
+            (its original points are those of `arrays`, in order).
+
+    Returns:
+        A new trajectory_msgs/JointTrajectory.
+
+    Raises:
+        TrajectoryError: two points would share a nanosecond (an annotation finer than
+            time_from_start can say).
+    """
+    back = np.argsort(arrays.permutation)
+    efforts = annotated.efforts[:, back].tolist()
+    inserted = annotated.inserted.tolist()
+    times_ns = [round(t * NS_PER_S) for t in annotated.times.tolist()]
+    fields = [('positions', annotated.positions), ('velocities', annotated.velocities),
+              ('accelerations', annotated.accelerations)]
+    fields = [(name, values[:, back].tolist()) for name, values in fields
+              if values is not None]
+    originals = iter(msg.points)
+    points, last = [], None
+    for i, is_new in enumerate(inserted):
+        if is_new:
+            point = JointTrajectoryPoint()
+            for name, values in fields:
+                setattr(point, name, values[i])
+            sec, nanosec = divmod(times_ns[i], NS_PER_S)
+            point.time_from_start = Duration(sec=sec, nanosec=nanosec)
+        else:
+            given = next(originals)
+            point = JointTrajectoryPoint(positions=given.positions,
+                                         velocities=given.velocities,
+                                         accelerations=given.accelerations,
+                                         time_from_start=given.time_from_start)
+            times_ns[i] = duration_ns(given.time_from_start)
+        if last is not None and times_ns[i] <= last:
+            raise TrajectoryError(f'points {i - 1} and {i} of the annotated trajectory fall '
+                                  'on the same nanosecond: raise effort_tolerance')
+        last = times_ns[i]
+        point.effort = efforts[i]
+        points.append(point)
+    return JointTrajectory(header=msg.header, joint_names=msg.joint_names, points=points)
+
+
+def trajectory_message(joint_names, stamp, points):
+    """A trajectory_msgs/JointTrajectory of annotated points (isoglide_ros.jtc), in the order
+    of `joint_names` (the robot's).
+
+    Args:
+        joint_names: the robot's joint names.
+        stamp: header.stamp, builtin_interfaces/Time or integer nanoseconds.
+        points: AnnotatedTrajectory; its times [s] become time_from_start on the
+            nanosecond grid.
+    """
+    fields = [(name, values.tolist()) for name, values in (
+        ('positions', points.positions), ('velocities', points.velocities),
+        ('accelerations', points.accelerations), ('effort', points.efforts))
+        if values is not None]
+    out = []
+    for i, t in enumerate(points.times.tolist()):
+        point = JointTrajectoryPoint()
+        for name, values in fields:
+            setattr(point, name, values[i])
+        sec, nanosec = divmod(round(t * NS_PER_S), NS_PER_S)
+        point.time_from_start = Duration(sec=sec, nanosec=nanosec)
+        out.append(point)
+    msg = JointTrajectory(joint_names=list(joint_names), points=out)
+    msg.header.stamp = stamp if isinstance(stamp, Time) else time_msg(stamp)
+    return msg
 
 
 def joint_state(joint_names, stamp, position=(), velocity=(), effort=(), frame_id=''):

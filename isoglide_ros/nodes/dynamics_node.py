@@ -34,6 +34,11 @@ Treatment of bad input (never a crash; counted by reason in the diagnostics):
 - saturated: a force beyond the drive's ``force_limit`` is published clipped to it, counted
   (``force_saturated``) and logged (the README says why clipping, not refusing).
 
+Beside the stream, whole trajectories (trajectory_msgs/JointTrajectory, any number of
+points) on ``trajectory_in`` come back on ``trajectory_out`` with ``effort`` filled at every
+point, points inserted for ``effort_tolerance``, or are refused as a whole
+(nodes/trajectory_annotator.py, in a thread of its own).
+
 Robot parameters changed at runtime are validated as a whole set and swapped in between two
 messages (RobotParameterGuard); a change under which the last setpoint would get no force is
 refused with the reason; a refused change keeps the old model.
@@ -60,6 +65,7 @@ from isoglide_ros.nodes.draining import create_draining_subscription
 from isoglide_ros.nodes.robot_parameters import (
     RobotParameterGuard, declare_parameter, declare_robot_parameters)
 from isoglide_ros.nodes.run import run
+from isoglide_ros.nodes.trajectory_annotator import TrajectoryAnnotator
 
 NAME = 'dynamics_node'
 DIAGNOSTIC_NAME = 'isoglide_ros: dynamics_node'
@@ -72,6 +78,7 @@ DROP_REASONS = MessageError.REASONS + ('stamp_backwards', 'stamp_repeated',
 OVERLOAD_REASONS = ('stale', 'queue_drops')   # the node fell behind, or its queue overflowed
 INTERNAL_ERROR = 'internal_error'   # a bug met by one message: counted, the node goes on
 TIME_LIMIT_NS = 2**31 * 10**9   # builtin_interfaces/Time: sec is an int32
+MIN_EFFORT_TOLERANCE = 1e-4     # N: finer asks for thousands of points, below any drive's use
 
 
 def _choice(description, choices, read_only=False):
@@ -124,6 +131,11 @@ PARAMETERS = {
         'acceleration history [s]', 1e-4, 60.0), None),
     'diagnostics_period': (1.0, _number('period of the /diagnostics status [s]', 0.1, 60.0,
                                         read_only=True), None),
+    'effort_tolerance': (0.0, _number(
+        'trajectory_out: points are inserted until JTC\'s linear interpolation of the '
+        'efforts stays within this of the model\'s force along the spline; 0: the points '
+        f'as given, efforts at the points only; else at least {MIN_EFFORT_TOLERANCE:g} [N]',
+        0.0, 1000.0), None),
 }
 
 
@@ -158,6 +170,8 @@ class DynamicsNode(Node):
         self._output = FeedforwardOutput(self, OUTPUT_TOPIC, qos, model, self._counters)
         RobotParameterGuard(self, self._apply_robot, check=self._check_robot)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._trajectories = TrajectoryAnnotator(self, lambda: self._output.model,
+                                                 own['effort_tolerance'])
         if self._source == 'differentiate':
             self._handle, msg_type = self._setpoint, JointState
         else:
@@ -173,7 +187,8 @@ class DynamicsNode(Node):
         self.create_timer(own['diagnostics_period'], self._publish_diagnostics)
         self.get_logger().info(
             f'{INPUT_TOPICS[self._source]} -> {OUTPUT_TOPIC} ({self._qos_text}), '
-            f'model {own["model_terms"]}, joints {list(params.joint_names)}')
+            f'model {own["model_terms"]}, joints {list(params.joint_names)}; trajectory_in -> '
+            f'trajectory_out (effort_tolerance {own["effort_tolerance"]:g} N)')
 
     # --- parameters -----------------------------------------------------------------
 
@@ -195,6 +210,8 @@ class DynamicsNode(Node):
                 self._min_spacing = round(p.value * 1e9)
             elif p.name == 'stale_after':
                 self._stale_after = round(p.value * 1e9)
+            elif p.name == 'effort_tolerance':
+                self._trajectories.effort_tolerance = p.value
 
     def _feedforward(self, params):
         """A Feedforward of `params` with the node's current terms and bound."""
@@ -348,9 +365,13 @@ class DynamicsNode(Node):
         dropped = sum(window[r] for r in DROP_REASONS + OVERLOAD_REASONS)
         refused = sum(window[r] for r in REFUSE_REASONS + (INTERNAL_ERROR,))
         saturated = window['force_saturated']
-        if refused:
+        trajectories_refused = self._trajectories.refused_since_report()
+        if refused or trajectories_refused:
             level = DiagnosticStatus.ERROR
-            message = f'{refused} setpoints without force in the last {elapsed:.1f} s'
+            message = '; '.join(filter(None, [
+                refused and f'{refused} setpoints without force',
+                trajectories_refused and f'{trajectories_refused} trajectories refused'])) + \
+                f' in the last {elapsed:.1f} s'
         elif dropped or saturated:
             level = DiagnosticStatus.WARN
             message = '; '.join(filter(None, [
@@ -384,6 +405,7 @@ class DynamicsNode(Node):
             'acceleration start samples': total['start_samples'],
             'last error': self._counters.last_error,
             'min stamp spacing [us]': f'{self._min_spacing * 1e-3:g}',
+            **self._trajectories.diagnostics(),
         }
         status = DiagnosticStatus(level=level, name=DIAGNOSTIC_NAME, message=message,
                                   hardware_id=self.get_fully_qualified_name(),
@@ -392,6 +414,11 @@ class DynamicsNode(Node):
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self._diagnostics.publish(array)
+
+
+    def destroy_node(self):
+        self._trajectories.stop()   # a running annotation ends before its publisher goes
+        return super().destroy_node()
 
 
 def _planned_ns(msg):
@@ -411,6 +438,9 @@ def _refusal(name, value):
     choices = PARAMETERS[name][2]
     if choices is not None and value not in choices:
         return f'{name}: must be one of {", ".join(choices)}, got {value!r}'
+    if name == 'effort_tolerance' and 0 < value < MIN_EFFORT_TOLERANCE:
+        return (f'effort_tolerance: 0 (the points as given) or at least '
+                f'{MIN_EFFORT_TOLERANCE:g} N, got {value!r}')
     return None
 
 
