@@ -1,6 +1,19 @@
 """Subscriptions that take, in one wake-up, every message that queued meanwhile, and count
 the messages the queue lost."""
 
+# Whether the executor hands a callback its message info. rclpy 7.1.6's EventsExecutor fails
+# (SystemError: null argument to internal routine) on a callback that takes it, so nodes run
+# by it (nodes/run.py) take the message alone: see hand_message_info.
+_MESSAGE_INFO = [True]
+
+
+def hand_message_info(enabled):
+    """Whether draining subscriptions created from now on take the message info of the
+    message the executor delivers. Without it, the sequence numbers are known only for the
+    messages taken in a drain; the delivered ones count as messages of unknown number
+    between them (gaps are still counted wherever a drain brackets them: in a backlog)."""
+    _MESSAGE_INFO[0] = bool(enabled)
+
 
 class Drain:
     """Takes what waits on a subscription and notices messages lost on the way.
@@ -15,14 +28,20 @@ class Drain:
         self.subscription = None
         self._on_lost = on_lost
         self._last_sequence = None
+        self._unknown = 0          # messages delivered since, their numbers not known
+
+    def delivered(self):
+        """A message the executor took without its info (see hand_message_info)."""
+        self._unknown += 1
 
     def note(self, info):
         """Check the sequence number of a message just taken (its rmw message info)."""
         sequence = info['publication_sequence_number']
         last, self._last_sequence = self._last_sequence, sequence
-        if (self._on_lost is not None and last is not None and sequence > last + 1
+        between, self._unknown = self._unknown, 0
+        if (self._on_lost is not None and last is not None and sequence > last + 1 + between
                 and self.subscription.get_publisher_count() == 1):
-            self._on_lost(sequence - last - 1)
+            self._on_lost(sequence - last - 1 - between)
 
     def take(self, limit):
         """The messages waiting (at most `limit`), oldest first."""
@@ -64,14 +83,22 @@ def create_draining_subscription(node, msg_type, topic, handler, qos, batch=Fals
     depth = qos if isinstance(qos, int) else qos.depth
     draining = Drain(on_lost)
 
-    def callback(msg, info):
-        draining.note(info)
+    def handle(msg):
         msgs = [msg] + draining.take(depth)
         if batch:
             handler(msgs)
         else:
             for m in msgs:
                 handler(m)
+
+    if _MESSAGE_INFO[0]:
+        def callback(msg, info):
+            draining.note(info)
+            handle(msg)
+    else:
+        def callback(msg):
+            draining.delivered()
+            handle(msg)
 
     subscription = node.create_subscription(msg_type, topic, callback, qos)
     draining.subscription = subscription

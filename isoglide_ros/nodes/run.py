@@ -9,15 +9,20 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from isoglide_ros.errors import IsoglideError
+from isoglide_ros.nodes.draining import hand_message_info
 
 SPIN_TIMEOUT = 0.1  # s: EventsExecutor.spin() without a timeout busy-waits and runs nothing
 STOP_TIMEOUT = 5.0  # s: the longest teardown before the process leaves regardless
 
 
-def _executor():
-    """rclpy's EventsExecutor (a third of the CPU per message of the default executor at
-    1 kHz); ISOGLIDE_EXECUTOR=single_threaded selects the default one."""
-    if os.environ.get('ISOGLIDE_EXECUTOR', 'events') == 'single_threaded':
+def _events():
+    """Whether to spin with rclpy's EventsExecutor (a third of the CPU per message of the
+    default executor at 1 kHz); ISOGLIDE_EXECUTOR=single_threaded selects the default one."""
+    return os.environ.get('ISOGLIDE_EXECUTOR', 'events') != 'single_threaded'
+
+
+def _executor(events):
+    if not events:
         return SingleThreadedExecutor()
     from rclpy.experimental import EventsExecutor
     return EventsExecutor()
@@ -28,12 +33,14 @@ def run(node_class, args=None):
     rclpy.init(args=args)
     node = None
     executor = None
+    events = _events()
+    hand_message_info(not events)   # the EventsExecutor fails on callbacks that take it
     try:
         node = node_class()
         # what start-up allocated (~36k objects) stays out of the cyclic collector, whose
         # full passes over it (5-9 ms) would stall a 2 kHz stream
         gc.freeze()
-        executor = _executor()
+        executor = _executor(events)
         executor.add_node(node)
         while rclpy.ok():
             executor.spin_once(timeout_sec=SPIN_TIMEOUT)
