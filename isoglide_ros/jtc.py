@@ -191,6 +191,15 @@ class JointTrajectorySpline:
                                 self._d2.transpose(0, 2, 1))]
         self.start = self.at(0.0)
 
+    def as_points(self):
+        """The same motion as a spline of points only (no start state): points of this kind
+        at the knots, the join's start included. JTC's spline through them is this one: each
+        segment is the Hermite interpolant of its own end values."""
+        if not self.joined:
+            return self
+        fields = self.at(self.knots)[:KINDS.index(self.kind) + 1]
+        return JointTrajectorySpline(self.knots, *fields)
+
     @property
     def segments(self):
         """Number of polynomial segments (the join included)."""
@@ -538,7 +547,9 @@ def move_trajectory(params, move, terms='full', effort_tolerance=0.01,
     """A planned move as JointTrajectory point arrays that a JTC can run by itself.
 
     The points carry positions, velocities and accelerations (JTC runs quintic segments).
-    They start from the move's start and its end and its known breakpoints (Ruckig's phase
+    A JointTrajectorySpline is taken as it is instead (its points, of its kind, the join's
+    start included: :meth:`JointTrajectorySpline.as_points`), with points added for the
+    tolerance only. Other moves' points start from the move's start and its end and its known breakpoints (Ruckig's phase
     switches: there a quintic through the samples reproduces each cubic piece exactly), then
     intervals are halved until JTC's quintic through the points stays within
     ``position_tolerance`` of the move (checked on 17 samples per interval), then
@@ -553,11 +564,14 @@ def move_trajectory(params, move, terms='full', effort_tolerance=0.01,
         max_spacing: [s], the largest time between points (optional).
 
     Returns:
-        AnnotatedTrajectory, kind 'quintic', times from 0 (the move's start) to its duration.
+        AnnotatedTrajectory, kind 'quintic' (a spline's own kind), times from 0 (the move's
+        start) to its duration.
 
     Raises:
         As annotate_trajectory; TrajectoryError for a bad tolerance or one not met.
     """
+    if isinstance(move, JointTrajectorySpline):
+        return annotate_trajectory(params, move.as_points(), terms, effort_tolerance)
     position_tolerance = float(position_tolerance)
     if not position_tolerance > 0:
         raise TrajectoryError(f'position_tolerance must be > 0 m, got {position_tolerance!r}')

@@ -25,6 +25,20 @@ unknown or repeated, lengths that differ, out of reach, in the singularity margi
 the kinematic limits or the drives' ratings) is logged with its reason and first failing
 point and the node goes on with what it was doing.
 
+Whole trajectories (``joint_trajectory``: trajectory_msgs/JointTrajectory, as from a planner,
+joints matched by name) are played through the spline JTC runs through their points
+(isoglide_ros.jtc.JointTrajectorySpline), with JTC's timing: a header.stamp of 0 puts the
+points after the current setpoint, another stamp at stamp + time_from_start. A first point
+after the current setpoint is joined from its state as JTC joins (no jump); a first point
+at or before it must be where the trajectory meets the current setpoint (within
+``start_tolerance`` and ``start_velocity_tolerance``: JTC would jump there), else it is
+refused with the distance; so is a trajectory that ends in the past, or whose last point is
+not at rest. The whole path is checked (workspace, drive ratings) before it is accepted.
+
+With ``publish_planned_trajectory`` every accepted move, whatever its generator, is also
+published on ``planned_trajectory`` as one JointTrajectory a JTC can run by itself
+(nodes/planned_trajectory.py); the setpoint stream is unchanged.
+
 A robot-parameter change under which the held position, or the rest of the running move,
 would be out of reach, in the singularity margin or beyond a drive's rating is refused with
 the reason (the old robot stays).
@@ -52,10 +66,12 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from isoglide_ros.errors import IsoglideError, ParameterError, WorkspaceError
+from isoglide_ros.errors import IsoglideError, ParameterError, TrajectoryError, WorkspaceError
+from isoglide_ros.jtc import JointTrajectorySpline, check_trajectory
 from isoglide_ros.kinematics import inverse_geometry, passive_angles
-from isoglide_ros.nodes.convert import joint_state_arrays, time_msg
+from isoglide_ros.nodes.convert import joint_state_arrays, stamp_ns, time_msg, trajectory_arrays
 from isoglide_ros.nodes.draining import create_draining_subscription
+from isoglide_ros.nodes.planned_trajectory import PlannedTrajectoryPublisher
 from isoglide_ros.nodes.robot_parameters import (
     RobotParameterGuard, declare_parameter, declare_robot_parameters)
 from isoglide_ros.nodes.run import run
@@ -73,6 +89,8 @@ WARN_PERIOD = 1.0          # s
 JUMP_BACK = NS             # ns: the clock going back further re-anchors the stamps
 STATUS_KEYS = ('state', 'motion', 'reason', 'goal', 'start_time', 'duration', 'generator',
                'failing_time', 'failing_q', 'failing_axis', 'failing_value')
+TRAJECTORY = 'joint_trajectory'   # the source, and the generator shown, of trajectory goals
+END_AT_REST = 1.1920929e-07       # JTC's end check: |last velocity| <= float epsilon
 
 
 def _described(description, constraints='', low=None, high=None, read_only=False,
@@ -115,6 +133,21 @@ PARAMETERS = {
         'one of ' + ', '.join(MODEL_TERMS))),
     'diagnostics_period': (1.0, _described('period of the /diagnostics status [s]',
                                            'from 0.1 to 60', 0.1, 60.0, read_only=True)),
+    'publish_planned_trajectory': (False, _described(
+        'also publish each accepted move on planned_trajectory as one JointTrajectory '
+        '(positions, velocities, accelerations, efforts of model_terms) a JTC can run by '
+        'itself [-]', read_only=True)),
+    'effort_tolerance': (0.01, _described(
+        'planned_trajectory: points are added until JTC\'s linear interpolation of the '
+        'efforts stays within this of the model\'s force [N]', 'from 1e-4 to 1000', 1e-4,
+        1000.0)),
+    'start_tolerance': (1e-4, _described(
+        'joint_trajectory: largest distance per axis between the current setpoint and '
+        'where a trajectory starting at or before it takes over (JTC jumps there) [m]',
+        'from 0 to 0.01', 0.0, 0.01)),
+    'start_velocity_tolerance': (1e-3, _described(
+        'joint_trajectory: the same for the velocity there [m/s]', 'from 0 to 0.1', 0.0,
+        0.1)),
 }
 
 
@@ -127,7 +160,10 @@ class Settings(NamedTuple):
     max_acceleration: np.ndarray  # (3,) m/s^2
     max_jerk: np.ndarray         # (3,) m/s^3
     duration: float              # s, 0: shortest
-    model_terms: str             # of joint_feedforward
+    model_terms: str             # of joint_feedforward and planned_trajectory
+    effort_tolerance: float      # N, of planned_trajectory
+    start_tolerance: float       # m, of joint_trajectory goals
+    start_velocity_tolerance: float  # m/s, ditto
 
 
 def settings_of(values):
@@ -152,7 +188,14 @@ def settings_of(values):
             raise ParameterError(f'{name}: expected 3 values > 0 (axes a, b, c), '
                                  f'got {list(values[name])!r}')
         limits.append(np.array(limit))
-    return Settings(generator, rate, *limits, duration, values['model_terms'])
+    tolerances = []
+    for name, low in (('effort_tolerance', 1e-4), ('start_tolerance', 0.0),
+                      ('start_velocity_tolerance', 0.0)):
+        value = _real(name, values[name])
+        if not value >= low:
+            raise ParameterError(f'{name}: must be >= {low:g}, got {value!r}')
+        tolerances.append(value)
+    return Settings(generator, rate, *limits, duration, values['model_terms'], *tolerances)
 
 
 def _real(name, value):
@@ -205,6 +248,11 @@ class TrajectoryNode(Node):
         create_draining_subscription(self, JointState, 'joint_goal', self._on_joint_goal, 10)
         create_draining_subscription(self, PointStamped, 'cartesian_goal',
                                      self._on_cartesian_goal, 10)
+        create_draining_subscription(self, JointTrajectory, TRAJECTORY,
+                                     self._on_joint_trajectory, 10)
+        self._planned = None
+        if self.get_parameter('publish_planned_trajectory').value:
+            self._planned = PlannedTrajectoryPublisher(self)
 
         self._t0 = None            # ns, planned time of setpoint 0 (first tick)
         self._k = 0                # index of the last setpoint
@@ -218,6 +266,7 @@ class TrajectoryNode(Node):
         self.create_timer(self.get_parameter('diagnostics_period').value,
                           self._publish_diagnostics)
         fused = ', joint_feedforward' if self._output else ''
+        fused += ', planned_trajectory' if self._planned else ''
         self.get_logger().info(
             f'joint_setpoints, joint_setpoints_full{fused} at {self._settings.rate:g} Hz, '
             f'{self._settings.generator}, holding q={_text(self._hold)}, '
@@ -315,9 +364,17 @@ class TrajectoryNode(Node):
             return self._refuse(f'cartesian_goal E={list(point)}: {error}', error)
         self._goal('cartesian_goal', q)
 
-    def _goal(self, source, q):
-        """A user's goal replaces the start-up goals and whatever move runs."""
-        self._queue = [(source, q)]
+    def _on_joint_trajectory(self, msg):
+        try:
+            arrays = trajectory_arrays(msg, self._robot.joint_names)
+        except IsoglideError as error:
+            return self._refuse(f'{TRAJECTORY} of {len(msg.points)} points: {error}')
+        self._goal(TRAJECTORY, (arrays, stamp_ns(msg.header.stamp)))
+
+    def _goal(self, source, goal):
+        """A user's goal (q, or a joint_trajectory's (TrajectoryArrays, stamp [ns])) replaces
+        the start-up goals and whatever move runs."""
+        self._queue = [(source, goal)]
         if self._last is not None:  # else the first setpoint starts it
             self._start_next(self._last)
 
@@ -326,27 +383,81 @@ class TrajectoryNode(Node):
         source, goal = self._queue.pop(0)
         state = self._state_at(start)
         s = self._settings
+        generator, move_start = s.generator, start
+        target = goal[0].positions[-1] if source == TRAJECTORY else goal
         try:
-            if s.generator == 'ruckig':
+            if source == TRAJECTORY:
+                generator = TRAJECTORY
+                move, move_start = self._trajectory_move(*goal, start, state)
+                check_trajectory(self._robot, move)   # names the failing point
+            elif s.generator == 'ruckig':
                 move = plan_ruckig(*state, goal, s.max_velocity, s.max_acceleration,
                                    s.max_jerk)
             else:
                 move = plan_quintic(*state, goal, duration=s.duration or None,
                                     max_velocity=s.max_velocity,
                                     max_acceleration=s.max_acceleration)
-            check_move(self._robot, move)   # workspace and drive ratings, whole path
+            if source != TRAJECTORY:
+                check_move(self._robot, move)   # workspace and drive ratings, whole path
         except IsoglideError as error:
             if self._queue:
                 self.get_logger().warn(f'{len(self._queue)} later start-up goal(s) dropped')
                 self._queue = []
-            return self._refuse(f'{source} q={_text(goal)}: {error}', error)
-        self._move, self._move_start = move, start
-        self._set_status(state='moving', motion='moving', reason='', goal=_text(goal),
-                         start_time=str(start), duration=f'{move.duration:.9g}',
-                         generator=s.generator, failing_time='', failing_q='',
+            return self._refuse(f'{source} q={_text(target)}: {error}', error)
+        self._move, self._move_start = move, move_start
+        self._set_status(state='moving', motion='moving', reason='', goal=_text(target),
+                         start_time=str(move_start), duration=f'{move.duration:.9g}',
+                         generator=generator, failing_time='', failing_q='',
                          failing_axis='', failing_value='')
-        self.get_logger().info(f'{source} q={_text(goal)} accepted: {s.generator}, '
+        self.get_logger().info(f'{source} q={_text(target)} accepted: {generator}, '
                                f'{move.duration:.4g} s')
+        if self._planned is not None:
+            self._planned.submit(self._robot, s.model_terms, s.effort_tolerance, move,
+                                 move_start)
+
+    def _trajectory_move(self, arrays, stamp, start, state):
+        """JTC's spline through a joint_trajectory goal, taking over from `state`, the
+        current setpoint's (q, qd, qdd) at planned time `start` [ns].
+
+        Returns:
+            (JointTrajectorySpline, its planned start [ns]).
+
+        Raises:
+            TrajectoryError: it ends in the past, its last point is not at rest, or it
+                starts at or before `start` away from the current setpoint.
+        """
+        times = arrays.times_ns
+        origin = stamp or start           # stamp 0: the points count from the setpoint
+        end = origin + int(times[-1])
+        if end < start:
+            raise TrajectoryError(f'it ends {(start - end) / NS:.6g} s before the current '
+                                  'setpoint: JTC refuses a trajectory that ends in the past')
+        for name, values in (('velocity', arrays.velocities),
+                             ('acceleration', arrays.accelerations)):
+            if values is not None and np.abs(values[-1]).max() > END_AT_REST:
+                raise TrajectoryError(
+                    f'the last point\'s {name} is {_text(values[-1])}, not 0: the move would '
+                    'not end at rest (JTC refuses a last velocity that is not 0)')
+        first = origin + int(times[0])
+        fields = (arrays.positions, arrays.velocities, arrays.accelerations)
+        if first > start:                 # JTC joins its state to the first point
+            return JointTrajectorySpline((times + (origin - start)) / NS, *fields,
+                                         start=state), start
+        spline = JointTrajectorySpline((times - times[0]) / NS, *fields)
+        q, qd, _ = spline.at((start - first) / NS)   # JTC jumps to where it is now
+        jump = float(np.abs(q - state[0]).max())
+        speed = float(np.abs(qd - state[1]).max()) if arrays.velocities is not None else 0.0
+        s = self._settings
+        if jump > s.start_tolerance or speed > s.start_velocity_tolerance:
+            where = ('its first point (time 0)' if first == start else
+                     f'where it is {(start - first) / NS:.6g} s after its first point')
+            raise TrajectoryError(
+                f'{where} is {jump * 1e3:.6g} mm and {speed * 1e3:.6g} mm/s from the current '
+                f'setpoint q={_text(state[0])} (start_tolerance {s.start_tolerance * 1e3:g} '
+                f'mm, start_velocity_tolerance {s.start_velocity_tolerance * 1e3:g} mm/s): '
+                'JTC would jump there; give its first point a time after the current '
+                'setpoint (it is then joined) or start it at the current setpoint')
+        return spline, first
 
     def _refuse(self, reason, error=None):
         self.get_logger().warn(f'goal refused: {reason}', throttle_duration_sec=WARN_PERIOD)
@@ -437,8 +548,12 @@ class TrajectoryNode(Node):
         self._window_start = now
         window, total = self._counters.take_window(), self._counters.total
         refused = sum(window[r] for r in REFUSE_REASONS)
-        if refused:
-            level, message = DiagnosticStatus.ERROR, f'{refused} setpoints without force'
+        unplanned = self._planned.failed_since_report() if self._planned else 0
+        if refused or unplanned:
+            level = DiagnosticStatus.ERROR
+            message = '; '.join(filter(None, [
+                refused and f'{refused} setpoints without force',
+                unplanned and f'{unplanned} moves not published on planned_trajectory']))
         elif window['skipped_ticks'] or window['force_saturated']:
             level = DiagnosticStatus.WARN
             message = '; '.join(filter(None, [
@@ -456,7 +571,10 @@ class TrajectoryNode(Node):
             'skipped ticks': total['skipped_ticks'],
             'skipped ticks in the period': window['skipped_ticks'],
             'publish_feedforward': self._output is not None,
+            'publish_planned_trajectory': self._planned is not None,
         }
+        if self._planned is not None:
+            values.update(self._planned.diagnostics())
         if self._output is not None:
             values.update({'feedforward published': total['feedforward_published'],
                            **self._output.diagnostics(),
@@ -479,6 +597,12 @@ class TrajectoryNode(Node):
             level=DiagnosticStatus.WARN if state == 'refused' else DiagnosticStatus.OK,
             name=self.get_fully_qualified_name(), message=state, hardware_id='isoglide_t3',
             values=[KeyValue(key=k, value=status.get(k, '')) for k in STATUS_KEYS]))
+
+
+    def destroy_node(self):
+        if self._planned is not None:
+            self._planned.stop()   # a running job ends before its publisher goes
+        return super().destroy_node()
 
 
 def _text(q):

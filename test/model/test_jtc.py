@@ -308,3 +308,20 @@ def test_check_trajectory_samples_points_and_path():
     times, forces = check_trajectory(PARAMS, spline)
     assert np.isin(spline.times, times).all() and len(times) > 100
     np.testing.assert_allclose(forces, model_forces(PARAMS, 'full', *spline.at(times)))
+
+
+@pytest.mark.parametrize('kind', ['quintic', 'cubic', 'linear'])
+def test_a_joined_spline_as_a_move_keeps_its_kind_and_curve(kind):
+    """move_trajectory of a trajectory joined from a start state: its own points, the start
+    first, that a JTC runs from t = 0 as the same curve (the stand-in, not the spline)."""
+    t, *fields = paper_points(5, kind)
+    start = (np.array(P1) - 0.01, np.array([0.01, 0.0, -0.02]), np.array([0.1, 0.0, 0.0]))
+    spline = JointTrajectorySpline(t + 0.5, *fields, start=start)
+    points = move_trajectory(PARAMS, spline, effort_tolerance=0.01)
+    assert points.kind == kind and points.times[0] == 0.0
+    assert np.isin(t + 0.5, points.times).all()
+    times = dense(spline.duration, 4000)
+    joined = JtcStandIn(t + 0.5, *fields, start=start).sample_many(times)
+    alone = stand_in_of(points).sample_many(times)
+    np.testing.assert_allclose(alone[0], joined[0], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(alone[1], joined[1], rtol=0, atol=1e-8)
