@@ -1,8 +1,9 @@
-# A whole trajectory for the dynamics node's trajectory_in (or the trajectory node's
-# joint_trajectory): the paper's move P1 -> P2 in 10 s as 5 points with positions, velocities
-# and accelerations (exact values of its quintic). JTC runs quintic segments through them,
-# which here is the paper's move itself; the dynamics node sends it on trajectory_out with
-# `effort` filled at every point.
+# A whole trajectory for the dynamics node's trajectory_in: the paper's move P1 -> P2 in 10 s
+# as 5 points with positions, velocities and accelerations (exact values of its quintic). JTC
+# runs quintic segments through them, which here is the paper's move itself; the dynamics
+# node sends it on trajectory_out with `effort` filled at every point. The trajectory node
+# plays it too on joint_trajectory while it holds P1 (`-p goals:=[]`): its first point, at
+# time 0, must be where the node is (JTC would jump there).
 # Stamp 0: start on reception, as JTC does.
 # topic: /trajectory_in
 # type: trajectory_msgs/msg/JointTrajectory

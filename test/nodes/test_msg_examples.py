@@ -5,6 +5,7 @@ import importlib
 import itertools
 import os
 import re
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -18,18 +19,21 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from node_helpers import CONFIG, REPO, spin_until
-from isoglide_ros.dynamics import gravity_forces, inverse_dynamics
+from isoglide_ros.dynamics import drive_forces, gravity_forces, inverse_dynamics
 from isoglide_ros.jtc import JointTrajectorySpline, joint_permutation
 from isoglide_ros.nodes.convert import duration_ns, fill_message, stamp_ns
 from isoglide_ros.nodes.dynamics_node import DynamicsNode
 from isoglide_ros.paper import P1, P2, paper_move
 from isoglide_ros.params import RobotParams
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'model'))
+from jtc_stand_in import JtcStandIn  # noqa: E402  (JTC's interpolation, from its docs)
+
 EXAMPLES = Path(REPO) / 'msg_examples'
 PARAMS = RobotParams.from_yaml(CONFIG)
 EXPECTED = {'setpoint_p1.yaml', 'setpoint_p2.yaml', 'setpoint_full_mid_move.yaml',
             'goal_p2.yaml', 'trajectory_paper_move.yaml',
-            'trajectory_paper_move_no_accelerations.yaml'}
+            'trajectory_paper_move_no_accelerations.yaml', 'joint_trajectory_p2_to_p1.yaml'}
 _RUNS = itertools.count()
 
 
@@ -113,6 +117,16 @@ def test_the_quintic_example_is_the_paper_move_as_jtc_runs_it():
     spline = JointTrajectorySpline(times, *arrays)
     t = np.linspace(0.0, 10.0, 1001)
     np.testing.assert_allclose(spline.at(t)[0], paper_move(t)[0], rtol=0, atol=1e-12)
+
+
+def test_the_joint_trajectory_example_is_the_paper_move_back_after_1_s():
+    topic, msg = load_example(EXAMPLES / 'joint_trajectory_p2_to_p1.yaml')
+    assert topic == '/joint_trajectory' and stamp_ns(msg.header.stamp) == 0
+    times, arrays = _point_arrays(msg, ('positions', 'velocities', 'accelerations'))
+    np.testing.assert_array_equal(times, [1.0, 3.5, 6.0, 8.5, 11.0])
+    q, qd, qdd = paper_move(11.0 - times)                 # the paper's move, time reversed
+    for got, want in zip(arrays, (q, -qd, qdd)):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-15)
 
 
 def test_fill_message_refuses_what_ros2_topic_pub_would():
@@ -201,3 +215,82 @@ def test_goal_example_moves_the_trajectory_node_and_the_forces_follow(ros_contex
     assert out[-1].position.tolist() == pytest.approx(list(P2), abs=1e-12)
     np.testing.assert_allclose(out[-1].effort, gravity_forces(PARAMS, np.array(P2)), rtol=0,
                                atol=1e-6)
+
+
+def _trajectory_rig(ros_context, executor, ns, topic, **dynamics_parameters):
+    """A dynamics node in `ns` and a recorder of its trajectory_out."""
+    rig, _ = _rig(ros_context, executor, ns, **dynamics_parameters)
+    out = []
+    rig.create_subscription(JointTrajectory, 'trajectory_out', out.append, 10)
+    pub = rig.create_publisher(JointTrajectory, topic.lstrip('/'), 10)
+    assert spin_until(executor, lambda: pub.get_subscription_count() > 0
+                      and rig.count_publishers('trajectory_out') > 0)
+    spin_until(executor, lambda: False, timeout=0.2)
+    return pub, out
+
+
+@pytest.mark.parametrize('name, fields', [
+    ('trajectory_paper_move.yaml', ('positions', 'velocities', 'accelerations')),
+    ('trajectory_paper_move_no_accelerations.yaml', ('positions', 'velocities')),
+])
+def test_trajectory_examples_come_back_with_the_forces_at_their_points(ros_context, executor,
+                                                                       name, fields):
+    """As `ros2 topic pub` sends them (reliable, volatile), to trajectory_in: the points as
+    given, in the message's joint order, effort = the drive forces of the state JTC commands
+    there (the cubic example's accelerations are those of its cubic segments)."""
+    topic, msg = load_example(EXAMPLES / name)
+    pub, out = _trajectory_rig(ros_context, executor, _ns(), topic)
+    pub.publish(msg)
+    assert spin_until(executor, lambda: out)
+    got = out[-1]
+    assert list(got.joint_names) == list(msg.joint_names) and len(got.points) == 5
+    times, arrays = _point_arrays(msg, fields)
+    perm = joint_permutation(msg.joint_names, PARAMS.joint_names)
+    efforts = np.array([list(p.effort) for p in got.points])[:, perm]
+    if len(fields) == 3:
+        q, qd, qdd = paper_move(times)
+    else:
+        q, qd, qdd, _ = JtcStandIn(times, *arrays).sample_many(times)
+    np.testing.assert_allclose(efforts, drive_forces(PARAMS, q, qd, qdd), rtol=0, atol=1e-7)
+
+
+@pytest.mark.parametrize('name, initial, start', [
+    ('trajectory_paper_move.yaml', P1, 0.0),
+    ('joint_trajectory_p2_to_p1.yaml', P2, 1.0),
+])
+def test_trajectory_examples_are_played_by_the_trajectory_node(ros_context, executor, name,
+                                                               initial, start):
+    """On joint_trajectory, a trajectory node holding `initial` plays the example's move
+    (the paper's, forth or back, `start` s after reception): its first 0.4 s checked against
+    the paper's formula."""
+    from isoglide_ros.nodes.trajectory_node import TrajectoryNode
+    ns = _ns()
+    rig = Node('examples_test', namespace=ns, context=ros_context)
+    statuses, states = [], []
+    rig.create_subscription(DiagnosticStatus, ns + '/trajectory_node/status', statuses.append,
+                            QoSProfile(depth=20, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    rig.create_subscription(JointState, 'joint_setpoints', states.append, 100)
+    executor.add_node(rig)
+    executor.add_node(TrajectoryNode(
+        context=ros_context, namespace=ns, cli_args=['--ros-args', '--params-file', CONFIG],
+        parameter_overrides=[Parameter('goals', value=[]), Parameter('rate', value=100.0),
+                             Parameter('initial_position', value=list(initial))]))
+    _, msg = load_example(EXAMPLES / name)
+    pub = rig.create_publisher(JointTrajectory, 'joint_trajectory', 10)
+    assert spin_until(executor, lambda: pub.get_subscription_count() > 0 and states)
+    pub.publish(msg)
+    assert spin_until(executor, lambda: statuses and statuses[-1].message == 'moving')
+    values = {v.key: v.value for v in statuses[-1].values}
+    assert values['generator'] == 'joint_trajectory'
+    assert float(values['duration']) == pytest.approx(10.0 + start, abs=1e-9)
+    move_start = int(values['start_time'])
+    spin_until(executor, lambda: False, timeout=0.4)
+    stamps = np.array([stamp_ns(m.header.stamp) for m in states])
+    after = stamps > move_start
+    t = (stamps[after] - move_start) / 1e9 - start
+    q = np.array([m.position for m in states])[after]
+    assert len(t) > 20
+    expected = np.where((t < 0)[:, None], initial,
+                        paper_move(np.clip(t, 0.0, None))[0] if start == 0.0
+                        else paper_move(10.0 - np.clip(t, 0.0, None))[0])
+    np.testing.assert_allclose(q, expected, rtol=0, atol=1e-9)
