@@ -8,10 +8,19 @@ per-point loop doing the same work in the same run, and the points effort_tolera
   call per state, and the same tolerance check in Python.
 Both are checked against each other before anything is timed.
 
-    make bench            # or: PYTHONPATH=. .venv/bin/python bench/bench_jtc.py
+The dynamics node's path (``--node``, on by default): the same 1000 points as a
+JointTrajectory message through what the node does with it (trajectory_arrays, the spline,
+annotate_trajectory, annotated_message) beside the library call alone, and the DDS
+(de)serialization of the two messages; then the node as a process with a 1 kHz setpoint
+stream, alone and with a 1000-point trajectory every 0.5 s beside it (phases alternate):
+the stream's latency send -> feedforward and the setpoints that got no force.
+
+    make bench            # or: PYTHONPATH=. .venv/bin/python bench/bench_jtc.py [--no-node]
 """
 
 import argparse
+import os
+import sys
 import time
 
 import numpy as np
@@ -81,10 +90,130 @@ def median_time(function, repeats):
     return float(np.median(runs))
 
 
+def paper_message(n, order=(2, 0, 1)):
+    """The paper's move as an n-point JointTrajectory, joints listed in `order`."""
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    t = np.linspace(0.0, DURATION, n)
+    q, qd, qdd = (a[:, list(order)] for a in paper_move(t))
+    msg = JointTrajectory(joint_names=[('q_a', 'q_b', 'q_c')[i] for i in order])
+    for k in range(n):
+        point = JointTrajectoryPoint(positions=q[k].tolist(), velocities=qd[k].tolist(),
+                                     accelerations=qdd[k].tolist())
+        point.time_from_start.sec, point.time_from_start.nanosec = divmod(
+            round(t[k] * 1e9), 10**9)
+        msg.points.append(point)
+    return msg
+
+
+def node_path(params, msg, tolerance):
+    """What the dynamics node does with a trajectory (nodes/trajectory_annotator.py)."""
+    from isoglide_ros.nodes.convert import annotated_message, trajectory_arrays
+    arrays = trajectory_arrays(msg, params.joint_names)
+    spline = JointTrajectorySpline(arrays.times, arrays.positions, arrays.velocities,
+                                   arrays.accelerations)
+    return annotated_message(msg, arrays, annotate_trajectory(params, spline, 'full',
+                                                              tolerance))
+
+
+def node_figures(params, n, repeats, tolerance=0.01):
+    from rclpy.serialization import deserialize_message, serialize_message
+    from trajectory_msgs.msg import JointTrajectory
+    msg = paper_message(n)
+    out = node_path(params, msg, tolerance)
+    spline = paper_spline(n)
+    library = annotate_trajectory(params, spline, effort_tolerance=tolerance)
+    reordered = np.array([list(p.effort) for p in out.points])[:, [1, 2, 0]]
+    np.testing.assert_allclose(reordered, library.efforts, rtol=1e-13, atol=1e-9)
+    data = serialize_message(msg)
+    cases = [('node path', lambda: node_path(params, msg, tolerance)),
+             ('library alone', lambda: annotate_trajectory(params, spline,
+                                                           effort_tolerance=tolerance)),
+             ('deserialize input', lambda: deserialize_message(data, JointTrajectory)),
+             ('serialize output', lambda: serialize_message(out))]
+    times = {name: median_time(f, repeats) for name, f in cases}
+    print(f'\nthe dynamics node\'s path, {n} points, effort_tolerance {tolerance:g} N, one '
+          'process, median of repeats')
+    for name, value in times.items():
+        print(f'{name:<22}{value * 1e3:>9.1f} ms{n / value:>14.3g} points/s')
+    print(f'node path / library: {times["node path"] / times["library alone"]:.2f}x (the '
+          'rest: message to arrays, the spline, arrays to message)')
+
+
+def stream_figures(n, seconds, rounds):
+    """The node as a process: a 1 kHz setpoint stream alone and beside trajectories."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
+    from bench_dynamics_node import Process
+    from ros_env import REPO, ros_env
+    from isoglide_ros.nodes.convert import joint_state, stamp_ns
+
+    env = ros_env()
+    os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')})
+    ns = f'/bench_jtc_{os.getpid()}'
+    node_argv = [sys.executable, '-m', 'isoglide_ros.nodes.dynamics_node', '--ros-args',
+                 '--params-file', os.path.join(REPO, 'config', 'isoglide_t3.yaml'),
+                 '-r', f'__ns:={ns}', '-p', 'effort_tolerance:=0.01']
+    child = Process(node_argv, env)
+    rclpy.init()
+    node = Node('bench_jtc_sender', namespace=ns)
+    sent_at, latencies = {}, []
+    node.create_subscription(JointState, 'joint_feedforward', lambda m: latencies.append(
+        time.monotonic_ns() - sent_at[stamp_ns(m.header.stamp)]), 100)
+    pub = node.create_publisher(JointState, 'joint_setpoints', 100)
+    trajectories = node.create_publisher(JointTrajectory, 'trajectory_in', 10)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    big = paper_message(n)
+    results = {'stream alone': [], f'beside {n}-point trajectories': []}
+    stamp = 1_700_000_000 * 10**9
+    try:
+        deadline = time.monotonic() + 30
+        while not (pub.get_subscription_count() and trajectories.get_subscription_count()):
+            if time.monotonic() > deadline:
+                raise RuntimeError('the dynamics node did not subscribe')
+            executor.spin_once(timeout_sec=0.05)
+        time.sleep(1.0)
+        for _ in range(rounds):
+            for phase in results:
+                latencies.clear()
+                begin, count = time.monotonic(), int(seconds * 1000)
+                for k in range(count):
+                    target = begin + k * 1e-3
+                    while time.monotonic() < target:
+                        executor.spin_once(timeout_sec=max(0.0, target - time.monotonic()))
+                    if phase != 'stream alone' and k % 500 == 250:
+                        trajectories.publish(big)
+                    stamp += 1_000_000
+                    sent_at[stamp] = time.monotonic_ns()
+                    pub.publish(joint_state(['q_a', 'q_b', 'q_c'], stamp, list(P1), [0.0] * 3))
+                settle = time.monotonic() + 0.5
+                while time.monotonic() < settle:
+                    executor.spin_once(timeout_sec=0.01)
+                results[phase].append((count, np.array(latencies) * 1e-6))
+    finally:
+        child.stop()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    print(f'\nthe dynamics node as a process: a 1 kHz setpoint stream, {rounds} x {seconds:g} s '
+          'per phase; latency send -> joint_feedforward [ms]')
+    print(f'{"phase":<34}{"sent":>7}{"no force":>9}{"p50":>8}{"p99":>8}{"max":>8}')
+    for phase, runs in results.items():
+        sent = sum(c for c, _ in runs)
+        lat = np.concatenate([x for _, x in runs])
+        print(f'{phase:<34}{sent:>7}{sent - lat.size:>9}{np.percentile(lat, 50):>8.2f}'
+              f'{np.percentile(lat, 99):>8.2f}{lat.max():>8.2f}')
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--points', type=int, default=1000)
     parser.add_argument('--repeats', type=int, default=5)
+    parser.add_argument('--no-node', action='store_true', help='the library figures only')
+    parser.add_argument('--seconds', type=float, default=3.0, help='per stream phase')
+    parser.add_argument('--rounds', type=int, default=2)
     args = parser.parse_args()
     params = RobotParams()
     spline = paper_spline(args.points)
@@ -129,6 +258,9 @@ def main():
             a = move_trajectory(params, move, effort_tolerance=tolerance)
             row += f'{f"{len(a.times)} points":>24}'
         print(row + f'   (duration {move.duration:.3g} s)')
+    if not args.no_node:
+        node_figures(params, args.points, args.repeats)
+        stream_figures(args.points, args.seconds, args.rounds)
 
 
 if __name__ == '__main__':
