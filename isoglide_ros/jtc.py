@@ -549,9 +549,9 @@ def move_trajectory(params, move, terms='full', effort_tolerance=0.01,
     The points carry positions, velocities and accelerations (JTC runs quintic segments).
     A JointTrajectorySpline is taken as it is instead (its points, of its kind, the join's
     start included: :meth:`JointTrajectorySpline.as_points`), with points added for the
-    tolerance only. Other moves' points start from the move's start and its end and its known breakpoints (Ruckig's phase
-    switches: there a quintic through the samples reproduces each cubic piece exactly), then
-    intervals are halved until JTC's quintic through the points stays within
+    tolerance only. Other moves' points start from the move's start, its end and its known
+    breakpoints (Ruckig's phase switches: there a quintic through the samples reproduces
+    each cubic piece exactly), then intervals are halved until JTC's quintic through the points stays within
     ``position_tolerance`` of the move (checked on 17 samples per interval), then
     :func:`annotate_trajectory` adds points for ``effort_tolerance`` on that spline.
 

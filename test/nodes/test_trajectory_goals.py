@@ -128,7 +128,7 @@ def test_a_joint_trajectory_is_played_as_jtc_would(start, case):
     status = fields_of(accepted)
     move_start = int(status['start_time'])
     assert status['generator'] == 'joint_trajectory'
-    np.testing.assert_allclose(np.array(json.loads(status['goal'])), given[1][-1], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(json.loads(status['goal']), given[1][-1], rtol=0, atol=1e-9)
     if stamp:
         jtc_shift = (stamp - move_start) / NS
         assert 0.2 < jtc_shift < 0.45        # the stamp, after the current setpoint
