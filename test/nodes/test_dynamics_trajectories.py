@@ -181,6 +181,8 @@ def _bad(kind):
     msg = None
     if kind == 'out_of_reach':
         q[0] = [2.5, 2.5, 2.5]
+    elif kind == 'singularity':            # arm a stretched: |sin phi2| = 0.081 < 0.1
+        q[0] = [0.4, 0.5, 1.4227]
     elif kind == 'velocity_over_limit':     # P1 to P2 in 0.1 s: 2.5 m/s, drive limit 2 m/s
         return trajectory([0.0, 0.1], np.array([P1, P2]))
     elif kind == 'times':
@@ -206,6 +208,7 @@ def _bad(kind):
 
 @pytest.mark.parametrize('reason, text', [
     ('out_of_reach', 'at point 0'),
+    ('singularity', 'at point 0 (t=0.000000 s): arm a: too close to a singularity'),
     ('velocity_over_limit', 'refused at point 0 (t=0.000000 s): velocity limit'),
     ('times', 'increase strictly: point 2'),
     ('not_finite', "accelerations of point 1, joint 'q_b' is nan"),
