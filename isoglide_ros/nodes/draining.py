@@ -20,8 +20,8 @@ class Drain:
         self._last_sequence = None
         self._unnumbered = 0    # messages seen since the last numbered one
 
-    def seen(self):
-        """A message was taken without its sequence number."""
+    def delivered(self):
+        """A message the executor took and handed over without its sequence number."""
         self._unnumbered += 1
 
     def note(self, info):
@@ -77,7 +77,7 @@ def create_draining_subscription(node, msg_type, topic, handler, qos, batch=Fals
     draining = Drain(on_lost)
 
     def callback(msg):    # one argument: the EventsExecutor calls no other kind
-        draining.seen()
+        draining.delivered()
         msgs = [msg] + draining.take(depth)
         if batch:
             handler(msgs)
