@@ -23,9 +23,31 @@ def _executor():
     return EventsExecutor()
 
 
+def _stop_on_signals():
+    """SIGINT and SIGTERM only ask the spin loop to stop (it looks between two spin_once).
+
+    rclpy's own handler raises KeyboardInterrupt wherever Python runs, often inside a
+    callback that the EventsExecutor called from C++; rclpy 7.1.6 cannot hand such an
+    exception back ('Unable to convert call argument') and the node exited 1 about once
+    in 12 stops. A flag lets the callback finish; the loop leaves within SPIN_TIMEOUT.
+    """
+    stop = []
+
+    def handler(signum, frame):
+        if stop:                  # a second one: do not wait for the loop
+            raise KeyboardInterrupt
+        stop.append(signum)
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+    return stop
+
+
 def run(node_class, args=None):
-    """Spin one node until Ctrl-C or shutdown; a bad parameter file exits with status 1."""
-    rclpy.init(args=args)
+    """Spin one node until Ctrl-C, SIGTERM or shutdown; a bad parameter file exits with
+    status 1."""
+    rclpy.init(args=args, signal_handler_options=rclpy.SignalHandlerOptions.NO)
+    stop = _stop_on_signals()
     node = None
     executor = None
     try:
@@ -35,7 +57,7 @@ def run(node_class, args=None):
         gc.freeze()
         executor = _executor()
         executor.add_node(node)
-        while rclpy.ok():
+        while rclpy.ok() and not stop:
             executor.spin_once(timeout_sec=SPIN_TIMEOUT)
     except IsoglideError as error:  # refuse to start with an invalid robot
         rclpy.logging.get_logger(node_class.__name__).fatal(str(error))
@@ -43,9 +65,9 @@ def run(node_class, args=None):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:  # noqa: BLE001
-        if rclpy.ok():
+        if rclpy.ok() and not stop:
             raise
-        # Ctrl-C shut the context down while a callback ran (a publish then fails): a stop
+        # a second Ctrl-C, or the context shut down by another hand, while a callback ran
     finally:
         _stop(executor, node)
 

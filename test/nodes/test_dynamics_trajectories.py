@@ -20,7 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'model'))
 from jtc_stand_in import JtcStandIn  # noqa: E402
 
 from dynamics_harness import NAMES, PARAMS, setpoint  # noqa: E402
-from node_helpers import NodeProcess, module_node, spin_until  # noqa: E402
+from node_helpers import spin_until  # noqa: E402
 from isoglide_ros.dynamics import drive_forces  # noqa: E402
 from isoglide_ros.nodes.convert import duration_ns, time_msg  # noqa: E402
 from isoglide_ros.paper import P1, P2, paper_move  # noqa: E402
@@ -277,7 +277,7 @@ def test_the_setpoint_stream_goes_on_beside_trajectories(rig):
     assert values(h)['trajectories annotated'] == '5'
 
 
-def test_the_node_process_annotates_trajectories(ros_context, executor):
+def test_the_node_process_annotates_trajectories(ros_context, executor, node_graph):
     """As `ros2 run` starts it (rclpy's EventsExecutor, the worker thread beside it)."""
     from rclpy.node import Node
     ns = f'/dyn_traj_{id(executor)}'
@@ -286,15 +286,15 @@ def test_the_node_process_annotates_trajectories(ros_context, executor):
     rig.create_subscription(JointTrajectory, 'trajectory_out', out.append, 10)
     pub = rig.create_publisher(JointTrajectory, 'trajectory_in', 10)
     executor.add_node(rig)
-    argv = module_node('isoglide_ros.nodes.dynamics_node', '-r', f'__ns:={ns}', '-p',
-                       'effort_tolerance:=0.01')
-    with NodeProcess(argv) as process:
-        assert spin_until(executor, lambda: pub.get_subscription_count() > 0, 20.0), \
-            process.output()
-        spin_until(executor, lambda: False, timeout=0.3)
-        points = paper_points(11)
-        pub.publish(trajectory(*points))
-        assert spin_until(executor, lambda: out, 10.0), process.output()
+    process = node_graph.start('dynamics_node', namespace=ns,
+                               overrides={'effort_tolerance': 0.01})
+    assert spin_until(executor, lambda: pub.get_subscription_count() > 0, 20.0), \
+        process.output()
+    spin_until(executor, lambda: False, timeout=0.3)
+    points = paper_points(11)
+    pub.publish(trajectory(*points))
+    assert spin_until(executor, lambda: out, 10.0), process.output()
+    assert node_graph.stop()['dynamics_node'] == 0, process.output()
     times, arrays, efforts = robot_order(out[0])
     assert len(times) > 11
     np.testing.assert_allclose(efforts, drive_forces(PARAMS, *arrays), rtol=0, atol=1e-9)
