@@ -6,9 +6,9 @@ move before it is accepted:
 
 - MODEL_TERMS, which forces: ``full`` (drive_forces: rigid body plus friction),
   ``rigid_body`` (inverse_dynamics) or ``gravity_only`` (gravity_forces: static holding).
-- :func:`acceleration_bound`: the largest |qdd| the drives can produce at all. A stream
-  beyond it is not a motion of this robot (a stamp glitch, wrong units): refused before the
-  model is called.
+- Implausible states: a setpoint whose force, by the model, is more than
+  IMPLAUSIBLE_FACTOR times a drive's rating is one no real stream can have (a stamp glitch,
+  wrong units); it gets no force. Between the rating and that, the force is clipped.
 - :func:`state_command` for one state on Python floats (a stream's hot path): the forces
   saturated at the drives' force_limit, and which axes were saturated.
 - :func:`check_drive_limits` and :func:`check_move` for batches and whole moves: the first
@@ -24,7 +24,7 @@ from isoglide_ros.dynamics import drive_forces, gravity_forces, inverse_dynamics
 from isoglide_ros.errors import DriveLimitError, ImplausibleStateError, ParameterError
 
 MODEL_TERMS = ('full', 'rigid_body', 'gravity_only')
-ACCELERATION_MARGIN = 2.0   # the velocity terms' share of the bound (see acceleration_bound)
+IMPLAUSIBLE_FACTOR = 2.0    # a force beyond this many ratings: no real stream, a glitch
 LIMIT_TOLERANCE = 1e-9      # relative: rounding of a value planned exactly at a limit
 AXES = 'abc'
 _REST = [0.0, 0.0, 0.0]
@@ -42,34 +42,21 @@ def model_forces(params, terms, q, qd, qdd):
                          f'got {terms!r}')
 
 
-def acceleration_bound(params):
-    """The largest |qdd_j| [m/s^2] a stream of this robot can plausibly have.
-
-    M(q) = m4 I + diag(A0j) + sum_j P_j^T A_j P_j (eq. 10-19) is at least
-    m_lo = m4 + min_j A0j in every direction, so the drives (|F_j| <= force_limit_j) add at
-    most |F_limit| / m_lo to |qdd|. Gravity alone gives at most |g| sqrt(m_total / m_lo)
-    (Cauchy-Schwarz in the kinetic-energy metric, m_total the mass of every body). The
-    velocity terms are left to ACCELERATION_MARGIN = 2: the bound is twice the sum. Default
-    robot: 2 (1039 / 18.98 + 9.81 sqrt(45.6 / 18.98)) = 140 m/s^2; a stamp glitch of 1 us
-    between velocities 1 mm/s apart reads as 1000 m/s^2.
-    """
-    m4 = params.platform.mass
-    a0 = [c.a0 for c in params.arm_constants]
-    low = m4 + min(a0)
-    total = m4 + sum(a0)
-    drives = math.sqrt(sum(f * f for f in params.force_limits)) / low
-    gravity = math.sqrt(sum(g * g for g in params.gravity)) * math.sqrt(total / low)
-    return ACCELERATION_MARGIN * (drives + gravity)
-
-
 class Feedforward(NamedTuple):
     """What turns a state into a drive command; swapped as a whole, read once per message.
 
     Attributes:
         params: RobotParams (its drives' ratings included).
         terms: one of MODEL_TERMS.
-        max_acceleration: |qdd| beyond it is implausible [m/s^2].
+        max_acceleration: a user's cap on |qdd| [m/s^2], checked before the model (0: none).
         revision: 0 at start, +1 for each applied change (for diagnostics).
+
+    Why the plausibility is judged on the force, not on qdd alone: no bound on |qdd| that
+    ignores the state holds. At rest the drives give at most |F_limit| / (m4 + min_j A0j)
+    and gravity |g| sqrt(m_total / (m4 + min_j A0j)) (70 m/s^2 on the default robot), but
+    at 2 m/s near the singularity margin the velocity terms reach 10 to 30 times that
+    (independent review). The model's force at the state is exact: beyond twice the
+    rating, no drive could have produced the motion.
     """
 
     params: object
@@ -79,11 +66,16 @@ class Feedforward(NamedTuple):
 
     @classmethod
     def of(cls, params, terms, max_acceleration=0.0, revision=0):
-        """A Feedforward; max_acceleration 0 takes acceleration_bound(params)."""
+        """A Feedforward (max_acceleration 0: no cap on |qdd| before the model)."""
         if terms not in MODEL_TERMS:
             raise ParameterError(f'model_terms: expected one of {", ".join(MODEL_TERMS)}, '
                                  f'got {terms!r}')
-        return cls(params, terms, max_acceleration or acceleration_bound(params), revision)
+        return cls(params, terms, float(max_acceleration), revision)
+
+    @property
+    def implausible_forces(self):
+        """The forces [N] per axis beyond which a state is implausible."""
+        return tuple(IMPLAUSIBLE_FACTOR * f for f in self.params.force_limits)
 
 
 def state_command(feedforward, q, qd, qdd):
@@ -99,7 +91,8 @@ def state_command(feedforward, q, qd, qdd):
 
     Raises:
         DriveLimitError: a velocity beyond the drive's velocity_limit (kind 'velocity').
-        ImplausibleStateError: an |qdd| beyond feedforward.max_acceleration.
+        ImplausibleStateError: a force beyond IMPLAUSIBLE_FACTOR times a drive's rating, or
+            an |qdd| beyond feedforward.max_acceleration (when set).
         OutOfReachError, SingularityError, StateError: from the model.
     """
     params = feedforward.params
@@ -109,11 +102,12 @@ def state_command(feedforward, q, qd, qdd):
                 f'axis {AXES[j]}: velocity {qd[j]:.6g} m/s beyond the drive\'s velocity_limit '
                 f'{limit:g} m/s', 'velocity', j, qd[j], limit)
     bound = feedforward.max_acceleration
-    for j in range(3):
-        if not abs(qdd[j]) <= bound:
-            raise ImplausibleStateError(
-                f'axis {AXES[j]}: acceleration {qdd[j]:.6g} m/s^2 beyond {bound:.4g} m/s^2, '
-                f'more than the drives can produce')
+    if bound:
+        for j in range(3):
+            if not abs(qdd[j]) <= bound:
+                raise ImplausibleStateError(
+                    f'axis {AXES[j]}: acceleration {qdd[j]:.6g} m/s^2 beyond max_acceleration '
+                    f'{bound:g} m/s^2')
     terms = feedforward.terms
     if terms == 'gravity_only':
         forces = state_forces(params, q, _REST, _REST)
@@ -123,6 +117,11 @@ def state_command(feedforward, q, qd, qdd):
     for j, limit in enumerate(params.force_limits):
         f = forces[j]
         if f > limit or f < -limit:
+            if abs(f) > IMPLAUSIBLE_FACTOR * limit:
+                raise ImplausibleStateError(
+                    f'axis {AXES[j]}: the state needs {f:.6g} N, more than '
+                    f'{IMPLAUSIBLE_FACTOR:g} times the drive\'s force_limit {limit:g} N: no '
+                    f'drive produced this motion (qdd={[round(a, 6) for a in qdd]} m/s^2)')
             forces[j] = limit if f > 0 else -limit
             saturated += (j,)
     return forces, saturated

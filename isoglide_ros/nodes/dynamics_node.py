@@ -25,9 +25,10 @@ Treatment of bad input (never a crash; counted by reason in the diagnostics):
 - dropped as implausible, before the model: a stamp closer to the last than
   ``min_stamp_spacing`` (``stamp_too_close``: a stamp glitch, two publishers on one topic);
 - refused (no force, nothing published, logged and counted): a velocity beyond the drive's
-  ``velocity_limit`` (``velocity_over_limit``), an acceleration beyond what the drives can
-  produce (``acceleration_implausible``, bound: feedforward.acceleration_bound or
-  ``max_acceleration``), a setpoint out of reach or within the singularity margin, one whose
+  ``velocity_limit`` (``velocity_over_limit``), an acceleration no drive could have produced
+  (``acceleration_implausible``: its force by the model beyond twice a drive's
+  ``force_limit``, or beyond ``max_acceleration`` when set), a setpoint out of reach or
+  within the singularity margin, one whose
   force overflows (``model_error``) and, as a last line of defence, one that meets a bug
   (``internal_error``, logged with the exception). A refused setpoint never enters the
   acceleration history: the next good one gets the acceleration it would have had;
@@ -108,9 +109,9 @@ PARAMETERS = {
         'still at q (static holding, velocity and acceleration ignored) [-]', MODEL_TERMS),
         MODEL_TERMS),
     'max_acceleration': (0.0, _number(
-        'largest plausible |qdd| of an axis; a setpoint beyond is refused '
-        '(acceleration_implausible); 0: the bound the drives\' force limits give (README) '
-        '[m/s^2]', 0.0, 1e5), None),
+        'largest plausible |qdd| of an axis, checked before the model; a setpoint beyond is '
+        'refused (acceleration_implausible); 0: no cap (a setpoint whose force is beyond '
+        'twice a drive\'s force_limit is refused anyway) [m/s^2]', 0.0, 1e5), None),
     'stale_after': (0.05, _number(
         'when the node falls behind, a setpoint older than the newest one waiting by more '
         'than this gets no force (stale: counted, its velocity still enters the history); '

@@ -147,7 +147,9 @@ class FeedforwardOutput:
                       f'singularity margin {params.singularity_margin}'),
             'force limits [N]': list(params.force_limits),
             'velocity limits [m/s]': list(params.velocity_limits),
-            'acceleration bound [m/s^2]': f'{model.max_acceleration:.4g}',
+            'implausible beyond [N]': list(model.implausible_forces),
+            'max_acceleration [m/s^2]': f'{model.max_acceleration:g}' if model.max_acceleration
+            else 'none',
         }
 
 

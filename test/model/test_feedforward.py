@@ -10,7 +10,7 @@ from isoglide_ros.dynamics import drive_forces, forward_dynamics, gravity_forces
 from isoglide_ros.errors import DriveLimitError, ImplausibleStateError, ParameterError
 from isoglide_ros.errors import OutOfReachError
 from isoglide_ros.feedforward import (
-    Feedforward, acceleration_bound, check_drive_limits, check_move, state_command)
+    Feedforward, check_drive_limits, check_move, state_command)
 from isoglide_ros.paper import P1, P2
 from isoglide_ros.params import DriveParams, FrictionParams, RobotParams
 from isoglide_ros.trajectory import plan_quintic
@@ -27,22 +27,42 @@ def robot(force_limit=(600.0,) * 3, velocity_limit=(2.0,) * 3, coulomb=(0.0,) * 
     return dataclasses.replace(RobotParams(), **arms)
 
 
-def test_the_bound_holds_what_the_drives_and_gravity_can_do(make_robot, make_states,
-                                                            to_params, rng):
-    """At rest, the accelerations that forces within the limits produce (direct dynamics)
-    stay within half the bound (the other half is the velocity terms' margin), on random
-    robots and states, forces at the corners of the limit box."""
+def test_plausible_motions_at_speed_near_the_margin_are_not_refused(make_robot, make_states,
+                                                                    to_params, rng):
+    """Forces within the ratings at random states moving at up to the drives' top speed
+    (near the singularity margin included) give accelerations, by the direct dynamics, that
+    are never refused: whatever qdd such a motion has, it gets a force. (A bound on qdd
+    alone, 2x the at-rest bound, refused 1-4 % of these states: the velocity terms.)"""
+    refused = total = 0
     for _ in range(10):
         ref = make_robot(rng)
         params = to_params(ref)
-        q = make_states(rng, ref, 50)
-        corners = rng.choice([-1.0, 1.0], (50, 3)) * np.array(params.force_limits)
-        qdd = forward_dynamics(params, q, np.zeros_like(q), corners)
-        assert np.abs(qdd).max() <= acceleration_bound(params) / 2
+        q = make_states(rng, ref, 40, clearance=0.0)
+        qd = rng.uniform(-1.0, 1.0, q.shape) * np.array(params.velocity_limits)
+        force = rng.uniform(-1.0, 1.0, q.shape) * np.array(params.force_limits)
+        qdd = forward_dynamics(params, q, qd, force)
+        feedforward = Feedforward.of(params, 'rigid_body')
+        for i in range(len(q)):
+            total += 1
+            try:
+                got, saturated = state_command(feedforward, q[i].tolist(), qd[i].tolist(),
+                                               qdd[i].tolist())
+            except ImplausibleStateError:
+                refused += 1
+                continue
+            np.testing.assert_allclose(got, force[i], rtol=1e-7, atol=1e-6)
+            assert saturated == ()
+    assert total == 400 and refused == 0
 
 
-def test_the_default_bound():
-    assert acceleration_bound(RobotParams()) == pytest.approx(139.93, abs=0.01)
+def test_a_glitch_reads_as_a_force_no_drive_has():
+    """Two setpoints 1 us apart whose velocities differ by 1 mm/s read as qdd = 1000 m/s^2:
+    the model says that needs more than twice 600 N: implausible, no force."""
+    feedforward = Feedforward.of(RobotParams(), 'full')
+    with pytest.raises(ImplausibleStateError, match=r'axis [abc]: the state needs .* more '
+                       r'than 2 times the drive\'s force_limit 600 N'):
+        state_command(feedforward, list(P1), ZERO, [1000.0, 0.0, 0.0])
+    assert feedforward.implausible_forces == (1200.0, 1200.0, 1200.0)
 
 
 def test_a_state_within_the_limits_gets_the_drive_forces():
@@ -63,7 +83,7 @@ def test_a_force_beyond_the_limit_is_clipped_to_it_and_named():
     assert forces[2] == 200.0
     np.testing.assert_allclose(forces[:2], gravity_forces(params, np.array(P1))[:2])
     forces, saturated = state_command(Feedforward.of(params, 'full'), list(P1), ZERO,
-                                      [0.0, 0.0, -100.0])   # falling faster than g: below -200
+                                      [0.0, 0.0, -25.0])   # falling faster than g: -330 N
     assert forces[2] == -200.0 and saturated == (2,)
 
 
@@ -74,13 +94,20 @@ def test_a_velocity_beyond_the_rating_is_refused():
     assert (error.value.kind, error.value.axis, error.value.limit) == ('velocity', 1, 0.5)
 
 
-def test_an_acceleration_beyond_the_bound_is_implausible():
-    feedforward = Feedforward.of(RobotParams(), 'full')
-    with pytest.raises(ImplausibleStateError, match='axis c: acceleration 1000'):
-        state_command(feedforward, list(P1), ZERO, [0.0, 0.0, 1000.0])
-    with pytest.raises(ImplausibleStateError):
-        state_command(Feedforward.of(RobotParams(), 'full', max_acceleration=5.0), list(P1),
-                      ZERO, [6.0, 0.0, 0.0])
+def test_a_force_between_one_and_two_ratings_is_clipped_beyond_them_refused():
+    params = robot(force_limit=(600.0, 600.0, 200.0))     # F_Ac ~ 250 N at rest: 1.24x
+    forces, saturated = state_command(Feedforward.of(params, 'full'), list(P1), ZERO, ZERO)
+    assert saturated == (2,) and forces[2] == 200.0
+    with pytest.raises(ImplausibleStateError, match='axis c'):    # 2.5x
+        state_command(Feedforward.of(robot(force_limit=(600.0, 600.0, 100.0)), 'full'),
+                      list(P1), ZERO, ZERO)
+
+
+def test_a_users_acceleration_cap_applies_before_the_model():
+    capped = Feedforward.of(RobotParams(), 'full', max_acceleration=5.0)
+    with pytest.raises(ImplausibleStateError, match='axis a: acceleration 6 m/s.2 beyond '
+                       'max_acceleration 5'):
+        state_command(capped, [1.5, 1.5, 1.5], ZERO, [6.0, 0.0, 0.0])   # out of reach too
 
 
 def test_unknown_terms_are_refused():

@@ -49,7 +49,7 @@ def test_a_stamp_glitch_gets_no_force_and_leaves_the_stream_exact(start):
     clean_qdd, _ = differentiate(EPOCH + t, qd)
     clean = drive_forces(PARAMS, q, qd, clean_qdd)
     for spacing, reason in ((1e-4, 'dropped stamp_too_close'),      # first line: spacing
-                            (0.0, 'refused acceleration_implausible')):  # second: the bound
+                            (0.0, 'refused acceleration_implausible')):  # second: its force
         h = start(min_stamp_spacing=spacing)
         got, glitches = [], 0
         for i in range(len(t)):
@@ -135,13 +135,25 @@ def test_a_velocity_beyond_the_rating_gets_no_force(start):
     assert 'axis b: velocity 0.6 m/s' in v['last error']
 
 
-def test_given_accelerations_beyond_the_bound_are_refused(start):
+def test_given_accelerations_no_drive_produces_are_refused(start):
+    """500 m/s^2 up on c needs ~12 kN (beyond twice 600 N): refused; 15 m/s^2 needs
+    ~590 N: published; 30 m/s^2 needs ~940 N: clipped to 600 N."""
     h = start(acceleration_source='trajectory')
     h.send(h.full, full_setpoint(EPOCH, P1, ZERO, [0.0, 0.0, 500.0]), expect=False)
-    h.send(h.full, full_setpoint(EPOCH + PERIOD, P1, ZERO, [0.0, 0.0, 50.0]))
+    assert h.send(h.full, full_setpoint(EPOCH + PERIOD, P1, ZERO, [0.0, 0.0, 15.0])
+                  ).effort[2] < 600.0
+    assert h.send(h.full, full_setpoint(EPOCH + 2 * PERIOD, P1, ZERO, [0.0, 0.0, 30.0])
+                  ).effort[2] == 600.0
     v = values(h.status())
     assert v['refused acceleration_implausible'] == '1'
-    assert v['acceleration bound [m/s^2]'] == '139.9'
+    assert v['implausible beyond [N]'] == '[1200.0, 1200.0, 1200.0]'
+    assert v['max_acceleration [m/s^2]'] == 'none'
+
+
+def test_a_users_acceleration_cap_refuses_before_the_model(start):
+    h = start(acceleration_source='trajectory', max_acceleration=10.0)
+    h.send(h.full, full_setpoint(EPOCH, P1, ZERO, [0.0, 0.0, 15.0]), expect=False)
+    assert 'beyond max_acceleration 10' in values(h.status())['last error']
 
 
 @pytest.mark.parametrize('change, why', [
