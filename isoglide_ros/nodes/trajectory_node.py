@@ -79,11 +79,12 @@ from isoglide_ros.paper import DURATION, P1, P2
 from isoglide_ros.feedforward import AXES, MODEL_TERMS, Feedforward, check_move
 from isoglide_ros.nodes.feedforward_output import (
     FLAG_REASONS, REFUSE_REASONS, Counters, FeedforwardOutput)
+from isoglide_ros.time_optimal import plan_time_optimal
 from isoglide_ros.trajectory import Remainder, holding, plan_quintic, plan_ruckig
 
 NAME = 'trajectory_node'
 DIAGNOSTIC_NAME = 'isoglide_ros: trajectory_node'
-GENERATORS = ('quintic', 'ruckig')
+GENERATORS = ('quintic', 'ruckig', 'time_optimal')
 NS = 1_000_000_000
 WARN_PERIOD = 1.0          # s
 JUMP_BACK = NS             # ns: the clock going back further re-anchors the stamps
@@ -105,8 +106,10 @@ def _described(description, constraints='', low=None, high=None, read_only=False
 # The node's own parameters: name -> (default, descriptor).
 PARAMETERS = {
     'generator': ('quintic', _described(
-        'quintic: fifth-degree polynomial per axis (the paper\'s move); ruckig: time-optimal, '
-        'jerk-limited, axes synchronized [-]', 'one of quintic, ruckig')),
+        'quintic: fifth-degree polynomial per axis (the paper\'s move); ruckig: time-optimal '
+        'within the kinematic limits, jerk-limited, axes synchronized; time_optimal: the '
+        'shortest timing of the straight path within the drives\' force and velocity ratings '
+        '(and max_velocity, max_acceleration) [-]', 'one of ' + ', '.join(GENERATORS))),
     'rate': (500.0, _described('setpoint rate [Hz]', 'from 1 to 10000', 1.0, 10000.0)),
     'max_velocity': ([0.2, 0.2, 0.2], _described(
         'per-axis velocity limit a, b, c [m/s]', 'array of 3, each > 0')),
@@ -373,7 +376,13 @@ class TrajectoryNode(Node):
 
     def _goal(self, source, goal):
         """A user's goal (q, or a joint_trajectory's (TrajectoryArrays, stamp [ns])) replaces
-        the start-up goals and whatever move runs."""
+        the start-up goals and whatever move runs; the goal of the running time-optimal
+        move, sent again, changes nothing (a replan would brake and come back)."""
+        move = self._move
+        if (source != TRAJECTORY and move is not None and self._settings.generator ==
+                'time_optimal' and getattr(move, 'braking', None) is not None
+                and np.array_equal(move.goal, goal)):
+            return
         self._queue = [(source, goal)]
         if self._last is not None:  # else the first setpoint starts it
             self._start_next(self._last)
@@ -393,6 +402,9 @@ class TrajectoryNode(Node):
             elif s.generator == 'ruckig':
                 move = plan_ruckig(*state, goal, s.max_velocity, s.max_acceleration,
                                    s.max_jerk)
+            elif s.generator == 'time_optimal':   # from a moving start: brake, then go
+                move = plan_time_optimal(self._robot, *state, goal, s.max_velocity,
+                                         s.max_acceleration)
             else:
                 move = plan_quintic(*state, goal, duration=s.duration or None,
                                     max_velocity=s.max_velocity,

@@ -102,3 +102,57 @@ def test_a_robot_file_change_that_is_safe_applies(start):
     (result,) = set_over_service(h, [Parameter('arm_b.drive.force_limit', value=450.0)])
     assert result.successful, result.reason
     assert node._robot.force_limits == (600.0, 450.0, 600.0)
+
+
+TIME_OPTIMAL = dict(generator='time_optimal', goals=[], rate=1000.0,
+                    max_velocity=[5.0] * 3, max_acceleration=[100.0] * 3,
+                    **{f'arm_{a}.drive.force_limit': 300.0 for a in 'abc'})
+
+
+def test_time_optimal_streams_the_fastest_move_within_the_drives(start):
+    """|F| <= 300 N, |q-dot| <= 2 m/s: P1 -> P2 in 0.574 s (TOPP-RA: 0.574 s). Every
+    setpoint is the planned move at its stamp, and its drive forces, by the model at the
+    setpoint's q, q-dot, q-ddot, are within the limit to 0.1 %."""
+    from isoglide_ros.dynamics import drive_forces
+    from isoglide_ros.time_optimal import plan_time_optimal
+    h, node = start(**TIME_OPTIMAL)
+    h.send_joint_goal(NAMES, P2)
+    moving = status_values(h.wait_status('moving'))
+    h.wait_status('arrived')
+    assert moving['generator'] == 'time_optimal'
+    duration = float(moving['duration'])
+    assert abs(duration - 0.574) < 0.0015
+    stamps, q, qd_, qdd = h.full_stream()
+    start_ns = int(moving['start_time'])
+    # from the first setpoint after the start (at the start the stream gives the state it
+    # started from, q-ddot 0; the profile's acceleration steps there)
+    inside = (stamps > start_ns) & (stamps <= start_ns + duration * 1e9)
+    assert inside.sum() > 0.4 * duration * 1000
+    move = plan_time_optimal(node._robot, P1, np.zeros(3), np.zeros(3), P2, [5.0] * 3,
+                             [100.0] * 3)
+    expected = move.at((stamps[inside] - start_ns) / 1e9)
+    for got, want in zip((q[inside], qd_[inside], qdd[inside]), expected):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    forces = drive_forces(node._robot, q[inside], qd_[inside], qdd[inside])
+    assert np.abs(forces).max() <= 300.0 * (1 + 1e-3)
+    assert np.abs(forces).max() > 299.0          # and it uses the drives
+
+
+def test_a_goal_during_a_time_optimal_move_brakes_without_a_jump(start):
+    from isoglide_ros.dynamics import drive_forces
+    h, node = start(**TIME_OPTIMAL)
+    h.send_joint_goal(NAMES, P2)
+    h.wait_status('moving')
+    h.spin(0.25)                                  # mid-move, at speed
+    h.send_joint_goal(NAMES, P1)                  # back: brake along the line, then go
+    h.wait_status('moving')
+    h.wait_status('arrived')
+    stamps, q, qd, qdd = h.full_stream()
+    assert np.array_equal(q[-1], P1)
+    steps = np.diff(stamps) / 1e9
+    regular = steps < 1.5e-3                      # consecutive setpoints (none skipped)
+    # q and q-dot continuous: the change over one step is bounded by speed and acceleration
+    assert np.abs(np.diff(q, axis=0)[regular]).max() <= 2.0 * 1.5e-3
+    assert np.abs(np.diff(qd, axis=0)[regular]).max() <= 100.0 * 1.5e-3
+    forces = drive_forces(node._robot, q, qd, qdd)
+    assert np.abs(forces).max() <= 300.0 * (1 + 1e-3)
