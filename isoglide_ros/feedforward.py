@@ -191,3 +191,41 @@ def check_move(params, trajectory, terms='full', spacing=None):
         error.args = (f'path of {trajectory.duration:.4f} s: {error}',)
         raise
     return times, forces
+
+
+def shortest_quintic(params, start, goal, terms='full', tolerance=1e-4):
+    """The shortest rest-to-rest quintic from `start` to `goal` whose drive forces and
+    velocities stay within the ratings (check_move), by bisection on its duration.
+
+    Args:
+        params: RobotParams; start, goal: q (3,) [m]; terms: as check_move.
+        tolerance: relative precision of the duration.
+
+    Returns:
+        The QuinticTrajectory (its duration within `tolerance` above the shortest).
+
+    Raises:
+        DriveLimitError: no duration up to 1000 s fits (holding still needs more).
+        OutOfReachError, SingularityError: the path leaves the workspace.
+    """
+    from isoglide_ros.trajectory import plan_quintic
+
+    rest = np.zeros(3)
+
+    def fits(duration):
+        try:
+            check_move(params, plan_quintic(start, rest, rest, goal, duration), terms)
+            return True
+        except DriveLimitError:
+            if duration >= 1000.0:
+                raise
+            return False
+
+    high = 0.1
+    while not fits(high):
+        high *= 2
+    low = high / 2
+    while high - low > tolerance * high:
+        middle = 0.5 * (low + high)
+        low, high = (low, middle) if fits(middle) else (middle, high)
+    return plan_quintic(start, rest, rest, goal, high)

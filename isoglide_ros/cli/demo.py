@@ -4,9 +4,16 @@ trajectory_node, dynamics_node and simulator_node run as three processes (the in
 executables, with the package's config/isoglide_t3.yaml) for each move of the demo; a
 recorder takes joint_setpoints_full, joint_feedforward and joint_states. The demo is a
 sequence of acts (--acts):
-  paper  the paper's move P1 -> P2 as a joint_goal, twice: with the feedforward, and with
-         the PD alone (simulator parameter feedforward:=false); the peak forces beside the
-         paper's levels, the tracking errors, PNG plots and a CSV.
+  paper         the paper's move P1 -> P2 as a joint_goal, twice: with the feedforward, and
+                with the PD alone (simulator parameter feedforward:=false); the peak forces
+                beside the paper's levels, the tracking errors, PNG plots and a CSV.
+  time_optimal  the same path as fast as 300 N drives allow (generator time_optimal, the
+                trajectory node publishing the feedforward itself), beside the shortest
+                quintic within the same ratings; the force plot with the limit lines.
+  tuning        the simulator plays a real robot off the nominal file (payload, friction);
+                an excitation is played and recorded (record), identify writes
+                identified.yaml; the paper's path with the nominal file, the identified one
+                and the PD alone, tracking errors side by side.
 
 Where the executables come from (--nodes):
   installed  the package found by ament_index (a sourced colcon install, `ros2 run`);
@@ -24,10 +31,12 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from isoglide_ros.cli import demo_report
 from isoglide_ros.executables import DEFAULT_BUILD_DIR, MODES, NODES, find_executables
 from isoglide_ros.graph import GraphError, NodeGraph, use_local_domain
-from isoglide_ros.paper import DURATION, P2
+from isoglide_ros.paper import DURATION, P1, P2
 
 NS = 1_000_000_000
 SHORT_DURATION = 3.0     # s: the shortest quintic P1 -> P2 within the trajectory node's limits
@@ -66,16 +75,23 @@ class ActResult:
 # --- one move on the three nodes -------------------------------------------------------------
 
 
-def run_move(demo, label, log_name, goal, overrides=None):
-    """One move on a fresh graph of the three nodes: start them, hold `--hold` s, send `goal`
-    as a joint_goal, record until `--settle` s after the move's planned end, stop them.
+def run_move(demo, label, log_name, goal, overrides=None, nodes=NODES, params_file=None,
+             bag=None):
+    """One move on a fresh graph of the nodes: start them, hold `--hold` s, send `goal`,
+    record until `--settle` s after the move's planned end, stop them.
 
     Args:
         demo: the Demo.
         label: the run's name in the progress lines and the errors.
         log_name: start of its log files' names (in <output>/logs).
-        goal: q [m], shape (3,).
+        goal: q [m], shape (3,), sent as a joint_goal; or a trajectory_msgs/JointTrajectory,
+            sent as a joint_trajectory goal.
         overrides: {node: {parameter: value}} on top of NODE_OVERRIDES.
+        nodes: which of the package's nodes run (without dynamics_node the trajectory node
+            publishes the feedforward itself: publish_feedforward).
+        params_file: the nodes' parameter file (default the demo's).
+        bag: also run the package's `record` on /joint_states into this new bag folder,
+            from before the goal to the end.
 
     Returns:
         (Recording, move start [ns], move planned end [ns]).
@@ -98,7 +114,9 @@ def run_move(demo, label, log_name, goal, overrides=None):
     status = []
     recorder.subscribe('trajectory_node/status', DiagnosticStatus, status.append, depth=1,
                        latched=True)
-    goal_pub = recorder.publisher('joint_goal', JointState)
+    trajectory = not hasattr(goal, '__len__')
+    goal_pub = (recorder.publisher('joint_trajectory', JointTrajectory) if trajectory
+                else recorder.publisher('joint_goal', JointState))
     last_report = [0.0]
 
     def spin_until(graph, predicate, timeout, doing):
@@ -118,19 +136,27 @@ def run_move(demo, label, log_name, goal, overrides=None):
     try:
         with NodeGraph(demo.executables, log_dir=demo.output / 'logs',
                        log_prefix=f'{log_name}_', domain_id=demo.domain_id,
-                       params_file=demo.params_file, stop_timeout=args.timeout) as graph:
-            for name in NODES:
+                       params_file=params_file or demo.params_file,
+                       stop_timeout=args.timeout) as graph:
+            for name in nodes:
                 graph.start(name, overrides={**NODE_OVERRIDES[name],
                                              **(overrides or {}).get(name, {})})
+            if bag is not None:
+                graph.start('record', args=['-o', str(bag), '/joint_states'],
+                            params_file=False)
             try:
                 spin_until(graph, lambda: (len(tracks['feedforward']) >= 10
                                            and len(tracks['states']) >= 10 and status
                                            and goal_pub.get_subscription_count() > 0),
                            args.timeout, 'waiting for the nodes')
+                if bag is not None:
+                    spin_until(graph, lambda: 'subscribed to /joint_states' in
+                               graph['record'].output(), args.timeout, 'starting record')
                 hold_until = time.monotonic() + args.hold
                 spin_until(graph, lambda: time.monotonic() >= hold_until, args.hold + 5,
                            'holding P1')
-                goal_pub.publish(joint_state(demo.joint_names, 0, position=goal))
+                goal_pub.publish(goal if trajectory else
+                                 joint_state(demo.joint_names, 0, position=goal))
                 spin_until(graph, lambda: status[-1].message in ('moving', 'refused'), 10.0,
                            'sending the goal')
                 if status[-1].message == 'refused':
@@ -220,9 +246,94 @@ def act_paper_move(demo):
     return ActResult(lambda: demo_report.print_paper_table(runs), files)
 
 
+TIME_OPTIMAL_LIMIT = 300.0   # N: the act's force limit on every drive (the default is 600)
+FAST = {'max_velocity': [5.0] * 3, 'max_acceleration': [100.0] * 3}   # the drives decide
+
+
+def act_time_optimal(demo):
+    """Act 2: the paper's path as fast as 300 N drives allow (generator time_optimal), the
+    trajectory node publishing the feedforward itself (exact q-ddot, no dynamics node),
+    beside the shortest quintic within the same ratings."""
+    from isoglide_ros.feedforward import shortest_quintic
+    from isoglide_ros.params import RobotParams
+
+    limits = {f'arm_{a}.drive.force_limit': TIME_OPTIMAL_LIMIT for a in 'abc'}
+    overrides = {'trajectory_node': {'generator': 'time_optimal', 'publish_feedforward': True,
+                                     **FAST, **limits},
+                 'simulator_node': limits}
+    recording, start, end = run_move(demo, 'time-optimal move', 'time_optimal', P2, overrides,
+                                     nodes=('simulator_node', 'trajectory_node'))
+    run = demo_report.MoveRun(recording, start, end, demo.args.settle)
+    params = RobotParams.from_flat({**RobotParams.from_yaml(demo.params_file).to_flat(),
+                                    **limits})
+    quintic = shortest_quintic(params, np.array(P1), np.array(P2))
+    files = demo_report.write_time_optimal_outputs(run, params, demo.output)
+    return ActResult(lambda: demo_report.print_time_optimal_table(run, quintic, params), files)
+
+
+TUNING_FILE = 'tuning_demo.yaml'   # the nominal robot, and a simulator_node section: the real
+TUNING_MOVE = 3.0                  # s: the paper's path, the tuning act's check move
+EXCITATION = {'period': 10.0, 'periods': 1}   # s: 10 s identify it to 0.03 N here
+SHORT_EXCITATION = {'period': 6.0, 'periods': 1}   # --short (tests)
+
+
+def act_tuning(demo):
+    """Act 3: tune the parameter file from the robot's own log. The simulator plays a real
+    robot off the nominal file (payload, masses, friction, noisy drives); the trajectory node
+    plays an excitation, `record` logs joint_states, `identify` writes identified.yaml; then
+    the paper's path with the nominal file, the identified one, and the PD alone."""
+    import yaml
+    from trajectory_msgs.msg import JointTrajectory
+
+    from isoglide_ros.cli.excitation import make_excitation
+    from isoglide_ros.cli.identify import run_identification
+    from isoglide_ros.nodes.convert import fill_message
+    from isoglide_ros.params import RobotParams
+
+    nominal_file = str(Path(demo.params_file).with_name(TUNING_FILE))
+    out = demo.output
+    excitation_file, bag = out / 'excitation.yaml', out / 'tuning_run'
+    identified = out / 'identified.yaml'
+    if bag.exists():
+        import shutil
+        shutil.rmtree(bag)
+    demo.progress('tuning: designing the excitation ...')
+    short = demo.args.duration == SHORT_DURATION
+    excitation, condition, _ = make_excitation(RobotParams.from_yaml(nominal_file),
+                                               str(excitation_file), start=P1,
+                                               **(SHORT_EXCITATION if short else EXCITATION))
+    with open(excitation_file, encoding='utf-8') as stream:
+        goal = fill_message(JointTrajectory(), yaml.safe_load(stream))
+    run_move(demo, 'excitation', 'tuning_excitation', goal, params_file=nominal_file, bag=bag)
+    demo.progress('tuning: identifying ...')
+    began = time.monotonic()
+    result, report = run_identification(str(bag), nominal_file, str(identified),
+                                        plot=str(out / 'identified_forces.png'))
+    identify_s = time.monotonic() - began
+    runs = {}
+    for key, params_file, feedforward in (('nominal', nominal_file, True),
+                                          ('identified', str(identified), True),
+                                          ('PD alone', nominal_file, False)):
+        overrides = {'simulator_node': {'feedforward': feedforward},
+                     'trajectory_node': {'duration': TUNING_MOVE}}
+        recording, start, end = run_move(demo, f'check ({key})', f'tuning_{key[:2].lower()}',
+                                         P2, overrides, params_file=params_file)
+        runs[key] = demo_report.MoveRun(recording, start, end, demo.args.settle)
+    summary = demo_report.TuningSummary(excitation, condition, bag, result, identify_s)
+    files = [(excitation_file, 'the excitation (JointTrajectory, for ros2 topic pub)'),
+             (bag, 'the run recorded by record (rosbag2, MCAP)'),
+             (identified, 'the identified parameter file'),
+             (out / 'identified_forces.png', 'measured vs predicted forces, nominal and '
+              'identified')]
+    files += demo_report.write_tuning_outputs(runs, out)
+    return ActResult(lambda: demo_report.print_tuning_table(summary, runs, report), files)
+
+
 # Acts in the order they play; each takes the Demo and returns an ActResult.
 ACTS = {
     'paper': act_paper_move,
+    'time_optimal': act_time_optimal,
+    'tuning': act_tuning,
 }
 
 
@@ -245,7 +356,8 @@ def parse_args(argv):
     parser.add_argument('--duration', type=float, default=DURATION,
                         help=f'duration of the move [s] (default: the paper\'s {DURATION:g})')
     parser.add_argument('--short', action='store_const', dest='duration',
-                        const=SHORT_DURATION, help=f'a {SHORT_DURATION:g} s move (for tests)')
+                        const=SHORT_DURATION, help=f'a {SHORT_DURATION:g} s paper move, a '
+                        f'{SHORT_EXCITATION["period"]:g} s excitation (tests)')
     parser.add_argument('--hold', type=float, default=1.0,
                         help='time at P1 before the goal, to settle [s] (default 1)')
     parser.add_argument('--settle', type=float, default=0.5,

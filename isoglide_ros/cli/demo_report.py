@@ -67,12 +67,8 @@ def print_paper_table(runs):
     for name, value in levels.items():
         paper = PAPER_LEVELS[name]
         print(f'{name:<32} {value:12.2f} {paper:10.1f} {100 * (value - paper) / paper:+6.1f}%')
-    print(f'\n{"tracking error |q - q_setpoint| [mm]":<36} {"q_a":>9} {"q_b":>9} {"q_c":>9}')
-    for label, run in (('feedforward + PD', ff), ('PD alone', pd)):
-        for stat, values in (('max', np.max(np.abs(run.error), axis=0)),
-                             ('rms', np.sqrt(np.mean(run.error ** 2, axis=0)))):
-            name = label if stat == 'max' else ''
-            print(f'{name:<26} {stat:>9} ' + ' '.join(f'{1e3 * v:9.4f}' for v in values))
+    print()
+    print_errors({'feedforward + PD': ff, 'PD alone': pd})
     ratio = np.max(np.abs(pd.error)) / max(np.max(np.abs(ff.error)), 1e-300)
     print(f'\nthe feedforward cuts the largest error {ratio:,.0f} times')
     for label, run in (('feedforward', ff), ('PD alone', pd)):
@@ -93,7 +89,8 @@ def write_paper_outputs(runs, output):
                   'Isoglide T3 pipeline: setpoints (Fig. 4) and joint_feedforward forces '
                   '(Figs. 5-7)', reference=PAPER_LEVELS)
     tracking = out / 'demo_tracking.png'
-    plot_tracking(str(tracking), ff, pd)
+    plot_tracking(str(tracking), {'PD alone': pd, 'feedforward + PD': ff},
+                  'Isoglide T3 pipeline: tracking error with and without feedforward')
     csv = out / 'demo.csv'
     columns = [ff.t_sp, ff.q_sp, ff.qd_sp, ff.qdd_sp, force,
                np.column_stack([np.interp(ff.t_sp, ff.t_js, ff.force_js[:, k])
@@ -111,21 +108,111 @@ def write_paper_outputs(runs, output):
             (csv, 'all of it, sampled at the setpoints')]
 
 
-def plot_tracking(path, ff, pd):
-    """|tracking error| per axis, log scale, with the feedforward and with the PD alone."""
+def plot_tracking(path, runs, title):
+    """|tracking error| per axis, log scale, of each labelled run ({label: MoveRun})."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(13, 4), constrained_layout=True)
     for k, (ax, joint) in enumerate(zip(axes, AXES)):
-        ax.semilogy(pd.t_js, np.abs(pd.error[:, k]) * 1e3, color='C3', label='PD alone')
-        ax.semilogy(ff.t_js, np.abs(ff.error[:, k]) * 1e3, color='C0',
-                    label='feedforward + PD')
+        for (label, run), color in zip(runs.items(), ('C3', 'C0', 'C2', 'C1')):
+            ax.semilogy(run.t_js, np.abs(run.error[:, k]) * 1e3, color=color, label=label)
         ax.set(xlabel='t [s]', ylabel=f'|q_{joint} - setpoint| [mm]',
                title=f'tracking error, axis {joint}')
         ax.grid(True, which='both', alpha=0.3)
         ax.legend()
-    fig.suptitle('Isoglide T3 pipeline: tracking error with and without feedforward')
+    fig.suptitle(title)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def print_errors(runs):
+    """The tracking-error table (max and rms per axis [mm]) of {label: MoveRun}."""
+    print(f'{"tracking error |q - q_setpoint| [mm]":<36} {"q_a":>9} {"q_b":>9} {"q_c":>9}')
+    for label, run in runs.items():
+        for stat, values in (('max', np.max(np.abs(run.error), axis=0)),
+                             ('rms', np.sqrt(np.mean(run.error ** 2, axis=0)))):
+            name = label if stat == 'max' else ''
+            print(f'{name:<26} {stat:>9} ' + ' '.join(f'{1e3 * v:9.4f}' for v in values))
+
+
+# --- act 2: the time-optimal move ------------------------------------------------------------
+
+
+def print_time_optimal_table(run, quintic, params):
+    limits = params.force_limits
+    print(f'\ntime-optimal move P1 -> P2 within drives of {limits[0]:g} N and '
+          f'{params.velocity_limits[0]:g} m/s (generator time_optimal; the trajectory node '
+          'publishes the feedforward itself)\n')
+    peaks = np.max(np.abs(run.force_ff), axis=0)
+    quintic_peak = np.max(np.abs(quintic_forces(params, quintic)), axis=0)
+    print(f'{"":<34} {"duration [s]":>12} {"peak |F_Aa|, |F_Ab|, |F_Ac| [N]":>34}')
+    print(f'{"time_optimal (joint_feedforward)":<34} {run.duration:12.4f} '
+          + ' '.join(f'{v:11.2f}' for v in peaks))
+    print(f'{"shortest quintic at these limits":<34} {quintic.duration:12.4f} '
+          + ' '.join(f'{v:11.2f}' for v in quintic_peak))
+    print(f'the time-optimal move is {100 * (1 - run.duration / quintic.duration):.0f} % '
+          f'shorter; its largest force is {100 * max(peaks / limits):.2f} % of the limit')
+    print_errors({'feedforward + PD': run})
+
+
+def quintic_forces(params, quintic, dt=1e-3):
+    from isoglide_ros.feedforward import model_forces
+    t = np.append(np.arange(0.0, quintic.duration, dt), quintic.duration)
+    return model_forces(params, 'full', *quintic.at(t))
+
+
+def write_time_optimal_outputs(run, params, output):
+    from isoglide_ros.plots import plot_profiles
+
+    out = Path(output)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / 'demo_time_optimal.png'
+    force = np.column_stack([np.interp(run.t_sp, run.t_ff, run.force_ff[:, k])
+                             for k in range(3)])
+    plot_profiles(str(path), run.t_sp, run.q_sp, run.qd_sp, run.qdd_sp, force,
+                  f'Isoglide T3: the time-optimal move P1 -> P2 within '
+                  f'{params.force_limits[0]:g} N drives (setpoints, joint_feedforward)',
+                  force_limits=params.force_limits, velocity_limits=params.velocity_limits)
+    return [(path, 'the time-optimal move: q, qd, qdd, forces and the limits')]
+
+
+# --- act 3: tuning from a recorded run ---------------------------------------------------------
+
+
+class TuningSummary:
+    """What act 3 did before its check moves: the excitation, the bag, the identification."""
+
+    def __init__(self, excitation, condition, bag, result, identify_s):
+        self.excitation, self.condition, self.bag = excitation, condition, bag
+        self.result, self.identify_s = result, identify_s
+
+
+def print_tuning_table(summary, runs, report):
+    result = summary.result
+    print(f'\ntuning: the simulator plays a real robot off the nominal file (payload, masses, '
+          f'friction, drives measuring with noise)\nexcitation: Fourier series, '
+          f'{summary.excitation.harmonics} harmonics, {summary.excitation.duration:g} s, '
+          f'condition number {summary.condition:.1f}; recorded by record in {summary.bag}; '
+          f'identified in {summary.identify_s:.1f} s\n')
+    print(report)
+    print(f'\nthe paper\'s path P1 -> P2 in {next(iter(runs.values())).duration:g} s on the '
+          'real robot, with each parameter file:')
+    print_errors({f'{label} file + PD' if label != 'PD alone' else 'PD alone, real robot': run
+                  for label, run in runs.items()})
+    nominal, identified = (np.max(np.abs(runs[k].error)) for k in ('nominal', 'identified'))
+    print(f'the identified file cuts the largest error {nominal / max(identified, 1e-300):,.1f} '
+          f'times (RMS force residual {", ".join(f"{v:.2f}" for v in result.rms_nominal)} N '
+          f'-> {", ".join(f"{v:.2f}" for v in result.rms_identified)} N)')
+
+
+def write_tuning_outputs(runs, output):
+    out = Path(output)
+    path = out / 'demo_tuning.png'
+    plot_tracking(str(path), {('nominal file' if k == 'nominal' else
+                               'identified file' if k == 'identified' else k): r
+                              for k, r in runs.items()},
+                  'Isoglide T3: tracking error on the "real robot" with the nominal and the '
+                  'identified parameter file')
+    return [(path, 'tracking error: nominal file, identified file, PD alone')]

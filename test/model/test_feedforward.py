@@ -149,3 +149,16 @@ def test_check_move_refuses_a_move_too_fast_for_the_drives():
     before = times[times < failing.time]
     q, qd, qdd = move.at(before)
     assert np.abs(drive_forces(weak, q, qd, qdd)[:, 2]).max() <= 260.0
+
+
+def test_the_shortest_quintic_within_the_drives_touches_a_limit():
+    """P1 -> P2 with 300 N drives: the issue's 0.908 s; 1 % faster breaks a limit."""
+    from isoglide_ros.feedforward import shortest_quintic
+    params = robot(force_limit=(300.0,) * 3)
+    move = shortest_quintic(params, np.array(P1), np.array(P2))
+    assert move.duration == pytest.approx(0.908, abs=0.001)
+    check_move(params, move)
+    faster = plan_quintic(np.array(P1), np.zeros(3), np.zeros(3), np.array(P2),
+                          0.99 * move.duration)
+    with pytest.raises(DriveLimitError):
+        check_move(params, faster)

@@ -1,4 +1,4 @@
-"""A short run of the demo pipeline: three node processes, two runs, its table and files."""
+"""A short run of the demo: its three acts on node processes, their tables and files."""
 
 import os
 import re
@@ -10,7 +10,7 @@ import pytest
 from node_helpers import REPO
 from isoglide_ros.graph import NodeGraph
 
-TIMEOUT = 150   # s: the short demo takes about 20 s
+TIMEOUT = 240   # s: the short demo takes about 60 s
 
 
 def run_demo(*args, env=None):
@@ -79,11 +79,13 @@ def test_writes_plots_csv_and_logs_and_says_where(short_demo):
     np.testing.assert_allclose(data[-1, 1:4], (0.95, 1.05, 0.65), atol=1e-6)
     assert np.isfinite(data).all()
     logs = sorted(p.name for p in (out / 'logs').iterdir())
-    assert len(logs) == 6, logs
+    # act 1: 2 runs x 3 nodes; act 2: simulator, trajectory node; act 3: the excitation
+    # (3 nodes and record), 3 check runs x 3 nodes
+    assert len(logs) == 6 + 2 + 4 + 9, logs
     for log in (out / 'logs').iterdir():
         assert 'Traceback' not in log.read_text(), log.name
-    # progress on stderr while it ran, and a clean stop of both runs
-    assert stderr.count('nodes stopped cleanly') == 2
+    # progress on stderr while it ran, and a clean stop of every run
+    assert stderr.count('nodes stopped cleanly') == 2 + 1 + 4
     assert 'moving, t =' in stderr
 
 
@@ -103,3 +105,31 @@ def test_an_unknown_act_is_refused_naming_the_acts():
     code, _, stderr = run_demo('--acts', 'paper,encore')
     assert code == 2
     assert "--acts: unknown ['encore'], expected some of paper" in stderr
+
+
+def test_the_time_optimal_act_is_faster_than_the_quintic_within_the_same_limits(short_demo):
+    """300 N drives: TOPP-RA's 0.574 s against the quintic's 0.908 s (issue 8), and every
+    force of joint_feedforward within the limit."""
+    out, stdout, _ = short_demo
+    duration, *peaks = table_row(stdout, 'time_optimal (joint_feedforward)')
+    quintic, *_ = table_row(stdout, 'shortest quintic at these limits')
+    assert abs(duration - 0.574) < 0.002 and abs(quintic - 0.908) < 0.002
+    assert max(peaks) <= 300.0 * (1 + 1e-3) and max(peaks) > 290.0
+    assert (out / 'demo_time_optimal.png').stat().st_size > 10_000
+
+
+def test_the_tuning_act_identifies_the_real_robot_and_tracks_better(short_demo):
+    """The identified file tracks the real robot (payload, friction) far better than the
+    nominal one; the PD alone is the worst; the files are written and loadable."""
+    from isoglide_ros.params import RobotParams
+    out, stdout, _ = short_demo
+    nominal = max(table_row(stdout, 'nominal file + PD'))
+    identified = max(table_row(stdout, 'identified file + PD'))
+    pd_alone = max(table_row(stdout, 'PD alone, real robot'))
+    assert identified < nominal / 3, (identified, nominal)
+    assert pd_alone > nominal
+    params = RobotParams.from_yaml(out / 'identified.yaml')
+    assert params.arm_c.friction.coulomb > 1.0        # the real robot's friction, found
+    for name in ('excitation.yaml', 'identified_forces.png', 'demo_tuning.png'):
+        assert (out / name).stat().st_size > 10_000, name
+    assert (out / 'tuning_run' / 'metadata.yaml').is_file()
