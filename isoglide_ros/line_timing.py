@@ -122,11 +122,16 @@ class Line:
 
     def _coefficients(self):
         """a, b, c (count + 1, 3) from one inverse_dynamics batch, or Nones and
-        self.workspace_error = (node, error) if a node is outside the workspace."""
+        self.workspace_error = (node, error) if a node is outside the workspace.
+
+        a and b are taken along the unit direction and scaled by |delta| and |delta|^2 (a
+        is linear in delta, b quadratic): ID(q, 0, delta) - c for a short delta would lose
+        a's digits to c's (250 N against 1e-8 N for a 1 nm line)."""
         n = len(self.q)
         params = self.limits.params
         zero = np.zeros((n, 3))
-        along = np.broadcast_to(self.delta, (n, 3))
+        length = float(np.linalg.norm(self.delta))
+        along = np.broadcast_to(self.delta / length, (n, 3))
         try:
             forces = inverse_dynamics(params, np.vstack([self.q, self.q, self.q]),
                                       np.vstack([zero, zero, along]),
@@ -145,7 +150,7 @@ class Line:
                 return None, None, None
             raise
         c = forces[:n]
-        return forces[n:2 * n] - c, forces[2 * n:] - c, c
+        return (forces[n:2 * n] - c) * length, (forces[2 * n:] - c) * (length * length), c
 
     def first_infeasible(self, nodes=None):
         """(node, error) of the first node outside the workspace or where the drives cannot

@@ -43,6 +43,7 @@ MIN_SEGMENTS = 200          # segments of s on any line (accuracy of the timing)
 MAX_SEGMENTS = 4000         # a line longer than this many path_spacing steps: coarser steps
 COARSE = 4                  # with friction: a first estimate of the speeds on every 4th node
 COLLINEAR = 1e-9            # relative: a start velocity this close to the line is on it
+MIN_LENGTH = 1e-12          # m: a goal this close to the start is reached in no time
 _TOL = 1e-9                 # relative slack on the start velocity and the stop
 AXES = 'abc'
 
@@ -229,9 +230,15 @@ def _segments(limits, length):
 def _move(limits, q0, goal, sd0, can_fail=False, name='straight path'):
     """The time-optimal piece from q0 (s_dot = sd0 along goal - q0) to goal at rest.
 
-    With can_fail, None when the start is too fast to stop at the goal."""
+    A goal within MIN_LENGTH of q0 is reached from rest in no time (a step of at most 1e-12
+    m, far below any encoder's count). With can_fail, None when the start is too fast to
+    stop at the goal."""
     delta = goal - q0
-    if not delta.any():
+    if float(np.linalg.norm(delta)) <= MIN_LENGTH:
+        if sd0 > 0:
+            if can_fail:
+                return None
+            raise TrajectoryError(f'the start is too fast to stop at the goal {goal.tolist()}')
         return _Piece(q0, delta, np.zeros(1), np.zeros(1), np.zeros(0))
     line = Line(limits, q0, delta, _segments(limits, float(np.linalg.norm(delta))), name)
     line.require_feasible(line.count + 1)

@@ -399,3 +399,54 @@ def test_goal_at_the_start_takes_no_time():
     q, qd, qdd = move.at(0.0)
     assert np.array_equal(q, P1) and not qd.any() and not qdd.any()
     assert np.array_equal(check_path(robot(), move), [0.0, 0.0])
+
+
+def short_move_duration(params, start, delta):
+    """Closed-form time-optimal rest-to-rest duration of start + s delta for a move so short
+    that the dynamics do not change along it: F = M(start) delta u + G(start) (the reference
+    model's mass matrix and gravity; the velocity terms are of order |delta|^2 / T^2, the
+    velocity limit far off), |F| <= limit: the most u up, then the most u down."""
+    robot_ref = ref_model.from_params(params)
+    a = ref_model.mass_matrix(robot_ref, start) @ delta
+    c = ref_model.inverse_dynamics(robot_ref, start, ZERO, ZERO)
+    limit = np.array(params.force_limits)
+    bounds = np.sort(np.stack([(-limit - c) / a, (limit - c) / a]), axis=0)
+    up, down = np.min(bounds[1]), -np.max(bounds[0])
+    peak = math.sqrt(2 * up * down / (up + down))        # s_dot at the switch
+    return peak / up + peak / down
+
+
+@pytest.mark.parametrize('length', [1e-6, 1e-9, 1e-11])
+@pytest.mark.parametrize('direction', [(1.0, 0.0, 0.0), (0.0, 0.0, -1.0), (1.0, 1.0, -1.0)])
+def test_tiny_moves_keep_the_limits(length, direction):
+    """A goal 1 um to 10 pm away: the forces within the limits (and their rounding margin)
+    at 4000 samples of the move, the duration of the closed-form bang-bang of the start's
+    dynamics (it shrinks as sqrt(length)), the ends exact. Before a and b were taken along
+    the unit direction they cancelled against gravity: 1.3e-6 over the limit at 10 pm."""
+    params = robot(300.0)
+    delta = length * np.array(direction) / np.linalg.norm(direction)
+    goal = P1 + delta
+    with np.errstate(all='raise'):
+        move = plan_time_optimal(params, P1, ZERO, ZERO, goal)
+    _, (q, qd, qdd) = samples(move, 4000 / move.duration)
+    forces = model_forces(params, 'full', q, qd, qdd)
+    assert np.max(np.abs(forces) / np.array(params.force_limits)) <= 1 - 0.5e-7
+    assert move.duration == pytest.approx(short_move_duration(params, P1, goal - P1),
+                                          rel=1e-4)
+    check_move(params, move)
+    q, qd, _ = move.at(0.0)
+    assert np.array_equal(q, P1) and not qd.any()
+    q, qd, _ = move.at(move.duration)
+    assert np.array_equal(q, goal) and not qd.any()
+
+
+def test_goal_within_a_picometre_is_reached_in_no_time():
+    """Below 1e-12 m (one ulp of q is 1.1e-16 m) the goal counts as the start: no move of
+    1e-8 s and 1e21 m/s^2 (what the cancellation gave one ulp away)."""
+    for offset in ([1e-13, 0.0, 0.0], [0.0, 0.0, -2.2e-16], [5e-13, 5e-13, -5e-13]):
+        goal = P1 + np.array(offset)
+        move = plan_time_optimal(robot(), P1, ZERO, ZERO, goal)
+        assert move.duration == 0.0
+        q, qd, qdd = move.at(np.array([0.0, 1e-3]))
+        assert np.array_equal(q, [goal, goal]) and not qd.any() and not qdd.any()
+        check_move(robot(), move)
