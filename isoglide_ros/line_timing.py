@@ -161,26 +161,44 @@ class Line:
             found.append(self.workspace_error)
         else:
             force = self.limits.force * (1 - REL_MARGIN)
-            coulomb = np.where(self.moving, self.limits.coulomb, 0.0)
-            room = force - np.abs(self.c) - coulomb
-            room[[0, -1]] = force - np.abs(self.c[[0, -1]])     # at rest: no friction yet
-            bad = np.argwhere(room <= 0)
+            need, rubbing = self._static_need()
+            bad = np.argwhere(force - need <= 0)
             if len(bad):
                 i, j = (int(v) for v in bad[0])
                 end = {0: 'start', self.count: 'goal'}.get(i)
-                rubbing = (f' (and {coulomb[j]:g} N of Coulomb friction to move)'
-                           if coulomb[j] else '')
-                where = (f'{end} q={_round(self.q[i])}: holding it' if end else
-                         f'the {self.name} at s={self.s[i]:.6g}, q={_round(self.q[i])}: '
-                         f'holding still{rubbing}')
+                hold = self.c[i, j]
+                if end:
+                    what = f'{end} q={_round(self.q[i])}: holding it needs {hold:.6g} N'
+                else:
+                    what = f'the {self.name} at s={self.s[i]:.6g}, q={_round(self.q[i])}: '
+                    what += (f'moving on needs {hold + rubbing[i, j]:.6g} N ({hold:.6g} N '
+                             f'to hold still, {abs(rubbing[i, j]):g} N of Coulomb friction '
+                             f'against the drive)' if need[i, j] > abs(hold) else
+                             f'holding still needs {hold:.6g} N')
                 found.append((i, TrajectoryError(
-                    f'{where} needs {self.c[i, j]:.6g} N on axis {AXES[j]}, beyond the '
-                    f'drive\'s force_limit {self.limits.force[j]:g} N')))
+                    f'{what} on axis {AXES[j]}, beyond the drive\'s force_limit '
+                    f'{self.limits.force[j]:g} N')))
         for table in self.tables or ():
             if table.empty is not None:
                 found.append(table.empty)
         found = [f for f in found if nodes is None or f[0] < nodes]
         return min(found, key=lambda f: f[0]) if found else None
+
+    def _static_need(self):
+        """The force each drive needs, per node, to hold the robot still and, inside the
+        line, to move on slowly (count + 1, 3) [N]; and the Coulomb force on the drive there
+        (count + 1, 3) [N], coulomb sign(delta) (0 at the ends, at rest).
+
+        Moving slowly the drive delivers c + f, the friction f between 0 (at rest) and
+        coulomb sign(delta) (a few velocity bands on): against the drive where it works
+        against gravity (c and delta of one sign), with it where gravity pulls the robot
+        along (moving down: friction helps hold it). |c + f| is convex in f, so the worst
+        is at one end of that range. (Creeping within the band, where friction has not
+        risen, is the tanh's smoothing of sign(q_dot), not a motion to plan on.)"""
+        rubbing = np.where(self.moving, self.limits.coulomb * np.sign(self.delta), 0.0)
+        rubbing = np.broadcast_to(rubbing, self.c.shape).copy()
+        rubbing[[0, -1]] = 0.0                                   # at rest: no friction yet
+        return np.maximum(np.abs(self.c), np.abs(self.c + rubbing)), rubbing
 
     def require_feasible(self, nodes):
         """Raise the first problem among the first `nodes` nodes (see first_infeasible)."""
@@ -251,8 +269,8 @@ class Line:
 
     def _slowest(self):
         """The smallest |u| the drives allow anywhere on the line at rest (every axis, every
-        node, Coulomb friction against), >= 0."""
-        reach = ((self.limits.force - np.abs(self.c) - self.limits.coulomb)
+        node, Coulomb friction at its worst: see _static_need), >= 0."""
+        reach = ((self.limits.force - self._static_need()[0])
                  / np.maximum(np.abs(self.a), 1e-300))
         return max(float(np.min(reach)), 0.0)
 

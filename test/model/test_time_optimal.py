@@ -358,16 +358,36 @@ def test_goal_the_drives_cannot_hold_is_refused():
 
 def test_path_the_drives_cannot_hold_is_refused():
     """The start is held within 252 N, the first pose on the way that needs more is named
-    (gravity alone: F_Ac rises towards P2); the start is held within 251 N, but moving off
-    it needs 5 N more for Coulomb friction."""
+    (gravity alone: F_Ac rises towards P2). Upwards from P2 (255.15 N to hold) within 258 N,
+    moving on needs 5 N more against Coulomb friction (friction and gravity both against
+    the drive): refused at the first node off the start."""
     with pytest.raises(TrajectoryError, match=r'the straight path at s=0.8\d+, q=.*: holding '
                                               r'still needs 252.0\d* N on axis c, beyond the '
                                               r'drive\'s force_limit 252 N'):
         plan_time_optimal(robot(252.0), P1, ZERO, ZERO, P2)
-    with pytest.raises(TrajectoryError, match=r'the straight path at s=\S+, .* holding '
-                                              r'still \(and 5 N of Coulomb friction to '
-                                              r'move\) needs 248.5.* N on axis c'):
-        plan_time_optimal(robot(251.0, coulomb=5.0), P1, ZERO, ZERO, P2)
+    with pytest.raises(TrajectoryError, match=r'the straight path at s=2.49\d+e-06, .*: '
+                                              r'moving on needs 260.15\d* N \(255.15\d* N to hold '
+                                              r'still, 5 N of Coulomb friction against the '
+                                              r'drive\) on axis c, beyond the drive\'s '
+                                              r'force_limit 258 N'):
+        plan_time_optimal(robot(258.0, coulomb=5.0), P2, ZERO, ZERO, P1)
+
+
+@pytest.mark.parametrize('limit, coulomb', [(262.0, 8.0), (300.0, 60.0)])
+def test_coulomb_friction_helps_holding_on_the_way_down(limit, coulomb):
+    """P1 -> P2 lowers axis c: its Coulomb friction acts with the drive against gravity, so
+    a drive that holds every pose of the path (255.3 N at most) also moves it, with
+    Coulomb forces up to beyond its margin (60 N against 45 N). Both were refused as if
+    friction worked against the drive. Planned within every limit, and time-optimal."""
+    params = robot(limit, coulomb=coulomb)
+    move = plan_time_optimal(params, P1, ZERO, ZERO, P2)
+    for rate in (1e3, 1e4, 2e5):
+        assert worst(params, move, rate) <= 1 + TOL, rate
+    check_move(params, move)
+    k = 1.002
+    t, (q, qd, qdd) = samples(move, 1e4)
+    forces = model_forces(params, 'full', q, k * qd, k * k * qdd)
+    assert np.max(np.abs(forces) / np.array(params.force_limits)) > 1 + 1e-4
 
 
 def test_goal_out_of_reach_is_refused_at_its_first_point():
