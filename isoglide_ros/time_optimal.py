@@ -44,6 +44,7 @@ MAX_SEGMENTS = 4000         # a line longer than this many path_spacing steps: c
 COARSE = 4                  # with friction: a first estimate of the speeds on every 4th node
 COLLINEAR = 1e-9            # relative: a start velocity this close to the line is on it
 MIN_LENGTH = 1e-12          # m: a goal this close to the start is reached in no time
+REST = 1e-12                # relative to the velocity limit: a start this slow is at rest
 _TOL = 1e-9                 # relative slack on the start velocity and the stop
 AXES = 'abc'
 
@@ -124,8 +125,8 @@ def plan_time_optimal(params, start_q, start_qd, start_qdd, goal, max_velocity=N
 
     Limits: each drive's force_limit (on the forces of the full model, friction included)
     and velocity_limit (params.arm_X.drive), and the kinematic max_velocity and
-    max_acceleration where given. From rest the move is the straight line to the goal. From a
-    moving start it continues along its line if the goal lies ahead on it and it can still
+    max_acceleration where given. From rest (every |q_dot_j| within 1e-12 of its velocity
+    limit) the move is the straight line to the goal. From a moving start it continues along its line if the goal lies ahead on it and it can still
     stop there; otherwise it brakes time-optimally along its velocity to rest, then goes
     straight to the goal (q and q_dot continuous).
 
@@ -163,7 +164,7 @@ def plan_time_optimal(params, start_q, start_qd, start_qdd, goal, max_velocity=N
                               f'its limit {vmax[j]:g} m/s')
     start = (q0, qd0, qdd0)
     limits = _Limits(params, vmax, amax)
-    if not qd0.any():
+    if np.all(np.abs(qd0) <= REST * vmax):      # (its norm could underflow to 0)
         return _assemble(start, goal, [_move(limits, q0, goal, 0.0)])
     delta = goal - q0
     speed = float(np.linalg.norm(qd0))

@@ -320,6 +320,34 @@ def test_moving_start_in_any_direction():
     assert np.array_equal(new.at(new.duration)[0], P2)
 
 
+@pytest.mark.parametrize('speed', [1e-200, 1e-13])
+def test_start_slower_than_a_trillionth_of_the_limit_is_at_rest(speed):
+    """|q_dot| = 1e-200 m/s squared underflows: it read as a braking along qd0 / 0 (NaN)
+    and was refused with 'qdd[0]: must be finite'. Within 1e-12 of the velocity limit
+    (2e-12 m/s) the start is at rest: the move from rest, at(0) still the given state."""
+    params = robot(300.0)
+    qd0 = speed * np.array([1.0, -1.0, 0.3])
+    with np.errstate(all='raise'):
+        move = plan_time_optimal(params, P1, qd0, ZERO, P2)
+    rest = plan_time_optimal(params, P1, ZERO, ZERO, P2)
+    assert move.braking == 0.0 and move.duration == rest.duration
+    q, qd, _ = move.at(0.0)
+    assert np.array_equal(q, P1) and np.array_equal(qd, qd0)
+    assert np.array_equal(move.at(0.1)[1], rest.at(0.1)[1])
+    assert worst(params, move, 1e4) <= 1 + TOL
+
+
+def test_slow_start_above_that_brakes_first():
+    """1e-9 m/s is a motion: braked along it to rest (in 4e-11 s), then the move."""
+    params = robot(300.0)
+    qd0 = np.array([0.0, 0.0, 1e-9])
+    move = plan_time_optimal(params, P1, qd0, ZERO, P2)
+    assert 0 < move.braking < 1e-9
+    assert np.array_equal(move.at(0.0)[1], qd0)
+    assert worst(params, move, 2e4) <= 1 + TOL
+    check_move(params, move)
+
+
 def test_moving_start_beyond_the_velocity_limit_is_refused():
     params = robot(300.0, velocity_limit=0.5)
     with pytest.raises(TrajectoryError, match='start velocity of axis b 0.6 m/s is beyond'):
