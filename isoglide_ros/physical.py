@@ -5,7 +5,9 @@ is the pi that reproduces theta with the smallest relative change from the nomin
 (minimum norm in z = (pi - pi_nominal) / scale): what the data cannot identify keeps its
 nominal value. It must obey the schema's rules: every mass >= MIN_MASS, every centre of
 mass on its link (0 <= s <= m l), every inertia about the centre of mass >= 0
-(J m >= s^2), friction >= 0. The rules are convex in pi, so the constrained problems below
+(J m >= s^2, given to SLSQP as [[J, s], [s, m]] positive semi-definite), friction >= 0, each
+to within a tolerance of the parameters' scales (physical_violations), what is within it
+put on the rule (_polish). The rules are convex in pi, so the constrained problems below
 (SLSQP) have one solution:
 
 - the minimum-norm pi obeys them: done, closed form;
@@ -52,22 +54,36 @@ def _masses():
 
 
 def physical_violations(params, pi, tolerance=1e-12):
-    """The schema rules that pi breaks, as readable strings (empty: none)."""
+    """The schema rules that pi breaks, as readable strings (empty: none).
+
+    A rule counts as broken when obeying it would move a parameter by more than
+    `tolerance` times that parameter's scale (`scales` of params' pi: its nominal magnitude,
+    or a floor): the unit the fits work in, so the tolerance does not vanish when the rule
+    is active (a mass on MIN_MASS, an inertia about the centre of mass of 0). What is within
+    it `_polish` puts on the rule.
+
+    Args:
+        params: the nominal RobotParams (its link lengths and the scales).
+        pi: the parameter vector (28,).
+        tolerance: relative to each parameter's scale.
+    """
+    scale = scales(barycentric(params))
     broken = []
     for k in _masses():
-        if not pi[k] >= MIN_MASS:
+        if not MIN_MASS - pi[k] <= tolerance * scale[k]:
             broken.append(f'{PARAMETER_NAMES[k]} = {pi[k]:.6g} kg (must be >= {MIN_MASS} kg)')
     for m, s, J, length in _links(params):
+        if not pi[m] > 0:
+            continue                                    # (its mass is reported)
         link = PARAMETER_NAMES[m].rsplit('.', 1)[0]
-        scale = tolerance * max(abs(pi[s]), abs(pi[m]) * length, 1e-300)
-        if pi[m] > 0 and not -scale <= pi[s] <= pi[m] * length + scale:
+        if not max(-pi[s], pi[s] - pi[m] * length) <= tolerance * scale[s]:
             broken.append(f'{link}: centre of mass {pi[s] / pi[m]:.6g} m, off the link '
                           f'[0, {length}]')
-        if pi[m] > 0 and not pi[J] * pi[m] - pi[s] ** 2 >= -tolerance * abs(pi[J] * pi[m]):
+        if not pi[s] ** 2 / pi[m] - pi[J] <= tolerance * scale[J]:
             broken.append(f'{link}: inertia about the centre of mass '
                           f'{pi[J] - pi[s] ** 2 / pi[m]:.6g} kg*m^2 < 0')
     for k in range(FIRST_FRICTION, FIRST_FRICTION + 6):
-        if not pi[k] >= -tolerance * scales(pi)[k]:
+        if not -pi[k] <= tolerance * scale[k]:
             broken.append(f'{PARAMETER_NAMES[k]} = {pi[k]:.6g} < 0')
     return broken
 
@@ -92,14 +108,22 @@ def physical_parameters(nominal, base, theta, covariance):
     pi = pi0 + scale * z
     broken = physical_violations(nominal, pi)
     if not broken:
-        return pi, ''
+        return _polish(nominal, pi), ''
     constraints = _constraints(nominal, pi0, scale)
     equality = {'type': 'eq', 'fun': lambda z: (BD @ z - (theta - base.B @ pi0)) / _theta_scale(
         base, scale), 'jac': lambda z: BD / _theta_scale(base, scale)[:, None]}
-    result = _minimize(lambda z: (z @ z, 2.0 * z), z, constraints + [equality])
+    # |z|^2 relative to the minimum norm's, to 1e-12 (SLSQP's ftol is absolute: on |z|^2 ~
+    # 1e3 it ran its 500 iterations at the solution, unchanged to 16 digits, without
+    # meeting 1e-15, and the fit went on to the constrained misfit)
+    norm = max(float(z @ z), 1e-12)
+    result = _minimize(lambda z: (z @ z / norm, 2.0 * z / norm), z, constraints + [equality],
+                       ftol=1e-12)
     candidate = pi0 + scale * result.x
-    if result.success and not physical_violations(nominal, candidate, 1e-9) and np.allclose(
-            base.B @ candidate, theta, rtol=1e-9, atol=1e-12 * np.abs(theta).max()):
+    # (status 8, "positive directional derivative in the line search": SLSQP stopped at the
+    # limit of its precision, mostly at the solution; what it gives is checked here)
+    exact = np.allclose(base.B @ candidate, theta, rtol=1e-9,
+                        atol=1e-12 * np.abs(theta).max())
+    if result.status in (0, 8) and exact and not physical_violations(nominal, candidate, 1e-9):
         return _polish(nominal, candidate), (
             'the minimum change from the nominal file breaks ' + '; '.join(broken)
             + ': the parts the data cannot identify were chosen to obey the schema (fit '
@@ -153,19 +177,33 @@ def _constraints(params, pi0, scale):
     b = np.array(offsets) - np.array(rows) @ pi0
     norms = np.linalg.norm(A, axis=1)
 
-    def inertia(z):
+    # J m >= s^2 (m > 0) as [[J, s], [s, m]] positive semi-definite, scaled by the
+    # parameters' scales (a congruence, same set): twice its smallest eigenvalue, a concave
+    # function, so that SLSQP's linearizations stay consistent (J m - s^2 is indefinite:
+    # from some starts SLSQP found its linearized rules "incompatible" and gave up)
+    mi, si, Ji = (np.array(k) for k in zip(*[(m, s, J) for m, s, J, _ in links]))
+    cross = scale[si] / np.sqrt(scale[Ji] * scale[mi])
+
+    def inertia_terms(z):
         pi = pi0 + scale * z
-        return np.array([(pi[J] * pi[m] - pi[s] ** 2) / (scale[J] * scale[m])
-                         for m, s, J, _ in links])
+        Jn, mn = pi[Ji] / scale[Ji], pi[mi] / scale[mi]
+        sn = pi[si] / np.sqrt(scale[Ji] * scale[mi])
+        return Jn - mn, sn, np.hypot(Jn - mn, 2.0 * sn), Jn + mn
+
+    def inertia(z):
+        _, _, root, total = inertia_terms(z)
+        return total - root
 
     def inertia_jacobian(z):
-        pi = pi0 + scale * z
+        diff, sn, root, _ = inertia_terms(z)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            along = np.where(root > 0, diff / root, 0.0)
+            across = np.where(root > 0, 4.0 * sn / root, 0.0)
         jac = np.zeros((len(links), len(z)))
-        for i, (m, s, J, _) in enumerate(links):
-            jac[i, J] = pi[m] * scale[J]
-            jac[i, m] = pi[J] * scale[m]
-            jac[i, s] = -2.0 * pi[s] * scale[s]
-            jac[i] /= scale[J] * scale[m]
+        rows = np.arange(len(links))
+        jac[rows, Ji] = 1.0 - along
+        jac[rows, mi] = 1.0 + along
+        jac[rows, si] = -across * cross
         return jac
 
     return [{'type': 'ineq', 'fun': lambda z: (A @ z - b) / norms,
@@ -173,16 +211,19 @@ def _constraints(params, pi0, scale):
             {'type': 'ineq', 'fun': inertia, 'jac': inertia_jacobian}]
 
 
-def _minimize(objective, z0, constraints):
+def _minimize(objective, z0, constraints, ftol=1e-15):
     return scipy.optimize.minimize(objective, z0, jac=True, method='SLSQP',
                                    constraints=constraints,
-                                   options={'maxiter': 500, 'ftol': 1e-15})
+                                   options={'maxiter': 500, 'ftol': ftol})
 
 
 def _polish(params, pi):
-    """pi with what the solver left a hair outside a rule (its tolerance) put on the rule:
-    friction >= 0, 0 <= s <= m l, J >= s^2 / m."""
+    """pi with what the solver left a hair outside a rule (within the tolerance of
+    physical_violations, checked before) put on the rule: masses >= MIN_MASS, friction
+    >= 0, 0 <= s <= m l, J >= s^2 / m (in that order: each rule uses the values before)."""
     pi = pi.copy()
+    masses = _masses()
+    pi[masses] = np.maximum(pi[masses], MIN_MASS)
     pi[FIRST_FRICTION:] = np.maximum(pi[FIRST_FRICTION:], 0.0)
     for m, s, J, length in _links(params):
         pi[s] = min(max(pi[s], 0.0), pi[m] * length)

@@ -17,8 +17,9 @@ from isoglide_ros.identification import (
     MIN_SAMPLES, identify, prepare, write_params_file)
 from isoglide_ros.paper import P1, P2
 from isoglide_ros.params import FrictionParams, RobotParams
-from isoglide_ros.physical import physical_parameters, physical_violations
-from isoglide_ros.regressor import PARAMETER_NAMES, barycentric
+from isoglide_ros.physical import (
+    MIN_MASS, params_from_barycentric, physical_parameters, physical_violations)
+from isoglide_ros.regressor import PARAMETER_NAMES, barycentric, base_parameters, regressor
 from isoglide_ros.runlog import RunData, read_csv, read_run, write_csv
 from isoglide_ros.trajectory import plan_quintic
 
@@ -98,7 +99,6 @@ def test_uneven_stamps_and_gaps(move, rng):
 def test_physical_parameters_minimum_change(rng):
     true = perturbed(NOMINAL, rng)
     q = P1 + rng.uniform(-0.1, 0.1, (400, 3))
-    from isoglide_ros.regressor import base_parameters, regressor
     base = base_parameters(regressor(NOMINAL, q, rng.uniform(-1, 1, q.shape),
                                      rng.uniform(-3, 3, q.shape)))
     covariance = np.eye(base.rank) * 1e-4
@@ -133,6 +133,38 @@ def test_physical_parameters_minimum_change(rng):
     assert pi[PARAMETER_NAMES.index('arm_b.friction.coulomb')] == pytest.approx(0.0, abs=1e-9)
     others = np.arange(base.rank) != j
     np.testing.assert_allclose((base.B @ pi)[others], negative[others], rtol=1e-6, atol=1e-6)
+
+
+@pytest.mark.parametrize('axis', ['a', 'c'])
+def test_constrained_fit_on_the_mass_and_inertia_floors(rng, tmp_path, axis):
+    """The mass an axis moves at 2 g: its platform, slider and two links weigh at least
+    MIN_MASS each, so no robot has it; the fit under the constraints puts bodies on
+    MIN_MASS and inertias about the centre of mass on 0. It lands there exactly (SLSQP
+    leaves them a rounding below: 'platform.mass = 0.001 kg (must be >= 0.001 kg)',
+    'inertia about the centre of mass -4.9e-29 kg*m^2 < 0' were refused as 'no physical
+    robot near the fit'), and the file it gives loads."""
+    true = perturbed(NOMINAL, rng)
+    q = P1 + rng.uniform(-0.1, 0.1, (400, 3))
+    base = base_parameters(regressor(NOMINAL, q, rng.uniform(-1, 1, q.shape),
+                                     rng.uniform(-3, 3, q.shape)))
+    theta = base.B @ barycentric(true)
+    i = next(i for i, n in enumerate(base.names) if f'arm_{axis}.slider_mass' in n)
+    theta[i] = 0.002
+    pi, note = physical_parameters(NOMINAL, base, theta, np.eye(base.rank) * 1e-4)
+    assert 'fitted under the constraints' in note
+    masses = pi[[PARAMETER_NAMES.index(n) for n in PARAMETER_NAMES if n.endswith('mass')]]
+    assert masses.min() == MIN_MASS and np.count_nonzero(masses == MIN_MASS) >= 2
+    links = [(PARAMETER_NAMES.index(f'{link}.{field}') for field in
+              ('mass', 'first_moment', 'joint_inertia'))
+             for link in (f'arm_{j}.link{k}' for j in 'abc' for k in (2, 3))]
+    about_com = np.array([pi[J] - pi[s] ** 2 / pi[m] for m, s, J in links])
+    assert about_com.min() == 0.0
+    assert physical_violations(NOMINAL, pi, 0.0) == []
+    params = params_from_barycentric(NOMINAL, pi)
+    path = tmp_path / 'floors.yaml'
+    write_params_file(path, params)
+    assert RobotParams.from_yaml(path) == params
+    assert min(link.inertia for arm in params.arms for link in (arm.link2, arm.link3)) == 0.0
 
 
 def test_parameter_file_round_trip(tmp_path, rng):
