@@ -1,9 +1,13 @@
-"""Friction in the model: friction_forces and drive_forces (numpy and pytest only)."""
+"""Friction in the model: friction_forces and drive_forces (numpy and pytest; the references:
+the independent model of test/model/reference.py and friction written out)."""
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
+
+import reference as ref_model
 
 from isoglide_ros.dynamics import drive_forces, friction_forces, inverse_dynamics
 from isoglide_ros.errors import StateError
@@ -52,14 +56,34 @@ def test_batch_equals_single_states(rng):
         np.testing.assert_allclose(friction_forces(ROBOT, qd[i]), batch[i], rtol=1e-14)
 
 
-def test_drive_forces_add_friction_to_the_rigid_body():
+def test_drive_forces_are_the_rigid_body_plus_the_written_out_friction():
+    """Against references independent of the library: drive_forces minus the reference
+    model's rigid-body forces (body placements, whole-chain virtual power) is, per axis,
+    the friction written out here at these numbers (axis a inside its 1 mm/s band, b beyond
+    its 2 mm/s one, c viscous only)."""
+    q = np.array([0.7, 0.8, 0.9])
+    qd = np.array([0.0005, -0.003, 0.2])
+    qdd = np.array([0.3, -0.2, 0.1])
+    # 4.6462, -4.5257 and 16 N
+    friction = [10.0 * math.tanh(0.5) + 50.0 * 0.0005, 5.0 * math.tanh(-1.5), 80.0 * 0.2]
+    rigid = ref_model.inverse_dynamics(ref_model.from_params(ROBOT), q, qd, qdd)
+    np.testing.assert_allclose(drive_forces(ROBOT, q, qd, qdd) - rigid, friction,
+                               rtol=0, atol=1e-11)
+
+
+def test_drive_power_is_the_energy_rate_plus_the_friction_dissipation():
+    """Along the paper's move, with friction: the drives' power F . qd equals the rate of
+    the robot's energy (the reference: kinetic and potential energy of every body, written
+    as a series in t) plus the power friction dissipates, sum of (coulomb tanh(qd / band)
+    + viscous qd) qd over the axes."""
     q, qd, qdd = paper_move(np.linspace(0, DURATION, 41))
-    np.testing.assert_allclose(drive_forces(ROBOT, q, qd, qdd),
-                               inverse_dynamics(ROBOT, q, qd, qdd) + friction_forces(ROBOT, qd),
-                               rtol=1e-13)
-    np.testing.assert_allclose(drive_forces(ROBOT, q[20], qd[20], qdd[20]),
-                               inverse_dynamics(ROBOT, q[20], qd[20], qdd[20])
-                               + friction_forces(ROBOT, qd[20]), rtol=1e-13)
+    power = np.sum(drive_forces(ROBOT, q, qd, qdd) * qd, axis=1)
+    coulomb, viscous, band = (np.array([10.0, 5.0, 0.0]), np.array([50.0, 0.0, 80.0]),
+                              np.array([1e-3, 2e-3, 1e-3]))
+    dissipated = np.sum((coulomb * np.tanh(qd / band) + viscous * qd) * qd, axis=1)
+    rate = ref_model.energy_rate(ref_model.from_params(ROBOT), q, qd, qdd)
+    assert np.max(dissipated) > 0.1                     # friction is not negligible here
+    np.testing.assert_allclose(power, rate + dissipated, rtol=0, atol=1e-12)
     # without friction they are the rigid-body forces
     np.testing.assert_array_equal(drive_forces(RobotParams(), q, qd, qdd),
                                   inverse_dynamics(RobotParams(), q, qd, qdd))
