@@ -269,6 +269,18 @@ def mid_move(params, t, start=P1, goal=P2):
     return move, move.at(t)
 
 
+def assert_continuous_at_the_start(move, q0, qd0):
+    """at(0) is the given state exactly, and just after it (0+: 1 ps, 1 ns) q and qd leave
+    it as the planned acceleration makes them: no jump at the replan."""
+    q, qd, _ = move.at(0.0)
+    assert np.array_equal(q, q0) and np.array_equal(qd, qd0)
+    for h in (1e-12, 1e-9):
+        q, qd, qdd = move.at(h)
+        assert np.abs(qdd).max() > 0.1                  # it brakes or accelerates there
+        np.testing.assert_allclose(qd, qd0 + qdd * h, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(q, q0 + qd0 * h + qdd * h * h / 2, rtol=0, atol=1e-14)
+
+
 @pytest.mark.parametrize('friction', [{}, {'coulomb': 20.0, 'viscous': 30.0}])
 @pytest.mark.parametrize('when', [0.05, 0.2, 0.45])
 def test_new_goal_mid_move_brakes_then_goes(friction, when):
@@ -278,8 +290,7 @@ def test_new_goal_mid_move_brakes_then_goes(friction, when):
     old, state = mid_move(params, when)
     goal = np.array([0.8, 0.9, 0.75])
     new = plan_time_optimal(params, *state, goal)
-    q, qd, _ = new.at(0.0)
-    assert np.array_equal(q, state[0]) and np.array_equal(qd, state[1])
+    assert_continuous_at_the_start(new, *state[:2])
     assert worst(params, new, 2e4) <= 1 + TOL
     check_move(params, new)
     assert np.array_equal(new.at(new.duration)[0], goal)
@@ -303,6 +314,7 @@ def test_same_goal_mid_move_carries_on():
     old, state = mid_move(params, 0.05)
     new = plan_time_optimal(params, *state, P2)
     assert new.braking == 0.0
+    assert_continuous_at_the_start(new, *state[:2])
     assert 0.05 + new.duration == pytest.approx(old.duration, rel=1e-4)
     t, (q, qd, _) = samples(new, 1e3)
     np.testing.assert_allclose(q, old.at(t + 0.05)[0], rtol=0, atol=1e-5)
@@ -314,7 +326,8 @@ def test_moving_start_in_any_direction():
     params = robot(450.0)
     qd0 = np.array([0.5, -0.3, 0.2])
     new = plan_time_optimal(params, P1, qd0, ZERO, P2)
-    assert np.array_equal(new.at(0.0)[1], qd0) and new.braking > 0
+    assert new.braking > 0
+    assert_continuous_at_the_start(new, P1, qd0)
     assert worst(params, new, 2e4) <= 1 + TOL
     check_move(params, new)
     assert np.array_equal(new.at(new.duration)[0], P2)
