@@ -343,7 +343,8 @@ class Line:
                 if extra and i in extra:
                     best = min([best] + [p + r * X for r, p in zip(*extra[i])])
                 following = X + ds2 * best
-                if lows[i] <= min(X, following) and max(X, following) <= tops[i]:
+                # (x reaching 0 at the end: following is 0 up to rounding, either sign)
+                if lows[i] <= min(X, max(following, 0.0)) and max(X, following) <= tops[i]:
                     break
                 if k == last:
                     if strict:

@@ -131,6 +131,31 @@ def test_random_robots_keep_every_limit(rng, make_robot, make_states, to_params)
     assert planned >= 8
 
 
+def test_a_pass_that_lands_on_the_goal_keeps_its_friction_lines(monkeypatch):
+    """The forward pass ends at x = 0 up to rounding; here (a 1.07 m move found by a
+    random search, friction on 600 N drives) it came out at -1e-21, read as leaving the
+    range of the fitted friction lines: the pass fell back to three tables and then to the
+    one without friction's help, a move 0.24 % slower (17 of 200 random moves fell back).
+    From rest the fitted lines hold on the whole line."""
+    import isoglide_ros.line_timing as line_timing
+    modes = []
+    prepare = line_timing.Line.prepare
+
+    def recording(line, braking=False, fallback=False, slow_only=False):
+        modes.append((fallback, slow_only))
+        return prepare(line, braking, fallback, slow_only)
+
+    monkeypatch.setattr(line_timing.Line, 'prepare', recording)
+    start = np.array([float.fromhex(v) for v in (
+        '0x1.25c9d28f26338p+0', '0x1.c1f326ceaf4aap-1', '0x1.b94ae0432f71fp-2')])
+    goal = np.array([float.fromhex(v) for v in (
+        '0x1.7788afa4937e8p-1', '0x1.7651519b6721bp-2', '0x1.444a853f70633p+0')])
+    params = robot(600.0, coulomb=20.0, viscous=30.0)
+    move = plan_time_optimal(params, start, ZERO, ZERO, goal)
+    assert modes == [(False, False), (False, False)]       # the coarse and the fine pass
+    assert worst(params, move, 2e4) <= 1 + TOL
+
+
 def test_kinematic_limits_are_kept_too():
     params = robot(600.0)
     vmax, amax = np.array([0.5, 0.4, 0.6]), np.array([4.0, 3.0, 5.0])
