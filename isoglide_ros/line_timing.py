@@ -101,6 +101,7 @@ class Line:
         self.ceiling = np.full(count, self.xv)   # hold in (refine_friction)
         self.refined = False
         self.tables = None
+        self._built = {}            # (kind, braking): (table, range, band) of prepare
 
     def coarse(self, every):
         """The same line on every `every`-th equal-step node and the last (None if that
@@ -249,23 +250,36 @@ class Line:
         range), the first that holds taken on each segment; with `slow_only` the last
         alone."""
         count = self.count
-        anywhere = (np.zeros(count), np.full(count, self.xv))
-        ranges = []
+        kinds = []
         if self.friction and not slow_only:
-            if self.refined:
-                ranges.append((self.floor, self.ceiling))
-            else:
-                ranges.append((np.minimum(self.fast, self._near_rest()), anywhere[1]))
+            kinds.append('fitted')
             if fallback and self.refined and self.fast:
-                ranges.append((np.full(count, self.fast), anywhere[1]))
-        if fallback or slow_only or not ranges:
-            ranges.append(anywhere)
+                kinds.append('fast')
+        if fallback or slow_only or not kinds:
+            kinds.append('anywhere')
         self.strict = not (fallback or slow_only or not self.friction)
-        self.tables = [_Table(self, floor, ceiling, braking) for floor, ceiling in ranges]
-        self._ranges = [(floor.tolist(), ceiling.tolist()) for floor, ceiling in ranges]
-        # the ranges with their rounding slack, for the passes' tests
-        self._bands = [((floor * (1 - _RANGE)).tolist(), (ceiling * (1 + _RANGE)).tolist())
-                       for floor, ceiling in ranges]
+        built = []
+        for kind in kinds:
+            # a table is built once per set of friction lines (guess_speeds and
+            # refine_friction start a new set): a fallback reuses the first pass's
+            key = (kind, braking)
+            if key not in self._built:
+                if kind == 'anywhere':
+                    floor, ceiling = np.zeros(count), np.full(count, self.xv)
+                elif kind == 'fast':
+                    floor, ceiling = np.full(count, self.fast), np.full(count, self.xv)
+                elif self.refined:
+                    floor, ceiling = self.floor, self.ceiling
+                else:
+                    floor = np.minimum(self.fast, self._near_rest())
+                    ceiling = np.full(count, self.xv)
+                # the ranges as lists, and with their rounding slack, for the passes' tests
+                self._built[key] = (_Table(self, floor, ceiling, braking),
+                                    (floor.tolist(), ceiling.tolist()),
+                                    ((floor * (1 - _RANGE)).tolist(),
+                                     (ceiling * (1 + _RANGE)).tolist()))
+            built.append(self._built[key])
+        self.tables, self._ranges, self._bands = (list(v) for v in zip(*built))
 
     def _slowest(self):
         """The smallest |u| the drives allow anywhere on the line at rest (every axis, every
@@ -292,6 +306,7 @@ class Line:
             x = np.minimum(x0 + 2 * slowest * self.s, 2 * slowest * (1.0 - self.s))
         x = np.clip(0.5 * (x[:-1] + x[1:]), 1e-6 * self.xv, self.xv)
         self.tangent = np.sqrt(x)
+        self._built = {}
 
     def backward(self):
         """The largest x at each node from which the line's end is reached at rest,
@@ -441,6 +456,7 @@ class Line:
         self.floor = 0.5 * np.minimum(x[:-1], x[1:])
         self.ceiling = np.clip(2 * np.maximum(x[:-1], x[1:]), 1e-9 * self.xv, self.xv)
         self.refined = True
+        self._built = {}
 
 
 class _Table:
