@@ -17,8 +17,9 @@ with F the model's drive forces at the sampled (q, qd, qdd), sampled at 1 kHz an
 (time_optimal also at 100 kHz: between the 10 kHz samples); the largest force step between
 two 1 kHz samples [N]; planning time p50/p99 [ms]. Then time_optimal with friction (TOPP-RA
 models neither tanh nor viscous friction), replanning from a state mid-move (a new goal:
-braking then the move; the same goal: carrying on), and the cost of one setpoint, at(t) on
-a Python float, beside the quintic's. The targets are asserted before anything is timed:
+braking then the move; the same goal: carrying on), the planning time of 80 random moves
+with friction (half from a moving start), and the cost of one setpoint, at(t) on a Python
+float, beside the quintic's. The targets are asserted before anything is timed:
 time_optimal within 1 % of TOPP-RA's duration or shorter, within every limit to 0.1 % at
 every sample (here: within the limit to 1e-9, what feedforward.check_move allows).
 
@@ -146,6 +147,34 @@ def replan_rows(repeat):
     return rows
 
 
+def random_friction_plans(count, repeat=3, seed=3):
+    """Planning time [ms] of `count` random moves with friction (20 N Coulomb, 30 N s/m
+    viscous; 300 and 600 N drives), start and goal in the 0.4-1.2 m cube, half from a
+    moving start (|qd_j| < 0.3 m/s: a braking, then the move); each the best of `repeat`
+    calls. Returns the sorted times and how many of the slowest three start moving."""
+    rng = np.random.default_rng(seed)
+    cases = []
+    for limit in (300.0, 600.0):
+        params = robot(limit, coulomb=20.0, viscous=30.0)
+        planned = 0
+        while planned < count // 2:
+            start, goal = rng.uniform(0.4, 1.2, 3), rng.uniform(0.4, 1.2, 3)
+            qd0 = ZERO if rng.random() < 0.5 else rng.uniform(-0.3, 0.3, 3)
+            try:
+                plan_time_optimal(params, start, qd0, ZERO, goal)
+            except ValueError:              # out of the workspace, beyond the drives
+                continue
+            cases.append((params, start, qd0, goal))
+            planned += 1
+    times = []
+    for params, start, qd0, goal in cases:
+        best = min(timeit.repeat(lambda: plan_time_optimal(params, start, qd0, ZERO, goal),
+                                 number=1, repeat=repeat))
+        times.append((1e3 * best, bool(qd0.any())))
+    times.sort()
+    return [t for t, _ in times], sum(moving for _, moving in times[-3:])
+
+
 def setpoint_us():
     """One setpoint, at(t) on a Python float [us]: time_optimal and the paper's quintic."""
     params = robot(300.0)
@@ -240,6 +269,12 @@ def main(argv=None):
     for label, goal, braking, duration, left, timing in replan_rows(repeat['time_optimal']):
         print(f'{label:<12} {goal:<10} braking {braking:7.4f}  move {duration:7.4f} '
               f'(old: {left:7.4f})  plan p50 / p99 {timing[0]:6.2f} /{timing[1]:7.2f}')
+    count = 20 if args.quick else 80
+    times, moving = random_friction_plans(count)
+    print(f'\n{count} random moves with friction (20 N, 30 N s/m; 300 and 600 N drives; half '
+          f'from a moving start), best of 3 each: planning median {np.median(times):.2f} ms, '
+          f'slowest ' + ' / '.join(f'{v:.2f}' for v in times[-3:][::-1])
+          + f' ms ({moving} of these 3 from a moving start)')
     cost = setpoint_us()
     print('\none setpoint, at(t) on a float [us]: ' + ', '.join(
         f'{name} {value:.2f}' for name, value in cost.items()))
