@@ -101,6 +101,7 @@ class Line:
         self.ceiling = np.full(count, self.xv)   # hold in (refine_friction)
         self.refined = False
         self.tables = None
+        self._built = {}            # (kind, braking): (table, range, band) of prepare
 
     def coarse(self, every):
         """The same line on every `every`-th equal-step node and the last (None if that
@@ -122,11 +123,16 @@ class Line:
 
     def _coefficients(self):
         """a, b, c (count + 1, 3) from one inverse_dynamics batch, or Nones and
-        self.workspace_error = (node, error) if a node is outside the workspace."""
+        self.workspace_error = (node, error) if a node is outside the workspace.
+
+        a and b are taken along the unit direction and scaled by |delta| and |delta|^2 (a
+        is linear in delta, b quadratic): ID(q, 0, delta) - c for a short delta would lose
+        a's digits to c's (250 N against 1e-8 N for a 1 nm line)."""
         n = len(self.q)
         params = self.limits.params
         zero = np.zeros((n, 3))
-        along = np.broadcast_to(self.delta, (n, 3))
+        length = float(np.linalg.norm(self.delta))
+        along = np.broadcast_to(self.delta / length, (n, 3))
         try:
             forces = inverse_dynamics(params, np.vstack([self.q, self.q, self.q]),
                                       np.vstack([zero, zero, along]),
@@ -145,7 +151,7 @@ class Line:
                 return None, None, None
             raise
         c = forces[:n]
-        return forces[n:2 * n] - c, forces[2 * n:] - c, c
+        return (forces[n:2 * n] - c) * length, (forces[2 * n:] - c) * (length * length), c
 
     def first_infeasible(self, nodes=None):
         """(node, error) of the first node outside the workspace or where the drives cannot
@@ -156,26 +162,44 @@ class Line:
             found.append(self.workspace_error)
         else:
             force = self.limits.force * (1 - REL_MARGIN)
-            coulomb = np.where(self.moving, self.limits.coulomb, 0.0)
-            room = force - np.abs(self.c) - coulomb
-            room[[0, -1]] = force - np.abs(self.c[[0, -1]])     # at rest: no friction yet
-            bad = np.argwhere(room <= 0)
+            need, rubbing = self._static_need()
+            bad = np.argwhere(force - need <= 0)
             if len(bad):
                 i, j = (int(v) for v in bad[0])
                 end = {0: 'start', self.count: 'goal'}.get(i)
-                rubbing = (f' (and {coulomb[j]:g} N of Coulomb friction to move)'
-                           if coulomb[j] else '')
-                where = (f'{end} q={_round(self.q[i])}: holding it' if end else
-                         f'the {self.name} at s={self.s[i]:.6g}, q={_round(self.q[i])}: '
-                         f'holding still{rubbing}')
+                hold = self.c[i, j]
+                if end:
+                    what = f'{end} q={_round(self.q[i])}: holding it needs {hold:.6g} N'
+                else:
+                    what = f'the {self.name} at s={self.s[i]:.6g}, q={_round(self.q[i])}: '
+                    what += (f'moving on needs {hold + rubbing[i, j]:.6g} N ({hold:.6g} N '
+                             f'to hold still, {abs(rubbing[i, j]):g} N of Coulomb friction '
+                             f'against the drive)' if need[i, j] > abs(hold) else
+                             f'holding still needs {hold:.6g} N')
                 found.append((i, TrajectoryError(
-                    f'{where} needs {self.c[i, j]:.6g} N on axis {AXES[j]}, beyond the '
-                    f'drive\'s force_limit {self.limits.force[j]:g} N')))
+                    f'{what} on axis {AXES[j]}, beyond the drive\'s force_limit '
+                    f'{self.limits.force[j]:g} N')))
         for table in self.tables or ():
             if table.empty is not None:
                 found.append(table.empty)
         found = [f for f in found if nodes is None or f[0] < nodes]
         return min(found, key=lambda f: f[0]) if found else None
+
+    def _static_need(self):
+        """The force each drive needs, per node, to hold the robot still and, inside the
+        line, to move on slowly (count + 1, 3) [N]; and the Coulomb force on the drive there
+        (count + 1, 3) [N], coulomb sign(delta) (0 at the ends, at rest).
+
+        Moving slowly the drive delivers c + f, the friction f between 0 (at rest) and
+        coulomb sign(delta) (a few velocity bands on): against the drive where it works
+        against gravity (c and delta of one sign), with it where gravity pulls the robot
+        along (moving down: friction helps hold it). |c + f| is convex in f, so the worst
+        is at one end of that range. (Creeping within the band, where friction has not
+        risen, is the tanh's smoothing of sign(q_dot), not a motion to plan on.)"""
+        rubbing = np.where(self.moving, self.limits.coulomb * np.sign(self.delta), 0.0)
+        rubbing = np.broadcast_to(rubbing, self.c.shape).copy()
+        rubbing[[0, -1]] = 0.0                                   # at rest: no friction yet
+        return np.maximum(np.abs(self.c), np.abs(self.c + rubbing)), rubbing
 
     def require_feasible(self, nodes):
         """Raise the first problem among the first `nodes` nodes (see first_infeasible)."""
@@ -226,28 +250,41 @@ class Line:
         range), the first that holds taken on each segment; with `slow_only` the last
         alone."""
         count = self.count
-        anywhere = (np.zeros(count), np.full(count, self.xv))
-        ranges = []
+        kinds = []
         if self.friction and not slow_only:
-            if self.refined:
-                ranges.append((self.floor, self.ceiling))
-            else:
-                ranges.append((np.minimum(self.fast, self._near_rest()), anywhere[1]))
+            kinds.append('fitted')
             if fallback and self.refined and self.fast:
-                ranges.append((np.full(count, self.fast), anywhere[1]))
-        if fallback or slow_only or not ranges:
-            ranges.append(anywhere)
+                kinds.append('fast')
+        if fallback or slow_only or not kinds:
+            kinds.append('anywhere')
         self.strict = not (fallback or slow_only or not self.friction)
-        self.tables = [_Table(self, floor, ceiling, braking) for floor, ceiling in ranges]
-        self._ranges = [(floor.tolist(), ceiling.tolist()) for floor, ceiling in ranges]
-        # the ranges with their rounding slack, for the passes' tests
-        self._bands = [((floor * (1 - _RANGE)).tolist(), (ceiling * (1 + _RANGE)).tolist())
-                       for floor, ceiling in ranges]
+        built = []
+        for kind in kinds:
+            # a table is built once per set of friction lines (guess_speeds and
+            # refine_friction start a new set): a fallback reuses the first pass's
+            key = (kind, braking)
+            if key not in self._built:
+                if kind == 'anywhere':
+                    floor, ceiling = np.zeros(count), np.full(count, self.xv)
+                elif kind == 'fast':
+                    floor, ceiling = np.full(count, self.fast), np.full(count, self.xv)
+                elif self.refined:
+                    floor, ceiling = self.floor, self.ceiling
+                else:
+                    floor = np.minimum(self.fast, self._near_rest())
+                    ceiling = np.full(count, self.xv)
+                # the ranges as lists, and with their rounding slack, for the passes' tests
+                self._built[key] = (_Table(self, floor, ceiling, braking),
+                                    (floor.tolist(), ceiling.tolist()),
+                                    ((floor * (1 - _RANGE)).tolist(),
+                                     (ceiling * (1 + _RANGE)).tolist()))
+            built.append(self._built[key])
+        self.tables, self._ranges, self._bands = (list(v) for v in zip(*built))
 
     def _slowest(self):
         """The smallest |u| the drives allow anywhere on the line at rest (every axis, every
-        node, Coulomb friction against), >= 0."""
-        reach = ((self.limits.force - np.abs(self.c) - self.limits.coulomb)
+        node, Coulomb friction at its worst: see _static_need), >= 0."""
+        reach = ((self.limits.force - self._static_need()[0])
                  / np.maximum(np.abs(self.a), 1e-300))
         return max(float(np.min(reach)), 0.0)
 
@@ -269,6 +306,7 @@ class Line:
             x = np.minimum(x0 + 2 * slowest * self.s, 2 * slowest * (1.0 - self.s))
         x = np.clip(0.5 * (x[:-1] + x[1:]), 1e-6 * self.xv, self.xv)
         self.tangent = np.sqrt(x)
+        self._built = {}
 
     def backward(self):
         """The largest x at each node from which the line's end is reached at rest,
@@ -320,7 +358,8 @@ class Line:
                 if extra and i in extra:
                     best = min([best] + [p + r * X for r, p in zip(*extra[i])])
                 following = X + ds2 * best
-                if lows[i] <= min(X, following) and max(X, following) <= tops[i]:
+                # (x reaching 0 at the end: following is 0 up to rounding, either sign)
+                if lows[i] <= min(X, max(following, 0.0)) and max(X, following) <= tops[i]:
                     break
                 if k == last:
                     if strict:
@@ -417,6 +456,7 @@ class Line:
         self.floor = 0.5 * np.minimum(x[:-1], x[1:])
         self.ceiling = np.clip(2 * np.maximum(x[:-1], x[1:]), 1e-9 * self.xv, self.xv)
         self.refined = True
+        self._built = {}
 
 
 class _Table:

@@ -43,6 +43,8 @@ MIN_SEGMENTS = 200          # segments of s on any line (accuracy of the timing)
 MAX_SEGMENTS = 4000         # a line longer than this many path_spacing steps: coarser steps
 COARSE = 4                  # with friction: a first estimate of the speeds on every 4th node
 COLLINEAR = 1e-9            # relative: a start velocity this close to the line is on it
+MIN_LENGTH = 1e-12          # m: a goal this close to the start is reached in no time
+REST = 1e-12                # relative to the velocity limit: a start this slow is at rest
 _TOL = 1e-9                 # relative slack on the start velocity and the stop
 AXES = 'abc'
 
@@ -123,8 +125,8 @@ def plan_time_optimal(params, start_q, start_qd, start_qdd, goal, max_velocity=N
 
     Limits: each drive's force_limit (on the forces of the full model, friction included)
     and velocity_limit (params.arm_X.drive), and the kinematic max_velocity and
-    max_acceleration where given. From rest the move is the straight line to the goal. From a
-    moving start it continues along its line if the goal lies ahead on it and it can still
+    max_acceleration where given. From rest (every |q_dot_j| within 1e-12 of its velocity
+    limit) the move is the straight line to the goal. From a moving start it continues along its line if the goal lies ahead on it and it can still
     stop there; otherwise it brakes time-optimally along its velocity to rest, then goes
     straight to the goal (q and q_dot continuous).
 
@@ -162,7 +164,7 @@ def plan_time_optimal(params, start_q, start_qd, start_qdd, goal, max_velocity=N
                               f'its limit {vmax[j]:g} m/s')
     start = (q0, qd0, qdd0)
     limits = _Limits(params, vmax, amax)
-    if not qd0.any():
+    if np.all(np.abs(qd0) <= REST * vmax):      # (its norm could underflow to 0)
         return _assemble(start, goal, [_move(limits, q0, goal, 0.0)])
     delta = goal - q0
     speed = float(np.linalg.norm(qd0))
@@ -229,9 +231,15 @@ def _segments(limits, length):
 def _move(limits, q0, goal, sd0, can_fail=False, name='straight path'):
     """The time-optimal piece from q0 (s_dot = sd0 along goal - q0) to goal at rest.
 
-    With can_fail, None when the start is too fast to stop at the goal."""
+    A goal within MIN_LENGTH of q0 is reached from rest in no time (a step of at most 1e-12
+    m, far below any encoder's count). With can_fail, None when the start is too fast to
+    stop at the goal."""
     delta = goal - q0
-    if not delta.any():
+    if float(np.linalg.norm(delta)) <= MIN_LENGTH:
+        if sd0 > 0:
+            if can_fail:
+                return None
+            raise TrajectoryError(f'the start is too fast to stop at the goal {goal.tolist()}')
         return _Piece(q0, delta, np.zeros(1), np.zeros(1), np.zeros(0))
     line = Line(limits, q0, delta, _segments(limits, float(np.linalg.norm(delta))), name)
     line.require_feasible(line.count + 1)

@@ -131,6 +131,31 @@ def test_random_robots_keep_every_limit(rng, make_robot, make_states, to_params)
     assert planned >= 8
 
 
+def test_a_pass_that_lands_on_the_goal_keeps_its_friction_lines(monkeypatch):
+    """The forward pass ends at x = 0 up to rounding; here (a 1.07 m move found by a
+    random search, friction on 600 N drives) it came out at -1e-21, read as leaving the
+    range of the fitted friction lines: the pass fell back to three tables and then to the
+    one without friction's help, a move 0.24 % slower (17 of 200 random moves fell back).
+    From rest the fitted lines hold on the whole line."""
+    import isoglide_ros.line_timing as line_timing
+    modes = []
+    prepare = line_timing.Line.prepare
+
+    def recording(line, braking=False, fallback=False, slow_only=False):
+        modes.append((fallback, slow_only))
+        return prepare(line, braking, fallback, slow_only)
+
+    monkeypatch.setattr(line_timing.Line, 'prepare', recording)
+    start = np.array([float.fromhex(v) for v in (
+        '0x1.25c9d28f26338p+0', '0x1.c1f326ceaf4aap-1', '0x1.b94ae0432f71fp-2')])
+    goal = np.array([float.fromhex(v) for v in (
+        '0x1.7788afa4937e8p-1', '0x1.7651519b6721bp-2', '0x1.444a853f70633p+0')])
+    params = robot(600.0, coulomb=20.0, viscous=30.0)
+    move = plan_time_optimal(params, start, ZERO, ZERO, goal)
+    assert modes == [(False, False), (False, False)]       # the coarse and the fine pass
+    assert worst(params, move, 2e4) <= 1 + TOL
+
+
 def test_kinematic_limits_are_kept_too():
     params = robot(600.0)
     vmax, amax = np.array([0.5, 0.4, 0.6]), np.array([4.0, 3.0, 5.0])
@@ -269,6 +294,18 @@ def mid_move(params, t, start=P1, goal=P2):
     return move, move.at(t)
 
 
+def assert_continuous_at_the_start(move, q0, qd0):
+    """at(0) is the given state exactly, and just after it (0+: 1 ps, 1 ns) q and qd leave
+    it as the planned acceleration makes them: no jump at the replan."""
+    q, qd, _ = move.at(0.0)
+    assert np.array_equal(q, q0) and np.array_equal(qd, qd0)
+    for h in (1e-12, 1e-9):
+        q, qd, qdd = move.at(h)
+        assert np.abs(qdd).max() > 0.1                  # it brakes or accelerates there
+        np.testing.assert_allclose(qd, qd0 + qdd * h, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(q, q0 + qd0 * h + qdd * h * h / 2, rtol=0, atol=1e-14)
+
+
 @pytest.mark.parametrize('friction', [{}, {'coulomb': 20.0, 'viscous': 30.0}])
 @pytest.mark.parametrize('when', [0.05, 0.2, 0.45])
 def test_new_goal_mid_move_brakes_then_goes(friction, when):
@@ -278,8 +315,7 @@ def test_new_goal_mid_move_brakes_then_goes(friction, when):
     old, state = mid_move(params, when)
     goal = np.array([0.8, 0.9, 0.75])
     new = plan_time_optimal(params, *state, goal)
-    q, qd, _ = new.at(0.0)
-    assert np.array_equal(q, state[0]) and np.array_equal(qd, state[1])
+    assert_continuous_at_the_start(new, *state[:2])
     assert worst(params, new, 2e4) <= 1 + TOL
     check_move(params, new)
     assert np.array_equal(new.at(new.duration)[0], goal)
@@ -303,6 +339,7 @@ def test_same_goal_mid_move_carries_on():
     old, state = mid_move(params, 0.05)
     new = plan_time_optimal(params, *state, P2)
     assert new.braking == 0.0
+    assert_continuous_at_the_start(new, *state[:2])
     assert 0.05 + new.duration == pytest.approx(old.duration, rel=1e-4)
     t, (q, qd, _) = samples(new, 1e3)
     np.testing.assert_allclose(q, old.at(t + 0.05)[0], rtol=0, atol=1e-5)
@@ -314,10 +351,39 @@ def test_moving_start_in_any_direction():
     params = robot(450.0)
     qd0 = np.array([0.5, -0.3, 0.2])
     new = plan_time_optimal(params, P1, qd0, ZERO, P2)
-    assert np.array_equal(new.at(0.0)[1], qd0) and new.braking > 0
+    assert new.braking > 0
+    assert_continuous_at_the_start(new, P1, qd0)
     assert worst(params, new, 2e4) <= 1 + TOL
     check_move(params, new)
     assert np.array_equal(new.at(new.duration)[0], P2)
+
+
+@pytest.mark.parametrize('speed', [1e-200, 1e-13])
+def test_start_slower_than_a_trillionth_of_the_limit_is_at_rest(speed):
+    """|q_dot| = 1e-200 m/s squared underflows: it read as a braking along qd0 / 0 (NaN)
+    and was refused with 'qdd[0]: must be finite'. Within 1e-12 of the velocity limit
+    (2e-12 m/s) the start is at rest: the move from rest, at(0) still the given state."""
+    params = robot(300.0)
+    qd0 = speed * np.array([1.0, -1.0, 0.3])
+    with np.errstate(all='raise'):
+        move = plan_time_optimal(params, P1, qd0, ZERO, P2)
+    rest = plan_time_optimal(params, P1, ZERO, ZERO, P2)
+    assert move.braking == 0.0 and move.duration == rest.duration
+    q, qd, _ = move.at(0.0)
+    assert np.array_equal(q, P1) and np.array_equal(qd, qd0)
+    assert np.array_equal(move.at(0.1)[1], rest.at(0.1)[1])
+    assert worst(params, move, 1e4) <= 1 + TOL
+
+
+def test_slow_start_above_that_brakes_first():
+    """1e-9 m/s is a motion: braked along it to rest (in 4e-11 s), then the move."""
+    params = robot(300.0)
+    qd0 = np.array([0.0, 0.0, 1e-9])
+    move = plan_time_optimal(params, P1, qd0, ZERO, P2)
+    assert 0 < move.braking < 1e-9
+    assert np.array_equal(move.at(0.0)[1], qd0)
+    assert worst(params, move, 2e4) <= 1 + TOL
+    check_move(params, move)
 
 
 def test_moving_start_beyond_the_velocity_limit_is_refused():
@@ -358,16 +424,36 @@ def test_goal_the_drives_cannot_hold_is_refused():
 
 def test_path_the_drives_cannot_hold_is_refused():
     """The start is held within 252 N, the first pose on the way that needs more is named
-    (gravity alone: F_Ac rises towards P2); the start is held within 251 N, but moving off
-    it needs 5 N more for Coulomb friction."""
+    (gravity alone: F_Ac rises towards P2). Upwards from P2 (255.15 N to hold) within 258 N,
+    moving on needs 5 N more against Coulomb friction (friction and gravity both against
+    the drive): refused at the first node off the start."""
     with pytest.raises(TrajectoryError, match=r'the straight path at s=0.8\d+, q=.*: holding '
                                               r'still needs 252.0\d* N on axis c, beyond the '
                                               r'drive\'s force_limit 252 N'):
         plan_time_optimal(robot(252.0), P1, ZERO, ZERO, P2)
-    with pytest.raises(TrajectoryError, match=r'the straight path at s=\S+, .* holding '
-                                              r'still \(and 5 N of Coulomb friction to '
-                                              r'move\) needs 248.5.* N on axis c'):
-        plan_time_optimal(robot(251.0, coulomb=5.0), P1, ZERO, ZERO, P2)
+    with pytest.raises(TrajectoryError, match=r'the straight path at s=2.49\d+e-06, .*: '
+                                              r'moving on needs 260.15\d* N \(255.15\d* N to hold '
+                                              r'still, 5 N of Coulomb friction against the '
+                                              r'drive\) on axis c, beyond the drive\'s '
+                                              r'force_limit 258 N'):
+        plan_time_optimal(robot(258.0, coulomb=5.0), P2, ZERO, ZERO, P1)
+
+
+@pytest.mark.parametrize('limit, coulomb', [(262.0, 8.0), (300.0, 60.0)])
+def test_coulomb_friction_helps_holding_on_the_way_down(limit, coulomb):
+    """P1 -> P2 lowers axis c: its Coulomb friction acts with the drive against gravity, so
+    a drive that holds every pose of the path (255.3 N at most) also moves it, with
+    Coulomb forces up to beyond its margin (60 N against 45 N). Both were refused as if
+    friction worked against the drive. Planned within every limit, and time-optimal."""
+    params = robot(limit, coulomb=coulomb)
+    move = plan_time_optimal(params, P1, ZERO, ZERO, P2)
+    for rate in (1e3, 1e4, 2e5):
+        assert worst(params, move, rate) <= 1 + TOL, rate
+    check_move(params, move)
+    k = 1.002
+    t, (q, qd, qdd) = samples(move, 1e4)
+    forces = model_forces(params, 'full', q, k * qd, k * k * qdd)
+    assert np.max(np.abs(forces) / np.array(params.force_limits)) > 1 + 1e-4
 
 
 def test_goal_out_of_reach_is_refused_at_its_first_point():
@@ -399,3 +485,54 @@ def test_goal_at_the_start_takes_no_time():
     q, qd, qdd = move.at(0.0)
     assert np.array_equal(q, P1) and not qd.any() and not qdd.any()
     assert np.array_equal(check_path(robot(), move), [0.0, 0.0])
+
+
+def short_move_duration(params, start, delta):
+    """Closed-form time-optimal rest-to-rest duration of start + s delta for a move so short
+    that the dynamics do not change along it: F = M(start) delta u + G(start) (the reference
+    model's mass matrix and gravity; the velocity terms are of order |delta|^2 / T^2, the
+    velocity limit far off), |F| <= limit: the most u up, then the most u down."""
+    robot_ref = ref_model.from_params(params)
+    a = ref_model.mass_matrix(robot_ref, start) @ delta
+    c = ref_model.inverse_dynamics(robot_ref, start, ZERO, ZERO)
+    limit = np.array(params.force_limits)
+    bounds = np.sort(np.stack([(-limit - c) / a, (limit - c) / a]), axis=0)
+    up, down = np.min(bounds[1]), -np.max(bounds[0])
+    peak = math.sqrt(2 * up * down / (up + down))        # s_dot at the switch
+    return peak / up + peak / down
+
+
+@pytest.mark.parametrize('length', [1e-6, 1e-9, 1e-11])
+@pytest.mark.parametrize('direction', [(1.0, 0.0, 0.0), (0.0, 0.0, -1.0), (1.0, 1.0, -1.0)])
+def test_tiny_moves_keep_the_limits(length, direction):
+    """A goal 1 um to 10 pm away: the forces within the limits (and their rounding margin)
+    at 4000 samples of the move, the duration of the closed-form bang-bang of the start's
+    dynamics (it shrinks as sqrt(length)), the ends exact. Before a and b were taken along
+    the unit direction they cancelled against gravity: 1.3e-6 over the limit at 10 pm."""
+    params = robot(300.0)
+    delta = length * np.array(direction) / np.linalg.norm(direction)
+    goal = P1 + delta
+    with np.errstate(all='raise'):
+        move = plan_time_optimal(params, P1, ZERO, ZERO, goal)
+    _, (q, qd, qdd) = samples(move, 4000 / move.duration)
+    forces = model_forces(params, 'full', q, qd, qdd)
+    assert np.max(np.abs(forces) / np.array(params.force_limits)) <= 1 - 0.5e-7
+    assert move.duration == pytest.approx(short_move_duration(params, P1, goal - P1),
+                                          rel=1e-4)
+    check_move(params, move)
+    q, qd, _ = move.at(0.0)
+    assert np.array_equal(q, P1) and not qd.any()
+    q, qd, _ = move.at(move.duration)
+    assert np.array_equal(q, goal) and not qd.any()
+
+
+def test_goal_within_a_picometre_is_reached_in_no_time():
+    """Below 1e-12 m (one ulp of q is 1.1e-16 m) the goal counts as the start: no move of
+    1e-8 s and 1e21 m/s^2 (what the cancellation gave one ulp away)."""
+    for offset in ([1e-13, 0.0, 0.0], [0.0, 0.0, -2.2e-16], [5e-13, 5e-13, -5e-13]):
+        goal = P1 + np.array(offset)
+        move = plan_time_optimal(robot(), P1, ZERO, ZERO, goal)
+        assert move.duration == 0.0
+        q, qd, qdd = move.at(np.array([0.0, 1e-3]))
+        assert np.array_equal(q, [goal, goal]) and not qd.any() and not qdd.any()
+        check_move(robot(), move)
