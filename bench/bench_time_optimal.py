@@ -35,8 +35,7 @@ import timeit
 
 import numpy as np
 
-from isoglide_ros.errors import DriveLimitError
-from isoglide_ros.feedforward import check_move, model_forces
+from isoglide_ros.feedforward import check_move, model_forces, shortest_quintic
 from isoglide_ros.paper import P1, P2
 from isoglide_ros.params import RobotParams
 from isoglide_ros.time_optimal import plan_time_optimal
@@ -67,24 +66,6 @@ def robot(force_limit, velocity_limit=VELOCITY_LIMIT, **friction):
                                            velocity_limit=velocity_limit),
             friction=dataclasses.replace(arm.friction, **friction))
     return dataclasses.replace(params, **arms)
-
-
-def shortest_quintic(params, start, goal):
-    """The shortest rest-to-rest quintic within the drive limits (check_move), to 1e-4."""
-    def fits(duration):
-        try:
-            check_move(params, plan_quintic(start, ZERO, ZERO, goal, duration))
-            return True
-        except DriveLimitError:
-            return False
-    high = 0.1
-    while not fits(high):
-        high *= 2
-    low = high / 2
-    while high - low > 1e-4 * high:
-        middle = 0.5 * (low + high)
-        low, high = (low, middle) if fits(middle) else (middle, high)
-    return plan_quintic(start, ZERO, ZERO, goal, high)
 
 
 def excess(params, move, rate):

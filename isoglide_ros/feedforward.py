@@ -15,7 +15,6 @@ move before it is accepted:
   sample over a rating, refused as a whole.
 """
 
-import math
 from typing import NamedTuple
 
 import numpy as np
