@@ -25,6 +25,14 @@ def _align(offset, size):
     return offset + (-offset % size)
 
 
+def read_stamp(raw):
+    """(sec, nanosec) of the header that a serialized message starts with; (0, 0) if the
+    bytes are not little-endian XCDR1 or too short."""
+    if raw[:2] != _LITTLE_ENDIAN_CDR or len(raw) < 12:
+        return 0, 0
+    return _STAMP.unpack_from(raw, 4)
+
+
 def _names_block(names):
     """The bytes of a name sequence as they follow an aligned count (zero padding)."""
     block = bytearray(_UINT.pack(len(names)))
@@ -119,9 +127,10 @@ class JointStateWriter:
         names: the joint names (the message's `name`), in order.
         frame_id: the header's frame_id.
         size: values per array (position, velocity, effort); default one per name.
+        effort: False leaves the effort array empty (a setpoint: position and velocity).
     """
 
-    def __init__(self, names, frame_id='', size=None):
+    def __init__(self, names, frame_id='', size=None, effort=True):
         self.size = len(names) if size is None else size
         buffer = bytearray(b'\x00\x01\x00\x00') + bytes(8)     # encapsulation, stamp
 
@@ -138,16 +147,17 @@ class JointStateWriter:
             text = name.encode() + b'\x00'
             put(_UINT.pack(len(text)) + text, 4)
         self._offsets = []
-        for _ in range(3):
-            put(_UINT.pack(self.size), 4)
-            if self.size:
-                self._offsets.append(put(bytes(8 * self.size), 8))
+        for k in range(3):
+            size = self.size if k < 2 or effort else 0
+            put(_UINT.pack(size), 4)
+            if size:
+                self._offsets.append(put(bytes(8 * size), 8))
         self._values = struct.Struct(f'<{self.size}d')
         self._buffer = buffer
 
-    def write(self, sec, nanosec, position, velocity, effort):
+    def write(self, sec, nanosec, position, velocity, effort=()):
         """The bytes of a JointState with this stamp and these values (`size` floats
-        each; all three ignored when size is 0)."""
+        each; ignored where the array is empty)."""
         buffer, pack = self._buffer, self._values.pack_into
         _STAMP.pack_into(buffer, 4, sec, nanosec)
         for offset, values in zip(self._offsets, (position, velocity, effort)):

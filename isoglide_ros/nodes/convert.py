@@ -44,9 +44,27 @@ def joint_state_arrays(msg, joint_names, fields=('position', 'velocity'), extra_
         MessageError: a wanted joint is missing, a joint is unknown or repeated, a field's
             length differs from the names', or a wanted value is NaN or inf.
     """
-    index = _indices(tuple(msg.name), tuple(joint_names), extra_joints)
-    picked = tuple(_pick(getattr(msg, f), f, msg.name, index) for f in fields)
+    picked = pick_joints(tuple(msg.name), [(f, getattr(msg, f)) for f in fields], joint_names,
+                         extra_joints)
     return picked if lists else tuple(np.array(p) for p in picked)
+
+
+def pick_joints(names, fields, joint_names, extra_joints=False):
+    """Values of a message's arrays in the order of `joint_names`, matched by name.
+
+    Args:
+        names: the message's joint names (a tuple).
+        fields: (field name, values) pairs, each one value per name.
+        joint_names, extra_joints: as joint_state_arrays.
+
+    Returns:
+        One list of floats per field, as a tuple.
+
+    Raises:
+        MessageError: as joint_state_arrays.
+    """
+    index = _indices(names, tuple(joint_names), extra_joints)
+    return tuple(_pick(values, field, names, index) for field, values in fields)
 
 
 def trajectory_point_arrays(msg, joint_names, index=0,

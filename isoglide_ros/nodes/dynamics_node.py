@@ -52,6 +52,7 @@ from rcl_interfaces.msg import (
     FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult)
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -60,8 +61,9 @@ from isoglide_ros.errors import ParameterError
 from isoglide_ros.feedforward import MODEL_TERMS, Feedforward
 from isoglide_ros.nodes.feedforward_output import (
     FLAG_REASONS, REFUSE_REASONS, Counters, FeedforwardOutput)
+from isoglide_ros.nodes.cdr import JointStateReader, read_stamp
 from isoglide_ros.nodes.convert import (
-    MessageError, duration_ns, joint_state_arrays, stamp_ns, time_msg, trajectory_point_arrays)
+    NS_PER_S, MessageError, duration_ns, pick_joints, stamp_ns, trajectory_point_arrays)
 from isoglide_ros.nodes.draining import create_draining_subscription
 from isoglide_ros.nodes.robot_parameters import (
     RobotParameterGuard, declare_parameter, declare_robot_parameters)
@@ -173,13 +175,14 @@ class DynamicsNode(Node):
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._trajectories = TrajectoryAnnotator(self, lambda: self._output.model,
                                                  own['effort_tolerance'])
-        if self._source == 'differentiate':
-            self._handle, msg_type = self._setpoint, JointState
+        if self._source == 'differentiate':   # raw: its bytes are read without rclpy
+            self._handle, msg_type, raw = self._setpoint, JointState, True
+            self._reader = JointStateReader(params.joint_names)
         else:
-            self._handle, msg_type = self._setpoint_full, JointTrajectory
+            self._handle, msg_type, raw = self._setpoint_full, JointTrajectory, False
         self._sub = create_draining_subscription(
             self, msg_type, INPUT_TOPICS[self._source], self._on_batch, qos, batch=True,
-            on_lost=self._lost)
+            on_lost=self._lost, raw=raw)
         self._last_full_stamp = None
         self._last_stamp = None    # of the last setpoint that reached the model (ordering)
 
@@ -257,11 +260,16 @@ class DynamicsNode(Node):
         Without `serve` (stale) the velocity enters the history, no force is published."""
         start = time.perf_counter_ns()
         self._counters.count('received')
-        try:
-            q, qd = joint_state_arrays(msg, self._output.model.params.joint_names, lists=True)
+        try:   # the bytes DDS carries (raw subscription): no Python message built
+            fields = self._reader.read(msg)
+            if fields is None:     # not little-endian XCDR1: rclpy reads it
+                fields = _deserialized_joint_state(msg)
+            sec, nanosec, names, position, velocity, _ = fields
+            q, qd = pick_joints(names, (('position', position), ('velocity', velocity)),
+                                self._output.model.params.joint_names)
         except MessageError as error:
             return self._drop(error.reason, f'setpoint dropped: {error}')
-        stamp, header_stamp = self._stamp(msg.header.stamp, 0)
+        stamp = self._stamp(sec * NS_PER_S + nanosec, 0)
         if stamp is None:
             return
         last = self._last_stamp
@@ -282,7 +290,7 @@ class DynamicsNode(Node):
             self._counters.count('start_samples')
         if not serve:
             return self._stale(stamp)
-        if not self._publish(header_stamp, q, qd, qdd, start):
+        if not self._publish(stamp, q, qd, qdd, start):
             self._estimator.undo()   # a refused setpoint never becomes history
 
     def _setpoint_full(self, msg, serve=True):
@@ -296,7 +304,7 @@ class DynamicsNode(Node):
                 msg, self._output.model.params.joint_names, lists=True)
         except MessageError as error:
             return self._drop(error.reason, f'setpoint dropped: {error}')
-        stamp, header_stamp = self._stamp(msg.header.stamp, offset)
+        stamp = self._stamp(stamp_ns(msg.header.stamp), offset)
         if stamp is None:
             return
         last = self._last_full_stamp
@@ -313,7 +321,7 @@ class DynamicsNode(Node):
         self._last_full_stamp = stamp
         if not serve:
             return self._stale(stamp)
-        self._publish(header_stamp, q, qd, qdd, start)
+        self._publish(stamp, q, qd, qdd, start)
 
     def _stale(self, stamp):
         self._counters.count('stale')
@@ -327,28 +335,24 @@ class DynamicsNode(Node):
                    f'min_stamp_spacing {self._min_spacing * 1e-3:g} us (a stamp glitch, or '
                    'two publishers on one topic)')
 
-    def _stamp(self, header_stamp, offset):
-        """(planned time [ns], its Time message): header stamp + offset; a zero header
-        stamp is replaced by the receive time. (None, None) if the planned time is not a
-        valid builtin_interfaces/Time (the message is dropped)."""
-        stamp = stamp_ns(header_stamp)
+    def _stamp(self, stamp, offset):
+        """The planned time [ns]: the header stamp [ns] + offset; a zero header stamp is
+        replaced by the receive time. None if the planned time is not a valid
+        builtin_interfaces/Time (the message is dropped)."""
         if stamp == 0:
             stamp = self.get_clock().now().nanoseconds
             self._counters.count('stamp_zero')
             self._counters.warn('stamp_zero', 'setpoint stamp is 0: the receive time stands in')
-            offset_or_zero = True
-        else:
-            offset_or_zero = offset != 0
         planned = stamp + offset
         if not 0 < planned < TIME_LIMIT_NS:
             self._drop('stamp_out_of_range', f'setpoint dropped: planned time {planned} ns '
                        f'(stamp {stamp} + time_from_start {offset}) is not in (0, 2^31 s)')
-            return None, None
-        return planned, time_msg(planned) if offset_or_zero else header_stamp
+            return None
+        return planned
 
-    def _publish(self, header_stamp, q, qd, qdd, start):
-        """Publish the command of one state; whether it got a force."""
-        if not self._output.send(header_stamp, q, qd, qdd):
+    def _publish(self, stamp, q, qd, qdd, start):
+        """Publish the command of one state (planned time [ns]); whether it got a force."""
+        if not self._output.send(stamp, q, qd, qdd):
             return False
         self._counters.count('published')
         self._latencies.append(time.perf_counter_ns() - start)
@@ -422,8 +426,19 @@ class DynamicsNode(Node):
         return super().destroy_node()
 
 
+def _deserialized_joint_state(raw):
+    """cdr.read_joint_state's fields, read by rclpy (another CDR encoding)."""
+    msg = deserialize_message(raw, JointState)
+    return (msg.header.stamp.sec, msg.header.stamp.nanosec, tuple(msg.name), msg.position,
+            msg.velocity, msg.effort)
+
+
 def _planned_ns(msg):
-    """A setpoint's planned time [ns] for staleness (a zero stamp: now, never stale)."""
+    """A setpoint's planned time [ns] for staleness (a zero stamp, or bytes not in
+    little-endian CDR: now, never stale)."""
+    if isinstance(msg, bytes):
+        sec, nanosec = read_stamp(msg)
+        return sec * NS_PER_S + nanosec if sec or nanosec else TIME_LIMIT_NS
     stamp = msg.header.stamp
     if not stamp.sec and not stamp.nanosec:
         return TIME_LIMIT_NS

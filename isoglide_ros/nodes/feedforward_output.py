@@ -14,6 +14,9 @@ from isoglide_ros.errors import (
     DriveLimitError, ImplausibleStateError, IsoglideError, OutOfReachError, ParameterError,
     SingularityError)
 from isoglide_ros.feedforward import AXES, state_command
+from isoglide_ros.nodes.cdr import JointStateWriter
+
+NS_PER_S = 1_000_000_000
 
 REFUSE_REASONS = ('velocity_over_limit', 'acceleration_implausible', 'out_of_reach',
                   'singularity', 'model_error')
@@ -74,10 +77,14 @@ class FeedforwardOutput:
         self.last_state = None
         self._counters = counters
         self._pub = node.create_publisher(JointState, topic, qos)
-        self._out = JointState()
+        self._writer = JointStateWriter(model.params.joint_names)
+        self._writer_names = model.params.joint_names
 
-    def send(self, header_stamp, q, qd, qdd):
-        """Publish the command of one state (lists of 3 floats); whether it got a force.
+    def send(self, stamp, q, qd, qdd):
+        """Publish the command of one state (lists of 3 floats) stamped `stamp` [ns] (its
+        planned time); whether it got a force. The message is written as the bytes DDS
+        carries (nodes.cdr): rclpy's message object and serializer cost more than the model.
+
 
         Refused (nothing published, counted, logged as an error): a velocity beyond a
         drive's rating, an implausible acceleration, a pose out of reach or in the
@@ -99,13 +106,11 @@ class FeedforwardOutput:
             return self._refuse('model_error', error)
         if saturated:
             self._saturated(q, saturated, force)
-        out = self._out  # one message, refilled: publish() has serialized the last one
-        out.header.stamp = header_stamp
-        out.name = model.params.joint_names
-        out.position = q
-        out.velocity = qd
-        out.effort = force
-        self._pub.publish(out)
+        names = model.params.joint_names
+        if names is not self._writer_names:   # the robot's joint names changed
+            self._writer, self._writer_names = JointStateWriter(names), names
+        sec, nanosec = divmod(stamp, NS_PER_S)
+        self._pub.publish(self._writer.write(sec, nanosec, q, qd, force))
         self.last_state = (q, qd, qdd)
         return True
 

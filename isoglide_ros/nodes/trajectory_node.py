@@ -64,12 +64,13 @@ from rcl_interfaces.msg import (
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 
 from isoglide_ros.errors import IsoglideError, ParameterError, TrajectoryError, WorkspaceError
 from isoglide_ros.jtc import JointTrajectorySpline, check_trajectory
 from isoglide_ros.kinematics import inverse_geometry, passive_angles
-from isoglide_ros.nodes.convert import joint_state_arrays, stamp_ns, time_msg, trajectory_arrays
+from isoglide_ros.nodes.cdr import JointStateWriter, SetpointTrajectoryWriter
+from isoglide_ros.nodes.convert import joint_state_arrays, stamp_ns, trajectory_arrays
 from isoglide_ros.nodes.draining import create_draining_subscription
 from isoglide_ros.nodes.planned_trajectory import PlannedTrajectoryPublisher
 from isoglide_ros.nodes.robot_parameters import (
@@ -236,8 +237,7 @@ class TrajectoryNode(Node):
         self._setpoints = self.create_publisher(JointState, 'joint_setpoints', SETPOINT_DEPTH)
         self._setpoints_full = self.create_publisher(JointTrajectory, 'joint_setpoints_full',
                                                      SETPOINT_DEPTH)
-        self._setpoint_msg = JointState()
-        self._full_msg = JointTrajectory(points=[JointTrajectoryPoint()])
+        self._writers = None       # (names, JointState writer, JointTrajectory writer)
         self._counters = Counters(self.get_logger(), REFUSE_REASONS + FLAG_REASONS + (
             'ticks', 'skipped_ticks', 'feedforward_published'))
         self._output = None
@@ -538,20 +538,20 @@ class TrajectoryNode(Node):
         return end
 
     def _publish(self, t, q, qd, qdd):
-        """The setpoint of planned time t [ns] on each output; the messages are refilled
-        (publish() has serialized the last ones)."""
-        stamp = time_msg(t)
+        """The setpoint of planned time t [ns] on each output that has a subscriber, written
+        as the bytes DDS carries (nodes.cdr: rclpy's messages and serializer cost more)."""
         names = self._robot.joint_names
+        if self._writers is None or self._writers[0] is not names:
+            self._writers = (names, JointStateWriter(names, effort=False),
+                             SetpointTrajectoryWriter(names))
+        _, setpoint, full = self._writers
+        sec, nanosec = divmod(t, NS)
         q, qd, qdd = q.tolist(), qd.tolist(), qdd.tolist()
-        msg = self._setpoint_msg
-        msg.header.stamp, msg.name, msg.position, msg.velocity = stamp, names, q, qd
-        self._setpoints.publish(msg)
-        full = self._full_msg
-        point = full.points[0]
-        full.header.stamp, full.joint_names = stamp, names
-        point.positions, point.velocities, point.accelerations = q, qd, qdd
-        self._setpoints_full.publish(full)
-        if self._output is not None and self._output.send(stamp, q, qd, qdd):
+        if self._setpoints.get_subscription_count():
+            self._setpoints.publish(setpoint.write(sec, nanosec, q, qd))
+        if self._setpoints_full.get_subscription_count():
+            self._setpoints_full.publish(full.write(sec, nanosec, q, qd, qdd))
+        if self._output is not None and self._output.send(t, q, qd, qdd):
             self._counters.count('feedforward_published')
 
     def _publish_diagnostics(self):
