@@ -42,7 +42,7 @@ from isoglide_ros.graph import NodeGraph, use_local_domain
 
 BASELINES = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'baseline_nodes.py')
 CONFIG = str(Executables.source().params_file)
-SUBJECTS = ('trajectory_node', 'timer')
+SUBJECTS = ('trajectory_node', 'trajectory_node fused', 'timer')
 RATES = (500, 1000)   # Hz
 WARMUP = 0.5          # s, not measured
 NS = 1_000_000_000
@@ -58,12 +58,19 @@ def receive(node, seconds, namespace, process):
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
     from rclpy.qos import DurabilityPolicy, QoSProfile
     from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
     setpoints = node.create_subscription(JointState, f'{namespace}/joint_setpoints',
                                          lambda _: None, 100)
+    # both setpoint topics and the feedforward have a reader, as in a pipeline with a
+    # recorder: the node writes all it would write (it skips a topic nobody reads)
+    others = [node.create_subscription(JointTrajectory, f'{namespace}/joint_setpoints_full',
+                                       lambda _: None, 100),
+              node.create_subscription(JointState, f'{namespace}/joint_feedforward',
+                                       lambda _: None, 100)]
     status = node.create_subscription(
         DiagnosticStatus, f'{namespace}/trajectory_node/status', lambda _: None,
         QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-    wait_set = _rclpy.WaitSet(2, 0, 0, 0, 0, 0, node.context.handle)
+    wait_set = _rclpy.WaitSet(4, 0, 0, 0, 0, 0, node.context.handle)
     stamps, arrivals, positions, start = [], [], [], None
     deadline = time.monotonic() + 60.0
     end = None
@@ -75,7 +82,12 @@ def receive(node, seconds, namespace, process):
             wait_set.clear_entities()
             wait_set.add_subscription(setpoints.handle)
             wait_set.add_subscription(status.handle)
+            for other in others:
+                wait_set.add_subscription(other.handle)
             wait_set.wait(50_000_000)
+            for other in others:
+                while other.handle.take_message(other.msg_type, True) is not None:
+                    pass
             while (taken := setpoints.handle.take_message(JointState, False)) is not None:
                 arrivals.append(time.time_ns())
                 stamp = taken[0].header.stamp
@@ -92,8 +104,8 @@ def receive(node, seconds, namespace, process):
             cpu.add(process.cpu_seconds() - measured[0], len(stamps) - measured[2],
                     time.monotonic() - measured[1])
     finally:
-        node.destroy_subscription(setpoints)
-        node.destroy_subscription(status)
+        for subscription in [setpoints, status] + others:
+            node.destroy_subscription(subscription)
     if end is None:
         raise RuntimeError('no setpoint received')
     return (np.array(stamps, dtype=np.int64), np.array(arrivals, dtype=np.int64),
@@ -123,6 +135,10 @@ def stream_figures(rate, seconds, node):
         stamps, arrivals, positions, start, cpu['trajectory_node'] = receive(
             node, seconds, NAMESPACE, process)
         graph.stop()
+        fused = graph.start('fused', executable='trajectory_node', namespace=NAMESPACE + '_f',
+                            overrides={'rate': float(rate), 'publish_feedforward': True})
+        cpu['trajectory_node fused'] = receive(node, seconds, NAMESPACE + '_f', fused)[4]
+        graph.stop(['fused'])
         timer = graph.start_command('timer', [sys.executable, BASELINES, 'timer',
                                               '--namespace', TIMER_NAMESPACE,
                                               '--rate', str(float(rate))])
@@ -237,8 +253,9 @@ def main(argv=None):
     print()
     print_cpu_table([(f'{s} {r} Hz', cpu[r][s], cpu[r]['timer']) for r in RATES
                      for s in SUBJECTS],
-                    'CPU per tick received (two messages), over the measured window '
-                    '(x baseline: vs the bare timer node at the same rate)', unit='tick')
+                    'CPU per tick received (two messages; fused: three, the third with the '
+                    'forces), over the measured window\n(x baseline: vs the bare timer node '
+                    'at the same rate)', unit='tick')
     figures['cpu'] = {f'{s} {r}': cpu[r][s].figures() for r in RATES for s in SUBJECTS}
     if args.json:
         with open(args.json, 'w', encoding='utf-8') as stream:

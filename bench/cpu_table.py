@@ -33,11 +33,12 @@ class CpuCount:
 def print_cpu_table(rows, title, unit='msg'):
     """Print rows (label, CpuCount, baseline CpuCount or None): CPU s, messages, CPU us per
     message, CPU % of one core, and the ratio of CPU per message to the baseline's."""
+    width = max([24] + [len(label) + 1 for label, _, _ in rows])
     print(title)
-    print(f'{"":<24}{"CPU s":>8}{unit + "s":>9}{"us/" + unit:>10}{"CPU %":>7}'
+    print(f'{"":<{width}}{"CPU s":>8}{unit + "s":>9}{"us/" + unit:>10}{"CPU %":>7}'
           f'{"x baseline":>11}')
     for label, count, baseline in rows:
         ratio = (f'{count.us_per_message / baseline.us_per_message:.2f}'
                  if baseline is not None and baseline.messages and baseline.cpu_s else '-')
-        print(f'{label:<24}{count.cpu_s:>8.2f}{count.messages:>9}'
+        print(f'{label:<{width}}{count.cpu_s:>8.2f}{count.messages:>9}'
               f'{count.us_per_message:>10.0f}{count.percent:>7.1f}{ratio:>11}')
