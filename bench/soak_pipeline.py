@@ -61,15 +61,21 @@ def parse_args():
                         default=1 + os.getpid() % 100)
     parser.add_argument('--no-relay', dest='relay', action='store_false',
                         help='without the relay (no baseline in the CPU table)')
-    return parser.parse_args()
+    parser.add_argument('--fused', action='store_true',
+                        help='the trajectory node publishes joint_feedforward itself '
+                        '(publish_feedforward), no dynamics node: two processes')
+    args = parser.parse_args()
+    args.nodes_run = tuple(n for n in NODES if not (args.fused and n == 'dynamics_node'))
+    return args
 
 
 def start_graph(graph, args):
     overrides = {'trajectory_node': {'goals': [], 'rate': args.rate,
-                                     'duration': MOVE_DURATION},
+                                     'duration': MOVE_DURATION,
+                                     'publish_feedforward': args.fused},
                  'dynamics_node': {},
                  'simulator_node': {'publish_rate': args.rate}}
-    for name in NODES:
+    for name in args.nodes_run:
         graph.start(name, overrides=overrides[name])
     if args.relay:
         graph.start_command('relay', [sys.executable, BASELINES, 'relay', '--input',
@@ -118,7 +124,8 @@ def main():
     try:
         with graph:
             start_graph(graph, args)
-            print(f'soak: {args.minutes:g} min at {args.rate:g} Hz, {executables.how}, '
+            print(f'soak: {args.minutes:g} min at {args.rate:g} Hz, '
+                  f'{"fused (no dynamics_node), " if args.fused else ""}{executables.how}, '
                   f'ROS_DOMAIN_ID={args.domain_id}, logs in {logs}/', flush=True)
             graph.wait(lambda: (tracks['joint_states'] and tracks['joint_feedforward'] and status
                                 and goal.get_subscription_count()), 60,
@@ -130,11 +137,12 @@ def main():
             cpu_start = graph.cpu_seconds()
             seen_start = {t: len(track) for t, track in tracks.items()}
             minute_mark = {k: 0 for k in TOPICS}
-            rss = {n: [] for n in NODES}
+            rss = {n: [] for n in args.nodes_run}
+            short = {'trajectory_node': 'traj', 'dynamics_node': 'dyn', 'simulator_node': 'sim'}
             print(f'\n{"min":>4} {"setpoints":>9} {"forces":>7} {"states":>7} | '
                   f'{"feedforward latency [ms] p50/p90/p99/p99.9/max":>44} | '
-                  f'{"joint_states age [ms] p50/p99/max":>33} | RSS [MB] traj/dyn/sim',
-                  flush=True)
+                  f'{"joint_states age [ms] p50/p99/max":>33} | RSS [MB] '
+                  + '/'.join(short[n] for n in args.nodes_run[::-1]), flush=True)
             minute = 0
             while minute < math.ceil(args.minutes):
                 if status[-1].message == 'refused':
@@ -149,8 +157,11 @@ def main():
                     print_minute(minute, tracks, minute_mark, rss, graph)
             cpu = cpu_counts(graph, cpu_start, tracks, seen_start, time.monotonic() - start)
             # at rest: stop the setpoints, let the counters settle, read them
+            last = dict(diagnostics)
             graph.stop(['trajectory_node'])
             diagnostics.clear()
+            diagnostics['isoglide_ros: trajectory_node'] = last.get(
+                'isoglide_ros: trajectory_node', {})
             spin(2.5)
             graph.stop()
     except GraphError as error:
@@ -158,7 +169,7 @@ def main():
     finally:
         recorder.close()
     codes = {n: p.returncode for n, p in graph.processes.items()}
-    report(tracks, diagnostics, rss, codes, moves, cpu)
+    report(tracks, diagnostics, rss, codes, moves, cpu, args.fused)
 
 
 def print_minute(minute, tracks, minute_mark, rss, graph):
@@ -170,7 +181,7 @@ def print_minute(minute, tracks, minute_mark, rss, graph):
         ar = np.array(tracks[topic].arrivals[minute_mark[topic]:n])
         row[topic] = (len(st), (ar - st) / 1e6)
         minute_mark[topic] = n
-    for name in NODES:
+    for name in rss:
         rss[name].append(graph[name].rss_mb())
     ff = np.percentile(row['joint_feedforward'][1], PERCENTILES)
     age = np.percentile(row['joint_states'][1], (50, 99))
@@ -180,7 +191,7 @@ def print_minute(minute, tracks, minute_mark, rss, graph):
           + f'/{row["joint_feedforward"][1].max():.1f}'.rjust(8) + ' | '
           + '/'.join(f'{v:.2f}' for v in age)
           + f'/{row["joint_states"][1].max():.1f} | '
-          + '/'.join(f'{rss[n][-1]:.1f}' for n in NODES[::-1]), flush=True)
+          + '/'.join(f'{rss[n][-1]:.1f}' for n in list(rss)[::-1]), flush=True)
 
 
 def cpu_counts(graph, cpu_start, tracks, seen_start, wall):
@@ -195,29 +206,43 @@ def cpu_counts(graph, cpu_start, tracks, seen_start, wall):
     return counts
 
 
-def report(tracks, diagnostics, rss, codes, moves, cpu):
+def report(tracks, diagnostics, rss, codes, moves, cpu, fused=False):
     dyn = diagnostics.get('isoglide_ros: dynamics_node', {})
     sim = diagnostics.get('isoglide_ros: simulator_node', {})
+    traj = diagnostics.get('isoglide_ros: trajectory_node', {})
     seen = {k: len(v) for k, v in tracks.items()}
+    if not dyn and fused:   # the forces came from the trajectory node, stopped first: the
+        # recorder, which took every message it published, stands witness of its count
+        dyn = {'published': str(seen['joint_feedforward']), 'fused': True}
     sp, ff = set(tracks['joint_setpoints'].stamps), set(tracks['joint_feedforward'].stamps)
     print(f'\n{moves} moves; exit codes {codes}')
     print('lost messages (target 0):')
-    if dyn:
+    if dyn and not dyn.get('fused'):
         lost = seen['joint_setpoints'] - int(dyn['received'])
         print(f'  joint_setpoints -> dynamics_node:   {lost}  (recorder saw '
               f'{seen["joint_setpoints"]}, dynamics_node received {dyn["received"]}, '
               f'dropped {dyn["dropped"]}, published {dyn["published"]})')
     if dyn and sim:
         commands = int(sim['commands']) + int(sim['dropped'])
+        source = ('trajectory_node published (as the recorder saw)' if dyn.get('fused')
+                  else 'dynamics_node published')
         print(f'  joint_feedforward -> simulator_node: {int(dyn["published"]) - commands}'
-              f'  (dynamics_node published {dyn["published"]}, simulator_node took '
-              f'{commands})')
-        lost = int(dyn['published']) - seen['joint_feedforward']
-        print(f'  joint_feedforward -> recorder:      {lost}')
+              f'  ({source} {dyn["published"]}, simulator_node took {commands})')
+        if not dyn.get('fused'):
+            lost = int(dyn['published']) - seen['joint_feedforward']
+            print(f'  joint_feedforward -> recorder:      {lost}')
     print(f'  setpoints seen without their feedforward (by stamp): {len(sp - ff)}')
     if sim:
         print(f'  simulator: {sim.get("slipped_steps", "?")} slipped steps, '
+              f'{sim.get("late_commands", "?")} late and '
+              f'{sim.get("superseded_commands", "?")} superseded commands, '
               f'{sim.get("published", "?")} joint_states published')
+    if dyn and not dyn.get('fused'):
+        print(f'  dynamics_node: {dyn.get("stale (no force, the node behind)", "?")} stale, '
+              f'{dyn.get("queue drops", "?")} queue drops')
+    if traj:
+        print(f'  trajectory_node: {traj.get("skipped ticks", "?")} skipped ticks of '
+              f'{traj.get("ticks", "?")}')
     print('memory (RSS) growth after the first minute (target < 5 MB):')
     for name, values in rss.items():
         if values:
@@ -229,6 +254,8 @@ def report(tracks, diagnostics, rss, codes, moves, cpu):
                     'CPU over the run after start-up, per message handled (setpoints; forces '
                     'for the simulator)\n(x baseline: vs the relay, which forwards the '
                     'setpoints)')
+    package = sum(count.percent for name, count in cpu.items() if name != 'relay')
+    print(f'the package\'s nodes together: {package:.1f} % of one core (target < 100 %)')
 
 
 if __name__ == '__main__':
