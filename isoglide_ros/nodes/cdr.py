@@ -100,6 +100,18 @@ class JointStateReader:
         return (sec, nanosec, names) + tuple(arrays)
 
 
+    def fields(self, raw):
+        """read(raw), or, for another encoding, the same fields as rclpy deserializes them."""
+        fields = self.read(raw)
+        if fields is None:
+            from rclpy.serialization import deserialize_message
+            from sensor_msgs.msg import JointState
+            msg = deserialize_message(raw, JointState)
+            fields = (msg.header.stamp.sec, msg.header.stamp.nanosec, tuple(msg.name),
+                      tuple(msg.position), tuple(msg.velocity), tuple(msg.effort))
+        return fields
+
+
 def _read_names(raw, o):
     """(names, offset after them) of the name sequence whose count is at `o`."""
     count = _UINT.unpack_from(raw, o)[0]

@@ -52,7 +52,6 @@ from rcl_interfaces.msg import (
     FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult)
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -261,10 +260,7 @@ class DynamicsNode(Node):
         start = time.perf_counter_ns()
         self._counters.count('received')
         try:   # the bytes DDS carries (raw subscription): no Python message built
-            fields = self._reader.read(msg)
-            if fields is None:     # not little-endian XCDR1: rclpy reads it
-                fields = _deserialized_joint_state(msg)
-            sec, nanosec, names, position, velocity, _ = fields
+            sec, nanosec, names, position, velocity, _ = self._reader.fields(msg)
             q, qd = pick_joints(names, (('position', position), ('velocity', velocity)),
                                 self._output.model.params.joint_names)
         except MessageError as error:
@@ -424,13 +420,6 @@ class DynamicsNode(Node):
     def destroy_node(self):
         self._trajectories.stop()   # a running annotation ends before its publisher goes
         return super().destroy_node()
-
-
-def _deserialized_joint_state(raw):
-    """cdr.read_joint_state's fields, read by rclpy (another CDR encoding)."""
-    msg = deserialize_message(raw, JointState)
-    return (msg.header.stamp.sec, msg.header.stamp.nanosec, tuple(msg.name), msg.position,
-            msg.velocity, msg.effort)
 
 
 def _planned_ns(msg):

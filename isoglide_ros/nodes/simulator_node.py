@@ -54,7 +54,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from isoglide_ros.errors import IsoglideError, ParameterError
-from isoglide_ros.nodes.convert import MessageError, joint_state, joint_state_arrays, stamp_ns
+from isoglide_ros.nodes.cdr import JointStateReader, JointStateWriter
+from isoglide_ros.nodes.convert import MessageError, pick_joints
 from isoglide_ros.nodes.draining import create_draining_subscription, drain
 from isoglide_ros.nodes.robot_parameters import (
     RobotParameterGuard, declare_parameter, declare_robot_parameters)
@@ -152,8 +153,12 @@ class SimulatorNode(Node):
 
         self._pub = self.create_publisher(JointState, STATE_TOPIC, 10)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        # the commands and joint_states as the bytes DDS carries (nodes.cdr): rclpy's
+        # messages cost more than the reading and writing here
+        self._reader = JointStateReader(params.joint_names)
+        self._writer = (params.joint_names, JointStateWriter(params.joint_names))
         self._sub = create_draining_subscription(self, JointState, COMMAND_TOPIC,
-                                                 self._command_in, COMMAND_DEPTH)
+                                                 self._command_in, COMMAND_DEPTH, raw=True)
         self.create_timer(1.0 / own['publish_rate'], self._on_tick)
         self.create_timer(own['diagnostics_period'], self._publish_diagnostics)
         self.get_logger().info(
@@ -206,16 +211,18 @@ class SimulatorNode(Node):
 
     # --- commands and steps -----------------------------------------------------------
 
-    def _command_in(self, msg):
+    def _command_in(self, raw):
         try:
-            position, velocity, effort = joint_state_arrays(
-                msg, self._sim.params.joint_names, fields=('position', 'velocity', 'effort'))
+            sec, nanosec, names, *fields = self._reader.fields(raw)
+            position, velocity, effort = pick_joints(
+                names, zip(('position', 'velocity', 'effort'), fields),
+                self._sim.params.joint_names)
         except MessageError as error:
             self._counts['dropped'] += 1
             return self._warn(error.reason, f'command dropped: {error}')
         self._counts['commands'] += 1
         now = self.get_clock().now().nanoseconds
-        stamp = stamp_ns(msg.header.stamp)
+        stamp = sec * NS_PER_S + nanosec
         effect = stamp if 0 < stamp <= now + STAMP_WINDOW * NS_PER_S else now - self._delay
         if self._pending:   # never before the one queued last
             effect = max(effect, self._pending[-1][0])
@@ -223,9 +230,8 @@ class SimulatorNode(Node):
             # its time has passed in the simulation: it acts from the next step (late), or
             # not at all if a newer one is due by then
             self._counts['late_commands'] += 1
-        self._pending.append((effect, Command(tuple(position.tolist()),
-                                              tuple(velocity.tolist()),
-                                              tuple(effort.tolist()))))
+        self._pending.append((effect, Command(tuple(position), tuple(velocity),
+                                              tuple(effort))))
         if len(self._pending) > MAX_PENDING:
             self._command = self._pending.popleft()[1]
 
@@ -292,8 +298,11 @@ class SimulatorNode(Node):
         if not self._pub.get_subscription_count():   # nobody listens: nothing to build
             return
         if self._noise != _EXACT:         # what the drives measure of it
-            state = self._noise.measure(self._rng, *state)
-        self._pub.publish(joint_state(names, stamp, *state))
+            state = [v.tolist() for v in self._noise.measure(self._rng, *state)]
+        if self._writer[0] is not names:  # the robot's joint names changed
+            self._writer = (names, JointStateWriter(names))
+        sec, nanosec = divmod(stamp, NS_PER_S)
+        self._pub.publish(self._writer[1].write(sec, nanosec, *state))
         self._counts['published'] += 1
 
     def _stamp(self):
