@@ -27,7 +27,6 @@ every sample (here: within the limit to 1e-9, what feedforward.check_move allows
 """
 
 import argparse
-import dataclasses
 import os
 import sys
 import time
@@ -37,7 +36,7 @@ import numpy as np
 
 from isoglide_ros.feedforward import check_move, model_forces, shortest_quintic
 from isoglide_ros.paper import P1, P2
-from isoglide_ros.params import RobotParams
+from isoglide_ros.params import RobotParams, with_arms
 from isoglide_ros.time_optimal import plan_time_optimal
 from isoglide_ros.trajectory import plan_quintic
 
@@ -57,15 +56,9 @@ ZERO = np.zeros(3)
 
 def robot(force_limit, velocity_limit=VELOCITY_LIMIT, **friction):
     """The default robot with these drive ratings (and friction) on every arm."""
-    params = RobotParams()
-    arms = {}
-    for name in ('arm_a', 'arm_b', 'arm_c'):
-        arm = getattr(params, name)
-        arms[name] = dataclasses.replace(
-            arm, drive=dataclasses.replace(arm.drive, force_limit=force_limit,
-                                           velocity_limit=velocity_limit),
-            friction=dataclasses.replace(arm.friction, **friction))
-    return dataclasses.replace(params, **arms)
+    return with_arms(RobotParams(), drive={'force_limit': force_limit,
+                                           'velocity_limit': velocity_limit},
+                     friction=friction)
 
 
 def excess(params, move, rate):

@@ -29,10 +29,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from isoglide_ros.errors import (
-    DriveLimitError, MessageError, StateError, TrajectoryError, WorkspaceError)
+from isoglide_ros.errors import DriveLimitError, MessageError, StateError, TrajectoryError
 from isoglide_ros.feedforward import check_drive_limits, model_forces
-from isoglide_ros.kinematics import passive_angles
 
 KINDS = ('linear', 'cubic', 'quintic')   # by the fields every point carries
 NS = 1e-9                     # s: time_from_start is integer nanoseconds
@@ -335,21 +333,16 @@ def check_trajectory(params, spline, terms='full', spacing=None):
             point, or of the point that starts the failing segment (-1: the join before
             point 0); the message names it.
     """
-    from isoglide_ros.trajectory import _first_failing, path_spacing
+    from isoglide_ros.trajectory import first_workspace_failure, path_spacing
 
     spacing = path_spacing(params) if spacing is None else float(spacing)
     count = int(math.ceil(spline.duration * spline.speed_bound / spacing)) + 1
     times = np.union1d(np.linspace(0.0, spline.duration, max(count, 2)), spline.times)
     q, qd, qdd = spline.at(times)
-    try:
-        passive_angles(params, q)
-    except WorkspaceError:
-        first = _first_failing(params, q)
-        try:
-            passive_angles(params, q[first])
-        except WorkspaceError as error:
-            raise _at_point(error, spline, times[first], q[first],
-                            str(error).replace('at state 0, ', 'at ')) from None
+    failing = first_workspace_failure(params, q)
+    if failing is not None:
+        first, error, reason = failing
+        raise _at_point(error, spline, times[first], q[first], reason) from None
     forces = model_forces(params, terms, q, qd, qdd)
     try:
         check_drive_limits(params, qd, forces, times, q)

@@ -32,7 +32,7 @@ import numpy as np
 
 from isoglide_ros.dynamics import inverse_dynamics
 from isoglide_ros.errors import TrajectoryError, WorkspaceError
-from isoglide_ros.trajectory import _first_failing
+from isoglide_ros.trajectory import first_workspace_failure
 
 REL_MARGIN = 1e-7           # taken off every force limit: rounding of the planned forces
 CHORD_SAFETY = 4.0          # factor on the estimated force deviation inside a segment
@@ -138,18 +138,16 @@ class Line:
                                       np.vstack([zero, zero, along]),
                                       np.vstack([zero, along, zero]))
         except WorkspaceError:
-            first = _first_failing(params, self.q)
-            try:
-                inverse_dynamics(params, self.q[first], np.zeros(3), np.zeros(3))
-            except WorkspaceError as error:
-                reason = str(error).replace('at state 0, ', 'at ')
-                failure = type(error)(
-                    f'{self.name} {_round(self.q[0])} -> {_round(self.q[-1])} m at '
-                    f's={self.s[first]:.6g}: {reason}')
-                failure.q = self.q[first].copy()
-                self.workspace_error = (int(first), failure)
-                return None, None, None
-            raise
+            failing = first_workspace_failure(params, self.q)
+            if failing is None:
+                raise
+            first, error, reason = failing
+            failure = type(error)(
+                f'{self.name} {_round(self.q[0])} -> {_round(self.q[-1])} m at '
+                f's={self.s[first]:.6g}: {reason}')
+            failure.q = self.q[first].copy()
+            self.workspace_error = (int(first), failure)
+            return None, None, None
         c = forces[:n]
         return (forces[n:2 * n] - c) * length, (forces[2 * n:] - c) * (length * length), c
 

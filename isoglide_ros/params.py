@@ -216,6 +216,22 @@ class RobotParams:
         return {spec.name: spec.get(self) for spec in parameter_specs()}
 
 
+def with_arms(params, **sections):
+    """`params` with sections of its arms replaced, e.g. with_arms(p, drive={'force_limit':
+    300.0}) on every arm, or friction=[{...}, {...}, {...}] per arm (a, b, c). Each value is
+    a dict of the section's fields; the rest of each arm is kept. Validated as any
+    RobotParams (ParameterError)."""
+    arms = {}
+    for k, name in enumerate(('arm_a', 'arm_b', 'arm_c')):
+        arm = getattr(params, name)
+        for section, values in sections.items():
+            fields = values if isinstance(values, dict) else values[k]
+            arm = dataclasses.replace(arm, **{section: dataclasses.replace(
+                getattr(arm, section), **fields)})
+        arms[name] = arm
+    return dataclasses.replace(params, **arms)
+
+
 class ParameterSpec(NamedTuple):
     """One leaf of the schema, named as ROS 2 names it."""
 

@@ -19,6 +19,7 @@ No ROS here: numpy and the model library only. One step costs four evaluations o
 direct dynamics on Python floats (about 12 us each).
 """
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -302,3 +303,33 @@ def track(robot, feedforward_params, trajectory, drive=None, rate=500.0, substep
             samples.append((sim.t, sim.q, sim.qd, sim.force))
     t, q, qd, force = zip(*samples)
     return np.array(t), np.array(q), np.array(qd), np.array(force)
+
+
+def off_nominal_robot(nominal, rng, spread=0.3, payload=(1.0, 5.0), coulomb=(2.0, 15.0),
+                      viscous=(2.0, 20.0)):
+    """A robot that differs from `nominal` as a real robot differs from its CAD file (for
+    simulated runs: the identification's tests and benchmark).
+
+    Masses, centres of mass and inertias off by up to +-spread (centres kept on their
+    links), a payload drawn from `payload` [kg] on the platform, Coulomb [N] and viscous
+    [N*s/m] friction drawn from their ranges per axis (the nominal velocity band).
+
+    Args:
+        nominal: RobotParams; rng: a numpy Generator.
+    """
+    def off(x):
+        return float(x * (1 + rng.uniform(-spread, spread)))
+    arms = []
+    for arm in nominal.arms:
+        links = [dataclasses.replace(link, mass=off(link.mass),
+                                     com=min(off(link.com), link.length),
+                                     inertia=off(link.inertia))
+                 for link in (arm.link2, arm.link3)]
+        friction = dataclasses.replace(arm.friction, coulomb=float(rng.uniform(*coulomb)),
+                                       viscous=float(rng.uniform(*viscous)))
+        arms.append(dataclasses.replace(arm, slider_mass=off(arm.slider_mass), link2=links[0],
+                                        link3=links[1], friction=friction))
+    platform = dataclasses.replace(nominal.platform, mass=off(nominal.platform.mass)
+                                   + float(rng.uniform(*payload)))
+    return dataclasses.replace(nominal, platform=platform, arm_a=arms[0], arm_b=arms[1],
+                               arm_c=arms[2])

@@ -495,20 +495,30 @@ def check_path(params, trajectory, spacing=None):
     count = int(math.ceil(trajectory.duration * trajectory.speed_bound / spacing)) + 1
     times = np.linspace(0.0, trajectory.duration, max(count, 2))
     q = trajectory.at(times)[0]
+    failing = first_workspace_failure(params, q)
+    if failing is not None:
+        first, error, reason = failing
+        failure = type(error)(f'path at t={times[first]:.4f} s of '
+                              f'{trajectory.duration:.4f} s: {reason}')
+        failure.time = float(times[first])
+        failure.q = q[first].copy()
+        raise failure from None
+    return times
+
+
+def first_workspace_failure(params, q):
+    """None if every state of q (N, 3) is in the workspace, else (index, the model's
+    WorkspaceError for that state, its reason without the batch's 'state 0')."""
     try:
         passive_angles(params, q)
+        return None
     except WorkspaceError:
         first = _first_failing(params, q)
-        try:
-            passive_angles(params, q[first])
-        except WorkspaceError as error:
-            reason = str(error).replace('at state 0, ', 'at ')  # a batch of one state
-            failure = type(error)(f'path at t={times[first]:.4f} s of '
-                                  f'{trajectory.duration:.4f} s: {reason}')
-            failure.time = float(times[first])
-            failure.q = q[first].copy()
-            raise failure from None
-    return times
+    try:
+        passive_angles(params, q[first])
+    except WorkspaceError as error:
+        return first, error, str(error).replace('at state 0, ', 'at ')  # a batch of one
+    raise AssertionError('a failing batch whose first failing state passes')
 
 
 def _first_failing(params, q):

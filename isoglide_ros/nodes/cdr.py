@@ -130,6 +130,23 @@ def _read_names(raw, o):
 read_joint_state = JointStateReader().read
 
 
+class _Layout:
+    """The bytes of a message that starts with a std_msgs/Header, built field by field:
+    the encapsulation, the stamp (zero: written per message) and the frame_id first."""
+
+    def __init__(self, frame_id):
+        self.buffer = bytearray(b'\x00\x01\x00\x00') + bytes(8)
+        frame = frame_id.encode() + b'\x00'
+        self.put(_UINT.pack(len(frame)) + frame, 4)
+
+    def put(self, data, alignment):
+        """Append `data` aligned to `alignment` in the payload; its offset in the buffer."""
+        self.buffer.extend(bytes(-(len(self.buffer) - 4) % alignment))
+        start = len(self.buffer)
+        self.buffer.extend(data)
+        return start
+
+
 class JointStateWriter:
     """Serializes JointStates with fixed names and `size` values per array into one reused
     buffer: the layout (and every byte but the stamp and the values) is fixed once, each
@@ -144,28 +161,16 @@ class JointStateWriter:
 
     def __init__(self, names, frame_id='', size=None, effort=True):
         self.size = len(names) if size is None else size
-        buffer = bytearray(b'\x00\x01\x00\x00') + bytes(8)     # encapsulation, stamp
-
-        def put(data, alignment):
-            buffer.extend(bytes(-(len(buffer) - 4) % alignment))
-            start = len(buffer)
-            buffer.extend(data)
-            return start
-
-        frame = frame_id.encode() + b'\x00'
-        put(_UINT.pack(len(frame)) + frame, 4)
-        put(_UINT.pack(len(names)), 4)
-        for name in names:
-            text = name.encode() + b'\x00'
-            put(_UINT.pack(len(text)) + text, 4)
+        layout = _Layout(frame_id)
+        layout.put(_names_block(names), 4)
         self._offsets = []
         for k in range(3):
             size = self.size if k < 2 or effort else 0
-            put(_UINT.pack(size), 4)
+            layout.put(_UINT.pack(size), 4)
             if size:
-                self._offsets.append(put(bytes(8 * size), 8))
+                self._offsets.append(layout.put(bytes(8 * size), 8))
         self._values = struct.Struct(f'<{self.size}d')
-        self._buffer = buffer
+        self._buffer = layout.buffer
 
     def write(self, sec, nanosec, position, velocity, effort=()):
         """The bytes of a JointState with this stamp and these values (`size` floats
@@ -189,26 +194,17 @@ class SetpointTrajectoryWriter:
 
     def __init__(self, names, frame_id=''):
         self.size = len(names)
-        buffer = bytearray(b'\x00\x01\x00\x00') + bytes(8)
-
-        def put(data, alignment):
-            buffer.extend(bytes(-(len(buffer) - 4) % alignment))
-            start = len(buffer)
-            buffer.extend(data)
-            return start
-
-        frame = frame_id.encode() + b'\x00'
-        put(_UINT.pack(len(frame)) + frame, 4)
-        put(_names_block(names), 4)
-        put(_UINT.pack(1), 4)                                   # one point
+        layout = _Layout(frame_id)
+        layout.put(_names_block(names), 4)
+        layout.put(_UINT.pack(1), 4)                            # one point
         self._offsets = []
         for _ in range(3):                                      # positions, velocities, acc.
-            put(_UINT.pack(self.size), 4)
-            self._offsets.append(put(bytes(8 * self.size), 8))
-        put(_UINT.pack(0), 4)                                   # effort: empty
-        put(bytes(8), 4)                                        # time_from_start: 0
+            layout.put(_UINT.pack(self.size), 4)
+            self._offsets.append(layout.put(bytes(8 * self.size), 8))
+        layout.put(_UINT.pack(0), 4)                            # effort: empty
+        layout.put(bytes(8), 4)                                 # time_from_start: 0
         self._values = struct.Struct(f'<{self.size}d')
-        self._buffer = buffer
+        self._buffer = layout.buffer
 
     def write(self, sec, nanosec, positions, velocities, accelerations):
         buffer, pack = self._buffer, self._values.pack_into

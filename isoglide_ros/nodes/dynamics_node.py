@@ -47,7 +47,7 @@ refused with the reason; a refused change keeps the old model.
 
 import time
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import (
     FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult)
 from rclpy.node import Node
@@ -67,6 +67,7 @@ from isoglide_ros.nodes.draining import create_draining_subscription
 from isoglide_ros.nodes.robot_parameters import (
     RobotParameterGuard, declare_parameter, declare_robot_parameters)
 from isoglide_ros.nodes.run import run
+from isoglide_ros.nodes.status import publish_status
 from isoglide_ros.nodes.trajectory_annotator import TrajectoryAnnotator
 
 NAME = 'dynamics_node'
@@ -408,13 +409,7 @@ class DynamicsNode(Node):
             'min stamp spacing [us]': f'{self._min_spacing * 1e-3:g}',
             **self._trajectories.diagnostics(),
         }
-        status = DiagnosticStatus(level=level, name=DIAGNOSTIC_NAME, message=message,
-                                  hardware_id=self.get_fully_qualified_name(),
-                                  values=[KeyValue(key=k, value=str(v))
-                                          for k, v in values.items()])
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self._diagnostics.publish(array)
+        publish_status(self, self._diagnostics, DIAGNOSTIC_NAME, level, message, values)
 
 
     def destroy_node(self):

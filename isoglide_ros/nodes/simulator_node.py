@@ -47,7 +47,7 @@ import time
 
 import numpy as np
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import (
     FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult)
 from rclpy.node import Node
@@ -60,6 +60,7 @@ from isoglide_ros.nodes.draining import create_draining_subscription, drain
 from isoglide_ros.nodes.robot_parameters import (
     RobotParameterGuard, declare_parameter, declare_robot_parameters)
 from isoglide_ros.nodes.run import run
+from isoglide_ros.nodes.status import publish_status
 from isoglide_ros.paper import P1
 from isoglide_ros.simulation import Command, Drive, SensorNoise, Simulator
 
@@ -337,12 +338,7 @@ class SimulatorNode(Node):
                   'step CPU time in the period [s]': f'{self._step_time:.4f}',
                   **{k: str(v) for k, v in self._counts.items()}}
         self._step_time = 0.0
-        status = DiagnosticStatus(level=level, name=DIAGNOSTIC_NAME, message=message,
-                                  hardware_id=self.get_fully_qualified_name(),
-                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self._diagnostics.publish(array)
+        publish_status(self, self._diagnostics, DIAGNOSTIC_NAME, level, message, values)
 
 
 def _drive(values):

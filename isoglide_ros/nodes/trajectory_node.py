@@ -76,6 +76,7 @@ from isoglide_ros.nodes.planned_trajectory import PlannedTrajectoryPublisher
 from isoglide_ros.nodes.robot_parameters import (
     RobotParameterGuard, declare_parameter, declare_robot_parameters)
 from isoglide_ros.nodes.run import run
+from isoglide_ros.nodes.status import publish_status
 from isoglide_ros.paper import DURATION, P1, P2
 from isoglide_ros.feedforward import AXES, MODEL_TERMS, Feedforward, check_move
 from isoglide_ros.nodes.feedforward_output import (
@@ -591,13 +592,7 @@ class TrajectoryNode(Node):
             values.update({'feedforward published': total['feedforward_published'],
                            **self._output.diagnostics(),
                            'last error': self._counters.last_error})
-        status = DiagnosticStatus(level=level, name=DIAGNOSTIC_NAME, message=message,
-                                  hardware_id=self.get_fully_qualified_name(),
-                                  values=[KeyValue(key=k, value=str(v))
-                                          for k, v in values.items()])
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self._diagnostics.publish(array)
+        publish_status(self, self._diagnostics, DIAGNOSTIC_NAME, level, message, values)
 
     def _set_status(self, **fields):
         status = {**self._status, **fields}

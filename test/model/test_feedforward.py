@@ -1,7 +1,6 @@
 """The drive command of a state (isoglide_ros.feedforward): ratings, saturation, the
 plausibility bound, and the batch checks of a move (numpy and pytest only)."""
 
-import dataclasses
 
 import numpy as np
 import pytest
@@ -12,19 +11,16 @@ from isoglide_ros.errors import OutOfReachError
 from isoglide_ros.feedforward import (
     Feedforward, check_drive_limits, check_move, state_command)
 from isoglide_ros.paper import P1, P2
-from isoglide_ros.params import DriveParams, FrictionParams, RobotParams
+from isoglide_ros.params import RobotParams, with_arms
 from isoglide_ros.trajectory import plan_quintic
 
 ZERO = [0.0, 0.0, 0.0]
 
 
 def robot(force_limit=(600.0,) * 3, velocity_limit=(2.0,) * 3, coulomb=(0.0,) * 3):
-    arms = {}
-    for name, arm, f, v, c in zip(('arm_a', 'arm_b', 'arm_c'), RobotParams().arms,
-                                  force_limit, velocity_limit, coulomb):
-        arms[name] = dataclasses.replace(arm, drive=DriveParams(f, v),
-                                         friction=FrictionParams(coulomb=c))
-    return dataclasses.replace(RobotParams(), **arms)
+    return with_arms(RobotParams(), drive=[{'force_limit': f, 'velocity_limit': v}
+                                           for f, v in zip(force_limit, velocity_limit)],
+                     friction=[{'coulomb': c} for c in coulomb])
 
 
 def test_plausible_motions_at_speed_near_the_margin_are_not_refused(make_robot, make_states,

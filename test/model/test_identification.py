@@ -16,37 +16,16 @@ from isoglide_ros.excitation import design_excitation
 from isoglide_ros.identification import (
     MIN_SAMPLES, identify, prepare, write_params_file)
 from isoglide_ros.paper import P1, P2
-from isoglide_ros.params import FrictionParams, RobotParams
+from isoglide_ros.params import RobotParams
 from isoglide_ros.physical import (
     MIN_MASS, params_from_barycentric, physical_parameters, physical_violations)
 from isoglide_ros.regressor import PARAMETER_NAMES, barycentric, base_parameters, regressor
 from isoglide_ros.runlog import RunData, read_csv, read_run, write_csv
+from isoglide_ros.simulation import off_nominal_robot
 from isoglide_ros.trajectory import plan_quintic
 
 NOMINAL = RobotParams()
 RATE = 500.0   # Hz
-
-
-def perturbed(nominal, rng, spread=0.3, payload=(1.0, 5.0)):
-    """A "real" robot: masses, centres of mass and inertias off by up to +-spread, a
-    payload on the platform, random friction (the nominal velocity band)."""
-    def off(x):
-        return float(x * (1 + rng.uniform(-spread, spread)))
-    arms = []
-    for arm in nominal.arms:
-        links = [dataclasses.replace(link, mass=off(link.mass),
-                                     com=min(off(link.com), link.length),
-                                     inertia=off(link.inertia))
-                 for link in (arm.link2, arm.link3)]
-        friction = FrictionParams(coulomb=float(rng.uniform(2, 15)),
-                                  viscous=float(rng.uniform(2, 20)),
-                                  velocity_band=arm.friction.velocity_band)
-        arms.append(dataclasses.replace(arm, slider_mass=off(arm.slider_mass), link2=links[0],
-                                        link3=links[1], friction=friction))
-    platform = dataclasses.replace(nominal.platform, mass=off(nominal.platform.mass)
-                                   + float(rng.uniform(*payload)))
-    return dataclasses.replace(nominal, platform=platform, arm_a=arms[0], arm_b=arms[1],
-                               arm_c=arms[2])
 
 
 @pytest.fixture(scope='module')
@@ -64,7 +43,7 @@ def exact_run(robot, move, rate=RATE):
 
 
 def test_exact_data_give_the_base_parameters(move, rng):
-    true = perturbed(NOMINAL, rng)
+    true = off_nominal_robot(NOMINAL, rng)
     result = identify(NOMINAL, exact_run(true, move))
     expected = result.base.B @ barycentric(true)
     relative = np.abs(result.fit.theta - expected) / np.abs(expected)
@@ -82,7 +61,7 @@ def test_exact_data_give_the_base_parameters(move, rng):
 
 def test_uneven_stamps_and_gaps(move, rng):
     """Jittered stamps are interpolated onto a grid, a gap cuts the run in two segments."""
-    true = perturbed(NOMINAL, rng)
+    true = off_nominal_robot(NOMINAL, rng)
     run = exact_run(true, move, rate=1000.0)
     t = run.t + rng.uniform(-2e-5, 2e-5, run.t.shape)
     t[0] = 0.0
@@ -97,7 +76,7 @@ def test_uneven_stamps_and_gaps(move, rng):
 
 
 def test_physical_parameters_minimum_change(rng):
-    true = perturbed(NOMINAL, rng)
+    true = off_nominal_robot(NOMINAL, rng)
     q = P1 + rng.uniform(-0.1, 0.1, (400, 3))
     base = base_parameters(regressor(NOMINAL, q, rng.uniform(-1, 1, q.shape),
                                      rng.uniform(-3, 3, q.shape)))
@@ -143,7 +122,7 @@ def test_constrained_fit_on_the_mass_and_inertia_floors(rng, tmp_path, axis):
     leaves them a rounding below: 'platform.mass = 0.001 kg (must be >= 0.001 kg)',
     'inertia about the centre of mass -4.9e-29 kg*m^2 < 0' were refused as 'no physical
     robot near the fit'), and the file it gives loads."""
-    true = perturbed(NOMINAL, rng)
+    true = off_nominal_robot(NOMINAL, rng)
     q = P1 + rng.uniform(-0.1, 0.1, (400, 3))
     base = base_parameters(regressor(NOMINAL, q, rng.uniform(-1, 1, q.shape),
                                      rng.uniform(-3, 3, q.shape)))
@@ -168,7 +147,7 @@ def test_constrained_fit_on_the_mass_and_inertia_floors(rng, tmp_path, axis):
 
 
 def test_parameter_file_round_trip(tmp_path, rng):
-    true = perturbed(NOMINAL, rng)
+    true = off_nominal_robot(NOMINAL, rng)
     nominal_file = tmp_path / 'nominal.yaml'
     nominal_file.write_text(yaml.safe_dump({
         '/**': {'ros__parameters': {'platform': {'mass': 5.66}, 'use_sim_time': False}},
@@ -230,7 +209,7 @@ def test_csv_bad_input(tmp_path):
 
 
 def test_bad_runs(move, rng):
-    true = perturbed(NOMINAL, rng)
+    true = off_nominal_robot(NOMINAL, rng)
     run = exact_run(true, move)
     few = run._replace(t=run.t[:MIN_SAMPLES - 1], q=run.q[:MIN_SAMPLES - 1],
                        qd=run.qd[:MIN_SAMPLES - 1], effort=run.effort[:MIN_SAMPLES - 1])

@@ -10,25 +10,12 @@ from isoglide_ros.dynamics import (
     drive_forces, forward_dynamics, friction_forces, inverse_dynamics, mass_matrix)
 from isoglide_ros.errors import OutOfReachError, ParameterError, WorkspaceError
 from isoglide_ros.paper import DURATION, P1, P2, paper_move
-from isoglide_ros.params import RobotParams
+from isoglide_ros.params import RobotParams, with_arms
 from isoglide_ros.simulation import Command, Drive, Simulator, accelerations
 
 RATE = 2000.0   # Hz, the simulator's default
 NO_GRAVITY = dataclasses.replace(RobotParams(), gravity=(0.0, 0.0, 0.0))
 MIDDLE = tuple((np.add(P1, P2) / 2).tolist())   # m
-
-
-def with_arms(params, **fields):
-    """`params` with arm sections replaced per axis: field=(value_a, value_b, value_c),
-    where field is 'drive' or 'friction' and each value a dict of its keys."""
-    arms = {}
-    for k, name in enumerate(('arm_a', 'arm_b', 'arm_c')):
-        arm = getattr(params, name)
-        for section, values in fields.items():
-            arm = dataclasses.replace(
-                arm, **{section: dataclasses.replace(getattr(arm, section), **values[k])})
-        arms[name] = arm
-    return dataclasses.replace(params, **arms)
 
 
 def with_drives(params, force_limit):

@@ -19,7 +19,7 @@ import reference as ref_model
 from isoglide_ros.errors import (
     OutOfReachError, SingularityError, StateError, TrajectoryError, WorkspaceError)
 from isoglide_ros.feedforward import check_move, model_forces
-from isoglide_ros.params import ArmParams, LinkParams, RobotParams
+from isoglide_ros.params import ArmParams, LinkParams, RobotParams, with_arms
 from isoglide_ros.time_optimal import plan_time_optimal
 from isoglide_ros.trajectory import check_path
 from toppra_reference import ToppraMove
@@ -33,15 +33,9 @@ DIAGONAL = np.array([0.6, 0.7, 0.6]), np.array([1.0, 1.1, 1.0])
 
 def robot(force_limit=300.0, velocity_limit=2.0, params=None, **friction):
     """`params` (default robot) with these drive ratings and friction on every arm."""
-    params = params or RobotParams()
-    arms = {}
-    for name in ('arm_a', 'arm_b', 'arm_c'):
-        arm = getattr(params, name)
-        arms[name] = dataclasses.replace(
-            arm, drive=dataclasses.replace(arm.drive, force_limit=force_limit,
-                                           velocity_limit=velocity_limit),
-            friction=dataclasses.replace(arm.friction, **friction))
-    return dataclasses.replace(params, **arms)
+    return with_arms(params or RobotParams(), drive={'force_limit': force_limit,
+                                                     'velocity_limit': velocity_limit},
+                     friction=friction)
 
 
 def light_robot(force_limit, velocity_limit=2.0, **friction):

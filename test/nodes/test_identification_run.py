@@ -25,38 +25,16 @@ from isoglide_ros.nodes.dynamics_node import DynamicsNode
 from isoglide_ros.nodes.record import write_messages
 from isoglide_ros.nodes.robot_parameters import robot_params_of
 from isoglide_ros.paper import P1, P2
-from isoglide_ros.params import FrictionParams, RobotParams
+from isoglide_ros.params import RobotParams
 from isoglide_ros.regressor import barycentric
 from isoglide_ros.runlog import RunData
-from isoglide_ros.simulation import SensorNoise, track
+from isoglide_ros.simulation import off_nominal_robot, SensorNoise, track
 from isoglide_ros.trajectory import plan_quintic
 
 CONFIG = os.path.join(os.path.dirname(__file__), '..', '..', 'config', 'isoglide_t3.yaml')
 NOMINAL = RobotParams.from_yaml(CONFIG)
 RATE = 500.0                       # Hz
 START = 1_760_000_000 * 10 ** 9    # ns, the bag's first stamp
-
-
-def perturbed(nominal, rng, spread=0.3):
-    """Masses, centres of mass and inertias off by up to +-spread, a payload of 1-5 kg,
-    Coulomb friction of 2-15 N and viscous friction of 2-20 N s/m per axis."""
-    def off(x):
-        return float(x * (1 + rng.uniform(-spread, spread)))
-    arms = []
-    for arm in nominal.arms:
-        links = [dataclasses.replace(link, mass=off(link.mass),
-                                     com=min(off(link.com), link.length),
-                                     inertia=off(link.inertia))
-                 for link in (arm.link2, arm.link3)]
-        friction = FrictionParams(coulomb=float(rng.uniform(2, 15)),
-                                  viscous=float(rng.uniform(2, 20)),
-                                  velocity_band=arm.friction.velocity_band)
-        arms.append(dataclasses.replace(arm, slider_mass=off(arm.slider_mass), link2=links[0],
-                                        link3=links[1], friction=friction))
-    platform = dataclasses.replace(nominal.platform, mass=off(nominal.platform.mass)
-                                   + float(rng.uniform(1.0, 5.0)))
-    return dataclasses.replace(nominal, platform=platform, arm_a=arms[0], arm_b=arms[1],
-                               arm_c=arms[2])
 
 
 def with_band(params, band):
@@ -105,7 +83,7 @@ def runs(excitation, tmp_path_factory):
         nominal = NOMINAL if case['band'] is None else with_band(NOMINAL, case['band'])
         nominal_file = folder / 'nominal.yaml'
         write_params_file(nominal_file, nominal)
-        true = perturbed(nominal, rng)
+        true = off_nominal_robot(nominal, rng)
         t, q, qd, force = track(true, nominal, excitation, rate=RATE)
         measured = case['noise'].measure(rng, q, qd, force)
         assert record(folder / 'bag', nominal.joint_names, t, *measured) == len(t)

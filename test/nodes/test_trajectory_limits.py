@@ -8,22 +8,13 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
 from node_helpers import spin_until
-from trajectory_harness import NAMES, NAMESPACE, P1, P2, PARAMS, trajectory_starter
+from trajectory_harness import NAMES, NAMESPACE, P1, P2, PARAMS, paper_profile, trajectory_starter
 from isoglide_ros.dynamics import gravity_forces, inverse_dynamics
 
 
 @pytest.fixture
 def start(ros_context, executor):
     return trajectory_starter(ros_context, executor)
-
-
-def quintic(t, duration):
-    """The paper's rest-to-rest quintic P1 -> P2 in `duration` s, written out (reference)."""
-    s = np.clip(t / duration, 0.0, 1.0)[:, None]
-    dq = P2 - P1
-    return (P1 + dq * (10 * s**3 - 15 * s**4 + 6 * s**5),
-            dq * (30 * s**2 - 60 * s**3 + 30 * s**4) / duration,
-            dq * (60 * s - 180 * s**2 + 120 * s**3) / duration**2)
 
 
 def status_values(status):
@@ -44,7 +35,7 @@ def test_a_goal_beyond_the_force_limit_is_refused_at_its_first_failing_point(sta
     value = float(refused['failing_value'].split()[0])
     assert value > limit and refused['failing_value'].endswith(' N')
     t = np.linspace(0.0, 0.5, 50001)
-    forces = inverse_dynamics(PARAMS, *quintic(t, 0.5))[:, 2]
+    forces = inverse_dynamics(PARAMS, *paper_profile(t, 0.5))[:, 2]
     first = t[np.argmax(np.abs(forces) > limit)]
     failing = float(refused['failing_time'])
     assert first - 1e-5 <= failing <= first + 0.79e-3 / 0.94   # within one path step

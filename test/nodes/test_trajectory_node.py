@@ -17,7 +17,8 @@ from rclpy.parameter_client import AsyncParameterClient
 from rosgraph_msgs.msg import Clock
 
 from trajectory_harness import (
-    FAST, NAMES, NAMESPACE, NS, P1, P2, PARAMS, Q_SINGULAR, ZERO, Harness, trajectory_starter)
+    FAST, NAMES, NAMESPACE, NS, P1, P2, PARAMS, Q_SINGULAR, ZERO, Harness, paper_profile,
+    trajectory_starter)
 from isoglide_ros.errors import ParameterError
 from isoglide_ros.kinematics import passive_angles
 from isoglide_ros.nodes.convert import time_msg
@@ -29,15 +30,6 @@ from isoglide_ros.trajectory import plan_ruckig
 def start(ros_context, executor):
     """start(**parameters) -> (Harness, TrajectoryNode) on the shared parameter file."""
     return trajectory_starter(ros_context, executor)
-
-
-def paper_profile(t, duration):
-    """q, qd, qdd of q1 + dq (10 s^3 - 15 s^4 + 6 s^5), s = t / T, at times t (N,)."""
-    s = np.clip(t / duration, 0.0, 1.0)[:, None]
-    dq = P2 - P1
-    return (P1 + dq * (10 * s**3 - 15 * s**4 + 6 * s**5),
-            dq * (30 * s**2 - 60 * s**3 + 30 * s**4) / duration,
-            dq * (60 * s - 180 * s**2 + 120 * s**3) / duration**2)
 
 
 def assert_in_workspace(q):

@@ -117,3 +117,12 @@ def trajectory_starter(ros_context, executor):
         harness.connect()
         return harness, node
     return make
+
+
+def paper_profile(t, duration):
+    """q, qd, qdd of q1 + dq (10 s^3 - 15 s^4 + 6 s^5), s = t / T, at times t (N,)."""
+    s = np.clip(t / duration, 0.0, 1.0)[:, None]
+    dq = P2 - P1
+    return (P1 + dq * (10 * s**3 - 15 * s**4 + 6 * s**5),
+            dq * (30 * s**2 - 60 * s**3 + 30 * s**4) / duration,
+            dq * (60 * s - 180 * s**2 + 120 * s**3) / duration**2)
