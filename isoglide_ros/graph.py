@@ -457,7 +457,33 @@ class NodeGraph:
                 rclpy.try_shutdown(context=context)
 
     def __enter__(self):
+        """While the graph is open, a Ctrl-C raises KeyboardInterrupt once; any later one
+        (a second Ctrl-C, `timeout` forwarding its own) kills the graph's processes at once
+        instead of interrupting the cleanup that the first one started (which would leave
+        them running)."""
+        self._previous_sigint = None
+        previous = signal.getsignal(signal.SIGINT)
+        if callable(previous) and threading.current_thread() is threading.main_thread():
+            interrupted = []
+
+            def handler(signum, frame):
+                if interrupted:   # SIGKILL only: reaping here could deadlock a wait in progress
+                    for process in list(self.processes.values()):
+                        if process.alive():
+                            process.killed = True
+                            _send(process.pgid, signal.SIGKILL)
+                    return
+                interrupted.append(signum)
+                raise KeyboardInterrupt
+
+            self._previous_sigint = previous
+            signal.signal(signal.SIGINT, handler)
         return self
 
     def __exit__(self, *exc):
-        self.close()
+        try:
+            self.close()
+        finally:
+            if self._previous_sigint is not None:
+                signal.signal(signal.SIGINT, self._previous_sigint)
+                self._previous_sigint = None

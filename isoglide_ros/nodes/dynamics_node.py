@@ -125,10 +125,11 @@ PARAMETERS = {
     'qos_reliability': ('reliable', _choice(
         'reliability of the setpoint subscription and the feedforward publisher [-]',
         RELIABILITY, read_only=True), tuple(RELIABILITY)),
-    'qos_depth': (100, _number('history depth (keep last) of the setpoint subscription and '
-                               'the feedforward publisher; 100 rides out a 50 ms stall of '
-                               'the node at 2 kHz [messages]', 1, 1000, read_only=True,
-                               integer=True), None),
+    'qos_depth': (1000, _number('history depth (keep last) of the setpoint subscription and '
+                                'the feedforward publisher; 1000 rides out a 0.5 s stall of '
+                                'the node at 2 kHz (a backlog is served newest first: '
+                                'stale_after) [messages]', 1, 10000, read_only=True,
+                                integer=True), None),
     'stamp_gap_timeout': (0.1, _number(
         'longest stamp spacing within one setpoint stream; a longer gap restarts the '
         'acceleration history [s]', 1e-4, 60.0), None),

@@ -71,7 +71,7 @@ DIAGNOSTIC_NAME = 'isoglide_ros: simulator_node'
 MAX_CATCH_UP = 1.0     # s of simulated time per tick at most; beyond, the simulation slips
 STAMP_WINDOW = 1.0     # s: a command stamped further ahead of the clock acts at once
 MAX_PENDING = 1000     # commands waiting for their stamp at most
-COMMAND_DEPTH = 100    # the command subscription's history: a backlog stays short
+COMMAND_DEPTH = 1000   # commands kept through a 1 s stall at 1 kHz; only the newest acts
 WARN_PERIOD = 1.0      # s, per kind of warning
 NS_PER_S = 1_000_000_000
 

@@ -216,7 +216,7 @@ def _reals(name, values):
     return [_real(name, v) for v in values]
 
 
-SETPOINT_DEPTH = 100
+SETPOINT_DEPTH = 1000   # a reliable reader may stall 1 s at 1 kHz and lose nothing
 
 
 class TrajectoryNode(Node):
@@ -234,7 +234,6 @@ class TrajectoryNode(Node):
         self.add_on_set_parameters_callback(self._on_set)
         self.add_post_set_parameters_callback(self._post_set)
 
-        # keep last 100 (as the dynamics node): a reliable reader may stall 100 ms at 1 kHz
         self._setpoints = self.create_publisher(JointState, 'joint_setpoints', SETPOINT_DEPTH)
         self._setpoints_full = self.create_publisher(JointTrajectory, 'joint_setpoints_full',
                                                      SETPOINT_DEPTH)

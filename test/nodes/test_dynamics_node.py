@@ -275,7 +275,7 @@ def test_diagnostics(start):
         assert key in values, key
     assert values['model terms'] == 'full'
     assert values['acceleration start samples'] == '2'
-    assert values['qos'] == 'reliable, keep last 100, volatile'
+    assert values['qos'] == 'reliable, keep last 1000, volatile'
     assert 'joints q_a, q_b, q_c' in values['model']
     # a later status covers a quiet window: OK, rate 0
     status = h.status()
@@ -378,7 +378,7 @@ def test_best_effort(start):
 @pytest.mark.parametrize('name, value, why', [
     ('model_terms', 'everything', 'model_terms: must be one of full, rigid_body, gravity_only'),
     ('acceleration_source', 'guess', 'acceleration_source: must be one of'),
-    ('qos_depth', 10.0, 'qos_depth: .*the default is 100'),
+    ('qos_depth', 10.0, 'qos_depth: .*the default is 1000'),
     ('qos_depth', 0, 'qos_depth: '),
     ('stamp_gap_timeout', -1.0, 'stamp_gap_timeout: '),
 ])

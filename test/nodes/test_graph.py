@@ -55,8 +55,11 @@ def test_a_node_that_dies_at_start_is_named_with_its_log_tail(node_graph, tmp_pa
     assert 'singularity_margin: must be in (0, 1), got 2.0' in message, message
 
 
-def test_ctrl_c_to_the_driver_leaves_no_process_of_the_graph(node_graph):
-    namespace = f'/graph_ctrl_c_{os.getpid()}'
+@pytest.mark.parametrize('signals', [1, 2], ids=['one Ctrl-C', 'two at once'])
+def test_ctrl_c_to_the_driver_leaves_no_process_of_the_graph(node_graph, signals):
+    """One Ctrl-C, or two in quick succession (a second one, or `timeout` forwarding its
+    own: it once interrupted the cleanup the first had started and left the nodes running)."""
+    namespace = f'/graph_ctrl_c_{os.getpid()}_{signals}'
     driver = node_graph.start_command('driver', [
         sys.executable, os.path.join(REPO, 'test', 'nodes', 'graph_driver.py'), namespace])
     node_graph.wait_for_output('driver', 'pgids', timeout=90.0)
@@ -64,7 +67,9 @@ def test_ctrl_c_to_the_driver_leaves_no_process_of_the_graph(node_graph):
     pgids = json.loads(line.split(' ', 1)[1])
     assert sorted(pgids) == ['dynamics_node', 'simulator_node', 'trajectory_node']
     assert all(group_alive(g) for g in pgids.values()), groups_left(set(pgids.values()))
-    os.kill(driver.pid, signal.SIGINT)             # the driver only, as a terminal's Ctrl-C
+    for _ in range(signals):
+        os.kill(driver.pid, signal.SIGINT)         # the driver only, as a terminal's Ctrl-C
+        time.sleep(0.0)   # back to back, as pkill reaches `timeout` and its child
     code = driver.wait(timeout=20.0)
     assert code != 0 and 'KeyboardInterrupt' in driver.output(), driver.output()
     for name, pgid in pgids.items():
