@@ -226,8 +226,14 @@ def report(tracks, diagnostics, rss, codes, moves, cpu, fused=False):
         commands = int(sim['commands']) + int(sim['dropped'])
         source = ('trajectory_node published (as the recorder saw)' if dyn.get('fused')
                   else 'dynamics_node published')
-        print(f'  joint_feedforward -> simulator_node: {int(dyn["published"]) - commands}'
-              f'  ({source} {dyn["published"]}, simulator_node took {commands})')
+        if dyn.get('fused'):   # the trajectory node stopped first: the simulator's own count
+            print(f'  joint_feedforward -> simulator_node: {sim.get("queue_drops", "?")}  (gaps '
+                  f'in the trajectory node\'s sequence numbers at the simulator; it took '
+                  f'{commands}, the recorder saw {dyn["published"]})')
+        else:
+            print(f'  joint_feedforward -> simulator_node: {int(dyn["published"]) - commands}'
+                  f'  ({source} {dyn["published"]}, simulator_node took {commands}; its queue '
+                  f'drops: {sim.get("queue_drops", "?")})')
         if not dyn.get('fused'):
             lost = int(dyn['published']) - seen['joint_feedforward']
             print(f'  joint_feedforward -> recorder:      {lost}')

@@ -144,7 +144,7 @@ class SimulatorNode(Node):
         self._fault = ''
         self._counts = dict.fromkeys(('commands', 'dropped', 'published', 'steps',
                                       'slipped_steps', 'late_commands',
-                                      'superseded_commands'), 0)
+                                      'superseded_commands', 'queue_drops'), 0)
         self._reported = dict(self._counts)   # the counts at the last diagnostics
         self._last_warn = {}
         self._step_time = 0.0      # s of CPU in steps since the last diagnostics
@@ -159,7 +159,8 @@ class SimulatorNode(Node):
         self._reader = JointStateReader(params.joint_names)
         self._writer = (params.joint_names, JointStateWriter(params.joint_names))
         self._sub = create_draining_subscription(self, JointState, COMMAND_TOPIC,
-                                                 self._command_in, COMMAND_DEPTH, raw=True)
+                                                 self._command_in, COMMAND_DEPTH, raw=True,
+                                                 on_lost=self._lost)
         self.create_timer(1.0 / own['publish_rate'], self._on_tick)
         self.create_timer(own['diagnostics_period'], self._publish_diagnostics)
         self.get_logger().info(
@@ -211,6 +212,10 @@ class SimulatorNode(Node):
             self._stop(f'the new robot parameters refuse the current state: {error}')
 
     # --- commands and steps -----------------------------------------------------------
+
+    def _lost(self, count):
+        self._counts['queue_drops'] += count
+        self._warn('queue_drops', f'{count} commands lost in the queue before this one')
 
     def _command_in(self, raw):
         try:
@@ -326,7 +331,8 @@ class SimulatorNode(Node):
         else:
             level, message = DiagnosticStatus.OK, 'running'
         behind = {k: self._counts[k] - self._reported[k]
-                  for k in ('slipped_steps', 'late_commands', 'superseded_commands')}
+                  for k in ('slipped_steps', 'late_commands', 'superseded_commands',
+                            'queue_drops')}
         self._reported = dict(self._counts)
         if not self._fault and any(behind.values()):   # overload, seen, not silent
             level = DiagnosticStatus.WARN

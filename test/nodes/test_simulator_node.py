@@ -271,3 +271,19 @@ def test_late_and_superseded_commands_are_counted(rig):
     rig.settle(0.4)
     assert rig.sim._counts['late_commands'] >= 1
     assert rig.sim._counts['superseded_commands'] >= 4
+
+
+def test_commands_lost_in_the_queue_are_counted(rig):
+    """A burst beyond the command queue (1000) while the simulator does not run: the gap in
+    the publisher's sequence numbers is what was lost, exactly."""
+    hold = gravity_forces(PARAMS, np.array(P1))
+    for _ in range(3):                           # the first wake-up numbers the stream
+        rig.command(P1, effort=hold)
+    rig.settle(0.1)
+    taken = rig.sim._counts['commands']
+    for _ in range(1100):
+        rig.command(P1, effort=hold)
+    rig.settle(0.5)
+    received = rig.sim._counts['commands'] - taken
+    assert received < 1100
+    assert rig.sim._counts['queue_drops'] == 1100 - received
