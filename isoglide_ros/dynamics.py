@@ -51,7 +51,7 @@ def _single(params, q, qd, qdd, gravity, friction):
     return np.array(state_forces(params, q, qd, qdd, gravity, friction))
 
 
-def _batch(params, q, qd, qdd, gravity, friction, chunk=CHUNK):
+def _batch(params, q, qd, qdd, gravity, friction=False, chunk=CHUNK):
     """(N, 3) arrays, chunk by chunk, transposed so that each coordinate is contiguous."""
     out = np.empty_like(q)
     for start in range(0, len(q), chunk):
