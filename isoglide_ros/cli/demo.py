@@ -76,7 +76,7 @@ class ActResult:
 
 
 def run_move(demo, label, log_name, goal, overrides=None, nodes=NODES, params_file=None,
-             bag=None):
+             bag=None, hold=None):
     """One move on a fresh graph of the nodes: start them, hold `--hold` s, send `goal`,
     record until `--settle` s after the move's planned end, stop them.
 
@@ -92,6 +92,7 @@ def run_move(demo, label, log_name, goal, overrides=None, nodes=NODES, params_fi
         params_file: the nodes' parameter file (default the demo's).
         bag: also run the package's `record` on /joint_states into this new bag folder,
             from before the goal to the end.
+        hold: time at P1 before the goal [s] (default --hold).
 
     Returns:
         (Recording, move start [ns], move planned end [ns]).
@@ -152,8 +153,9 @@ def run_move(demo, label, log_name, goal, overrides=None, nodes=NODES, params_fi
                 if bag is not None:
                     spin_until(graph, lambda: 'subscribed to /joint_states' in
                                graph['record'].output(), args.timeout, 'starting record')
-                hold_until = time.monotonic() + args.hold
-                spin_until(graph, lambda: time.monotonic() >= hold_until, args.hold + 5,
+                hold = args.hold if hold is None else hold
+                hold_until = time.monotonic() + hold
+                spin_until(graph, lambda: time.monotonic() >= hold_until, hold + 5,
                            'holding P1')
                 goal_pub.publish(goal if trajectory else
                                  joint_state(demo.joint_names, 0, position=goal))
@@ -272,7 +274,8 @@ def act_time_optimal(demo):
 
 
 TUNING_FILE = 'tuning_demo.yaml'   # the nominal robot, and a simulator_node section: the real
-TUNING_MOVE = 3.0                  # s: the paper's path, the tuning act's check move
+TUNING_MOVE = 2.5   # s: the paper's path, the tuning act's check move (0.19 of 0.2 m/s)
+CHECK_HOLD = 0.5    # s at P1 before each check move (the demo's 90 s budget)
 EXCITATION = {'period': 10.0, 'periods': 1}   # s: 10 s identify it to 0.03 N here
 SHORT_EXCITATION = {'period': 6.0, 'periods': 1}   # --short (tests)
 
@@ -317,7 +320,8 @@ def act_tuning(demo):
         overrides = {'simulator_node': {'feedforward': feedforward},
                      'trajectory_node': {'duration': TUNING_MOVE}}
         recording, start, end = run_move(demo, f'check ({key})', f'tuning_{key[:2].lower()}',
-                                         P2, overrides, params_file=params_file)
+                                         P2, overrides, params_file=params_file,
+                                         hold=min(CHECK_HOLD, demo.args.hold))
         runs[key] = demo_report.MoveRun(recording, start, end, demo.args.settle)
     summary = demo_report.TuningSummary(excitation, condition, bag, result, identify_s)
     files = [(excitation_file, 'the excitation (JointTrajectory, for ros2 topic pub)'),
