@@ -20,7 +20,6 @@ the stream's latency send -> feedforward and the setpoints that got no force.
 
 import argparse
 import os
-import sys
 import time
 
 import numpy as np
@@ -146,17 +145,14 @@ def stream_figures(n, seconds, rounds):
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory
-    from bench_dynamics_node import Process
-    from ros_env import REPO, ros_env
+    from isoglide_ros.executables import Executables
+    from isoglide_ros.graph import NodeGraph, use_local_domain
     from isoglide_ros.nodes.convert import joint_state, stamp_ns
 
-    env = ros_env()
-    os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')})
+    use_local_domain()
     ns = f'/bench_jtc_{os.getpid()}'
-    node_argv = [sys.executable, '-m', 'isoglide_ros.nodes.dynamics_node', '--ros-args',
-                 '--params-file', os.path.join(REPO, 'config', 'isoglide_t3.yaml'),
-                 '-r', f'__ns:={ns}', '-p', 'effort_tolerance:=0.01']
-    child = Process(node_argv, env)
+    graph = NodeGraph(Executables.source())
+    graph.start('dynamics_node', namespace=ns, overrides={'effort_tolerance': 0.01})
     rclpy.init()
     node = Node('bench_jtc_sender', namespace=ns)
     sent_at, latencies = {}, []
@@ -194,7 +190,7 @@ def stream_figures(n, seconds, rounds):
                     executor.spin_once(timeout_sec=0.01)
                 results[phase].append((count, np.array(latencies) * 1e-6))
     finally:
-        child.stop()
+        graph.close()
         node.destroy_node()
         rclpy.try_shutdown()
     print(f'\nthe dynamics node as a process: a 1 kHz setpoint stream, {rounds} x {seconds:g} s '
