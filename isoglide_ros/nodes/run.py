@@ -78,6 +78,9 @@ def _stop(executor, node):
     left to the process exit. SIGALRM (its default action ends the process, no Python
     needed) bounds whatever teardown remains to STOP_TIMEOUT."""
     signal.alarm(int(STOP_TIMEOUT))
+    # the context first, as rclpy's own signal handler did: an EventsExecutor torn down
+    # while its context lives hung past the alarm about once in a full test run
+    rclpy.try_shutdown()
     events = executor is not None and not isinstance(executor, SingleThreadedExecutor)
     if executor is not None:
         if node is not None:
