@@ -28,6 +28,9 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+# np.unique (union1d, isin) imports numpy.ma at its first call: 12 ms, in the first goal
+# callback of a node streaming setpoints, unless it is imported with the module
+import numpy.ma  # noqa: F401
 
 from isoglide_ros.errors import DriveLimitError, MessageError, StateError, TrajectoryError
 from isoglide_ros.feedforward import check_drive_limits, model_forces

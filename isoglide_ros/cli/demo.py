@@ -26,6 +26,7 @@ The nodes run on a ROS domain of their own (--domain-id) and on this machine onl
 """
 
 import argparse
+import math
 import os
 import sys
 import time
@@ -42,9 +43,21 @@ NS = 1_000_000_000
 SHORT_DURATION = 3.0     # s: the shortest quintic P1 -> P2 within the trajectory node's limits
 SIMULATOR_DELAY = 0.25   # s: the simulated time lags the clock so, to absorb CPU starvation
 # every move of the demo: the goal comes from the demo, the simulator absorbs starvation
-NODE_OVERRIDES = {'simulator_node': {'delay': SIMULATOR_DELAY},
+# and reports its counts often enough to be read right after a move
+NODE_OVERRIDES = {'simulator_node': {'delay': SIMULATOR_DELAY, 'diagnostics_period': 0.2},
                   'dynamics_node': {},
                   'trajectory_node': {'goals': []}}
+
+
+MOVE_ATTEMPTS = 3   # a move the machine held up is played again
+SIMULATOR_STATUS = 'isoglide_ros: simulator_node'   # its /diagnostics name
+# the simulator's counts of a held-up pipeline: a command that came after its time, a
+# simulation step taken late, a command lost in its queue
+DISTURBANCES = ('late_commands', 'slipped_steps', 'queue_drops')
+# s: a longer gap between two forces of a move (a stalled process: the trajectory node
+# skipped ticks, the dynamics node served only the newest setpoints) held the simulator's
+# command that long (the stream's period is 2 ms)
+MAX_COMMAND_GAP = 0.02
 
 
 class DemoError(RuntimeError):
@@ -61,6 +74,7 @@ class Demo:
         self.params_file = (str(Path(args.params_file).resolve()) if args.params_file
                             else executables.params_file)
         self.output = Path(args.output)
+        self.output.mkdir(parents=True, exist_ok=True)   # any act may write first
         self.domain_id = args.domain_id
         self.joint_names = RobotParams.from_yaml(self.params_file).joint_names
 
@@ -76,9 +90,16 @@ class ActResult:
 
 
 def run_move(demo, label, log_name, goal, overrides=None, nodes=NODES, params_file=None,
-             bag=None, hold=None):
+             bag=None, hold=None, attempts=MOVE_ATTEMPTS):
     """One move on a fresh graph of the nodes: start them, hold `--hold` s, send `goal`,
     record until `--settle` s after the move's planned end, stop them.
+
+    A move that the machine held up is played again, at most `attempts` times in all, and
+    the progress says so: its tracking errors would be the stall's, not the feedforward's.
+    Held up: the simulator counted a command late beyond its `delay`, a step slipped or a
+    command lost, or two forces of the move are more than MAX_COMMAND_GAP apart (the
+    simulator held one command over the gap). The logs of a replay are
+    <log_name>_again<k>_*.
 
     Args:
         demo: the Demo.
@@ -93,6 +114,7 @@ def run_move(demo, label, log_name, goal, overrides=None, nodes=NODES, params_fi
         bag: also run the package's `record` on /joint_states into this new bag folder,
             from before the goal to the end.
         hold: time at P1 before the goal [s] (default --hold).
+        attempts: how many times a held-up move is played at most.
 
     Returns:
         (Recording, move start [ns], move planned end [ns]).
@@ -100,11 +122,36 @@ def run_move(demo, label, log_name, goal, overrides=None, nodes=NODES, params_fi
     Raises:
         DemoError: a node died, refused the goal, did not stop cleanly, or a wait timed out.
     """
-    from diagnostic_msgs.msg import DiagnosticStatus
+    for attempt in range(1, attempts + 1):
+        if bag is not None and bag.exists():
+            import shutil
+            shutil.rmtree(bag)
+        name = log_name if attempt == 1 else f'{log_name}_again{attempt - 1}'
+        recording, start, end, disturbed = _play_move(demo, label, name, goal, overrides,
+                                                      nodes, params_file, bag, hold)
+        what = [f'{n} {k.replace("_", " ")} at the simulator' for k, n in disturbed.items()]
+        t, _ = recording.arrays('feedforward')
+        t = t[(t >= start) & (t <= end + int(demo.args.settle * NS))]
+        gap = np.max(np.diff(t)) / NS if len(t) > 1 else math.inf
+        if gap > MAX_COMMAND_GAP:
+            what.append(f'{gap * 1e3:.0f} ms without a force')
+        if not what:
+            break
+        if attempt == attempts:
+            demo.progress(f'{label}: held up ({", ".join(what)}); kept as it is')
+        else:
+            demo.progress(f'{label}: held up ({", ".join(what)}: a process stalled), '
+                          'playing it again')
+    return recording, start, end
+
+
+def _play_move(demo, label, log_name, goal, overrides, nodes, params_file, bag, hold):
+    """run_move's one attempt; also {count: n} of DISTURBANCES that grew during the move."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory
 
-    from isoglide_ros.nodes.convert import joint_state
+    from isoglide_ros.nodes.convert import joint_state, stamp_ns
     from isoglide_ros.recorder import Recorder
 
     args = demo.args
@@ -115,6 +162,15 @@ def run_move(demo, label, log_name, goal, overrides=None, nodes=NODES, params_fi
     status = []
     recorder.subscribe('trajectory_node/status', DiagnosticStatus, status.append, depth=1,
                        latched=True)
+    simulator = []   # the simulator's latest counts: (stamp [ns], {key: value})
+
+    def simulator_counts(array):
+        for item in array.status:
+            if item.name == SIMULATOR_STATUS:
+                simulator[:] = [(stamp_ns(array.header.stamp),
+                                 {kv.key: kv.value for kv in item.values})]
+
+    recorder.subscribe('/diagnostics', DiagnosticArray, simulator_counts)
     trajectory = not hasattr(goal, '__len__')
     goal_pub = (recorder.publisher('joint_trajectory', JointTrajectory) if trajectory
                 else recorder.publisher('joint_goal', JointState))
@@ -148,6 +204,7 @@ def run_move(demo, label, log_name, goal, overrides=None, nodes=NODES, params_fi
             try:
                 spin_until(graph, lambda: (len(tracks['feedforward']) >= 10
                                            and len(tracks['states']) >= 10 and status
+                                           and simulator
                                            and goal_pub.get_subscription_count() > 0),
                            args.timeout, 'waiting for the nodes')
                 if bag is not None:
@@ -157,6 +214,7 @@ def run_move(demo, label, log_name, goal, overrides=None, nodes=NODES, params_fi
                 hold_until = time.monotonic() + hold
                 spin_until(graph, lambda: time.monotonic() >= hold_until, hold + 5,
                            'holding P1')
+                before = simulator[-1][1]
                 goal_pub.publish(goal if trajectory else
                                  joint_state(demo.joint_names, 0, position=goal))
                 spin_until(graph, lambda: status[-1].message in ('moving', 'refused'), 10.0,
@@ -175,6 +233,10 @@ def run_move(demo, label, log_name, goal, overrides=None, nodes=NODES, params_fi
 
                 spin_until(graph, lambda: recorded(end + int(args.settle * NS)),
                            duration + args.settle + args.timeout, moving)
+                recorded_at = time.time_ns()
+                spin_until(graph, lambda: simulator[-1][0] >= recorded_at, args.timeout,
+                           'reading the simulator\'s counts')
+                after = simulator[-1][1]
             except GraphError as error:
                 raise DemoError(f'{label}: {error}') from error
             codes = graph.stop()
@@ -185,7 +247,9 @@ def run_move(demo, label, log_name, goal, overrides=None, nodes=NODES, params_fi
     finally:
         recorder.close()
     demo.progress(f'{label}: done, nodes stopped cleanly')
-    return Recording(tracks, demo.joint_names), start, end
+    disturbed = {k: int(after[k]) - int(before[k]) for k in DISTURBANCES
+                 if int(after[k]) > int(before[k])}
+    return Recording(tracks, demo.joint_names), start, end, disturbed
 
 
 def status_value(status, key):
@@ -297,9 +361,6 @@ def act_tuning(demo):
     out = demo.output
     excitation_file, bag = out / 'excitation.yaml', out / 'tuning_run'
     identified = out / 'identified.yaml'
-    if bag.exists():
-        import shutil
-        shutil.rmtree(bag)
     demo.progress('tuning: designing the excitation ...')
     short = demo.args.duration == SHORT_DURATION
     excitation, condition, _ = make_excitation(RobotParams.from_yaml(nominal_file),
@@ -307,7 +368,10 @@ def act_tuning(demo):
                                                **(SHORT_EXCITATION if short else EXCITATION))
     with open(excitation_file, encoding='utf-8') as stream:
         goal = fill_message(JointTrajectory(), yaml.safe_load(stream))
-    run_move(demo, 'excitation', 'tuning_excitation', goal, params_file=nominal_file, bag=bag)
+    # played once: a stall changes the motion, not the data (joint_states carry the forces
+    # the drives gave), so the identification is as good
+    run_move(demo, 'excitation', 'tuning_excitation', goal, params_file=nominal_file, bag=bag,
+             attempts=1)
     demo.progress('tuning: identifying ...')
     began = time.monotonic()
     result, report = run_identification(str(bag), nominal_file, str(identified),

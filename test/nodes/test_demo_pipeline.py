@@ -79,13 +79,16 @@ def test_writes_plots_csv_and_logs_and_says_where(short_demo):
     np.testing.assert_allclose(data[-1, 1:4], (0.95, 1.05, 0.65), atol=1e-6)
     assert np.isfinite(data).all()
     logs = sorted(p.name for p in (out / 'logs').iterdir())
+    first = [name for name in logs if '_again' not in name]   # a held-up move played again
     # act 1: 2 runs x 3 nodes; act 2: simulator, trajectory node; act 3: the excitation
     # (3 nodes and record), 3 check runs x 3 nodes
-    assert len(logs) == 6 + 2 + 4 + 9, logs
+    assert len(first) == 6 + 2 + 4 + 9, logs
     for log in (out / 'logs').iterdir():
         assert 'Traceback' not in log.read_text(), log.name
-    # progress on stderr while it ran, and a clean stop of every run
-    assert stderr.count('nodes stopped cleanly') == 2 + 1 + 4
+    # progress on stderr while it ran, and a clean stop of every run, replays included
+    replays = stderr.count('playing it again')
+    assert stderr.count('nodes stopped cleanly') == 2 + 1 + 4 + replays
+    assert len(logs) - len(first) >= 2 * replays
     assert 'moving, t =' in stderr
 
 
