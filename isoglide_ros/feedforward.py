@@ -20,7 +20,8 @@ from typing import NamedTuple
 import numpy as np
 
 from isoglide_ros.dynamics import drive_forces, gravity_forces, inverse_dynamics, state_forces
-from isoglide_ros.errors import DriveLimitError, ImplausibleStateError, ParameterError
+from isoglide_ros.errors import (
+    DriveLimitError, ImplausibleStateError, ParameterError, WorkspaceError)
 
 MODEL_TERMS = ('full', 'rigid_body', 'gravity_only')
 IMPLAUSIBLE_FACTOR = 2.0    # a force beyond this many ratings: no real stream, a glitch
@@ -179,11 +180,14 @@ def check_move(params, trajectory, terms='full', spacing=None):
         DriveLimitError: the first sample over a rating (message names the time, axis and
             force; the error carries .time, .q, .axis, .value, .limit).
     """
-    from isoglide_ros.trajectory import check_path   # trajectory imports ruckig
+    from isoglide_ros.trajectory import raise_path_failure, sample_path   # imports ruckig
 
-    times = check_path(params, trajectory, spacing)
-    q, qd, qdd = trajectory.at(times)
-    forces = model_forces(params, terms, q, qd, qdd)
+    times, q, qd, qdd = sample_path(params, trajectory, spacing)
+    try:   # the model refuses the poses check_path refuses (the same kernel and check)
+        forces = model_forces(params, terms, q, qd, qdd)
+    except WorkspaceError:
+        raise_path_failure(params, trajectory, times, q)   # names the first failing sample
+        raise
     try:
         check_drive_limits(params, qd, forces, times, q)
     except DriveLimitError as error:

@@ -32,7 +32,8 @@ import numpy as np
 # callback of a node streaming setpoints, unless it is imported with the module
 import numpy.ma  # noqa: F401
 
-from isoglide_ros.errors import DriveLimitError, MessageError, StateError, TrajectoryError
+from isoglide_ros.errors import (
+    DriveLimitError, MessageError, StateError, TrajectoryError, WorkspaceError)
 from isoglide_ros.feedforward import check_drive_limits, model_forces
 
 KINDS = ('linear', 'cubic', 'quintic')   # by the fields every point carries
@@ -336,17 +337,17 @@ def check_trajectory(params, spline, terms='full', spacing=None):
             point, or of the point that starts the failing segment (-1: the join before
             point 0); the message names it.
     """
-    from isoglide_ros.trajectory import first_workspace_failure, path_spacing
+    from isoglide_ros.trajectory import first_workspace_failure, sample_path
 
-    spacing = path_spacing(params) if spacing is None else float(spacing)
-    count = int(math.ceil(spline.duration * spline.speed_bound / spacing)) + 1
-    times = np.union1d(np.linspace(0.0, spline.duration, max(count, 2)), spline.times)
-    q, qd, qdd = spline.at(times)
-    failing = first_workspace_failure(params, q)
-    if failing is not None:
+    times, q, qd, qdd = sample_path(params, spline, spacing, spline.times)
+    try:   # the model refuses the poses the workspace check refuses (one kernel)
+        forces = model_forces(params, terms, q, qd, qdd)
+    except WorkspaceError:
+        failing = first_workspace_failure(params, q)
+        if failing is None:
+            raise
         first, error, reason = failing
         raise _at_point(error, spline, times[first], q[first], reason) from None
-    forces = model_forces(params, terms, q, qd, qdd)
     try:
         check_drive_limits(params, qd, forces, times, q)
     except DriveLimitError as error:

@@ -475,7 +475,7 @@ def check_path(params, trajectory, spacing=None):
     """Check the whole path against the workspace, in one vectorized model call.
 
     The path is sampled in time at a step that bounds the distance travelled between two
-    samples by `spacing` (speed_bound * dt <= spacing), ends included.
+    samples by `spacing` (speed_bound * dt <= spacing), ends included (:func:`sample_path`).
 
     Args:
         params: RobotParams.
@@ -489,21 +489,41 @@ def check_path(params, trajectory, spacing=None):
         OutOfReachError, SingularityError: at the first failing sample; the message names
             its time and q, and the error carries them as ``time`` [s] and ``q`` (3,).
     """
+    times, q, _, _ = sample_path(params, trajectory, spacing)
+    raise_path_failure(params, trajectory, times, q)
+    return times
+
+
+def sample_path(params, trajectory, spacing=None, times=()):
+    """The states at which a whole path is checked: at a step in time that bounds the
+    distance travelled between two samples by `spacing` (default :func:`path_spacing`),
+    ends included, and at the given `times` [s] too, in time order.
+
+    Returns:
+        (times [s] (N,), q, qd, qdd (N, 3)).
+    """
     spacing = path_spacing(params) if spacing is None else float(spacing)
     if not spacing > 0:
         raise TrajectoryError(f'spacing must be > 0, got {spacing!r} m')
     count = int(math.ceil(trajectory.duration * trajectory.speed_bound / spacing)) + 1
-    times = np.linspace(0.0, trajectory.duration, max(count, 2))
-    q = trajectory.at(times)[0]
+    grid = np.linspace(0.0, trajectory.duration, max(count, 2))
+    if len(times):
+        grid = np.union1d(grid, times)
+    return (grid,) + tuple(trajectory.at(grid))
+
+
+def raise_path_failure(params, trajectory, times, q):
+    """Raise check_path's error for the first sample (times [s], q (N, 3)) outside the
+    workspace; return if there is none."""
     failing = first_workspace_failure(params, q)
-    if failing is not None:
-        first, error, reason = failing
-        failure = type(error)(f'path at t={times[first]:.4f} s of '
-                              f'{trajectory.duration:.4f} s: {reason}')
-        failure.time = float(times[first])
-        failure.q = q[first].copy()
-        raise failure from None
-    return times
+    if failing is None:
+        return
+    first, error, reason = failing
+    failure = type(error)(f'path at t={times[first]:.4f} s of '
+                          f'{trajectory.duration:.4f} s: {reason}')
+    failure.time = float(times[first])
+    failure.q = q[first].copy()
+    raise failure from None
 
 
 def first_workspace_failure(params, q):
