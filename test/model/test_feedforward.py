@@ -99,6 +99,37 @@ def test_a_force_between_one_and_two_ratings_is_clipped_beyond_them_refused():
                       list(P1), ZERO, ZERO)
 
 
+def test_the_line_between_clipped_and_refused_is_twice_the_rating():
+    """The holding force at P1 from the independent reference (whole-chain virtual power):
+    a rating just above half of it clips to the rating, just below half refuses."""
+    import reference as ref_model
+    holding = ref_model.inverse_dynamics(ref_model.default_robot(), np.array(P1),
+                                         np.zeros(3), np.zeros(3))[2]      # F_Ac ~ 250 N
+    limit = holding / 1.99
+    forces, saturated = state_command(
+        Feedforward.of(robot(force_limit=(600.0, 600.0, limit)), 'full'), list(P1), ZERO, ZERO)
+    assert saturated == (2,) and forces[2] == limit
+    with pytest.raises(ImplausibleStateError, match='axis c'):
+        state_command(Feedforward.of(robot(force_limit=(600.0, 600.0, holding / 2.01)),
+                                     'full'), list(P1), ZERO, ZERO)
+
+
+def test_friction_alone_can_take_a_force_over_the_rating():
+    """At P1 moving up at 0.1 m/s on c with 80 N of Coulomb friction (tanh ~ 1 beyond the
+    1 mm/s band), the drive needs the holding force + 80 N: a 300 N rating clips it; with
+    model_terms rigid_body (no friction) the same state is within it."""
+    import reference as ref_model
+    qd = [0.0, 0.0, 0.1]
+    rigid = ref_model.inverse_dynamics(ref_model.default_robot(), np.array(P1),
+                                       np.array(qd), np.zeros(3))[2]
+    assert 240.0 < rigid < 260.0 and rigid + 80.0 > 300.0
+    params = robot(force_limit=(600.0, 600.0, 300.0), coulomb=(0.0, 0.0, 80.0))
+    forces, saturated = state_command(Feedforward.of(params, 'full'), list(P1), qd, ZERO)
+    assert saturated == (2,) and forces[2] == 300.0
+    forces, saturated = state_command(Feedforward.of(params, 'rigid_body'), list(P1), qd, ZERO)
+    assert saturated == () and forces[2] == pytest.approx(rigid, rel=1e-9)
+
+
 def test_a_users_acceleration_cap_applies_before_the_model():
     capped = Feedforward.of(RobotParams(), 'full', max_acceleration=5.0)
     with pytest.raises(ImplausibleStateError, match='axis a: acceleration 6 m/s.2 beyond '

@@ -140,6 +140,10 @@ def checked(msg):
         passive_angles(PARAMS, np.array(msg.position))
     except WorkspaceError as error:
         return f'force for a refused pose: {error}'
+    if any(abs(f) > limit for f, limit in zip(msg.effort, PARAMS.force_limits)):
+        return f'effort {list(msg.effort)} beyond the drives\' force_limit'
+    if any(abs(v) > limit for v, limit in zip(msg.velocity, PARAMS.velocity_limits)):
+        return f'force for a velocity {list(msg.velocity)} beyond the drives\' velocity_limit'
     return None
 
 
