@@ -165,6 +165,29 @@ def test_without_a_tolerance_the_points_come_back_as_given_with_their_forces(rig
     assert values(h)['trajectory points added'] == '0'
 
 
+@pytest.mark.parametrize('terms', ['full', 'rigid_body', 'gravity_only'])
+def test_the_efforts_are_the_model_terms_of_the_node_friction_included(rig, terms):
+    """With friction in the robot file, each model_terms against the independent reference
+    (whole-chain virtual power) plus the friction law written out."""
+    import reference as ref_model
+    coulomb, viscous, band = 10.0, 50.0, 0.001
+    friction = {f'arm_{a}.friction.{key}': value for a in 'abc'
+                for key, value in (('coulomb', coulomb), ('viscous', viscous))}
+    h, tr = rig(model_terms=terms, **friction)
+    t, q, qd, qdd = paper_points(5)
+    times, _, efforts = robot_order(tr.send(trajectory(t, q, qd, qdd)))
+    np.testing.assert_array_equal(times, t)
+    robot = ref_model.from_params(PARAMS)
+    if terms == 'gravity_only':
+        expected = ref_model.inverse_dynamics(robot, q, np.zeros_like(q), np.zeros_like(q))
+    else:
+        expected = ref_model.inverse_dynamics(robot, q, qd, qdd)
+    if terms == 'full':
+        expected = expected + coulomb * np.tanh(qd / band) + viscous * qd
+    assert np.abs(qd).max() > 0.01           # the middle points move: friction acts there
+    np.testing.assert_allclose(efforts, expected, rtol=0, atol=1e-6)
+
+
 def test_the_tolerance_changes_at_runtime_and_a_tiny_one_is_refused(rig):
     h, tr = rig()
     points = paper_points(11)

@@ -217,10 +217,15 @@ def test_a_refused_trajectory_leaves_the_node_holding(start, kind, reason):
 
 # ---------------------------------------------------------------------------- planned
 
-@pytest.mark.parametrize('generator', ['quintic', 'ruckig'])
-def test_each_move_is_published_for_a_jtc_to_run_alone(start, generator):
+@pytest.mark.parametrize('generator, coulomb, viscous', [
+    ('quintic', 0.0, 0.0), ('ruckig', 0.0, 0.0), ('quintic', 10.0, 50.0)])
+def test_each_move_is_published_for_a_jtc_to_run_alone(start, generator, coulomb, viscous):
+    import reference as ref_model
     tolerance = 0.01
-    h, goals, _ = start(planned=True, generator=generator, effort_tolerance=tolerance, **FAST)
+    friction = {f'arm_{a}.friction.{key}': value for a in 'abc'
+                for key, value in (('coulomb', coulomb), ('viscous', viscous))}
+    h, goals, _ = start(planned=True, generator=generator, effort_tolerance=tolerance,
+                        **FAST, **friction)
     count = len(h.statuses)
     h.send_joint_goal(NAMES, P2)
     move_start = int(fields_of(h.wait_status('moving', count))['start_time'])
@@ -242,9 +247,12 @@ def test_each_move_is_published_for_a_jtc_to_run_alone(start, generator):
                         FAST['max_jerk']))
     dense = np.linspace(0.0, times[-1], 5001)
     assert np.abs(jtc.sample_many(dense)[0] - move.at(dense)[0]).max() <= 1e-7
-    # its efforts within the tolerance of the model's forces along it
+    # its efforts within the tolerance of the model's forces along it: the independent
+    # reference (whole-chain virtual power) plus the friction law written out
     q, qd, qdd, effort = jtc.sample_many(dense)
-    assert np.abs(effort - drive_forces(PARAMS, q, qd, qdd)).max() <= tolerance
+    expected = (ref_model.inverse_dynamics(ref_model.from_params(PARAMS), q, qd, qdd)
+                + coulomb * np.tanh(qd / 0.001) + viscous * qd)
+    assert np.abs(effort - expected).max() <= tolerance
 
 
 def test_a_joint_trajectory_goal_is_published_with_its_join(start):
