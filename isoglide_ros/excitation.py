@@ -357,12 +357,17 @@ def joint_trajectory(excitation, joint_names, spacing=SPACING):
 
 
 def _flow(value):
-    """A YAML flow-style rendering of a point (numbers as Python writes them)."""
+    """A YAML flow-style rendering of a point (numbers as Python writes them, floats with a
+    '.': YAML 1.1, which PyYAML and so `ros2 topic pub` read, takes 9e-05 for a string)."""
     if isinstance(value, dict):
         return '{' + ', '.join(f'{k}: {_flow(v)}' for k, v in value.items()) + '}'
     if isinstance(value, list):
         return '[' + ', '.join(_flow(v) for v in value) + ']'
-    return repr(value)
+    text = repr(value)
+    if isinstance(value, float) and '.' not in text and 'e' in text:
+        mantissa, exponent = text.split('e')
+        text = f'{mantissa}.0e{exponent}'
+    return text
 
 
 def joint_trajectory_yaml(message, comment=''):

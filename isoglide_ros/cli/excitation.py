@@ -91,7 +91,7 @@ def make_excitation(params, output, start=P1, spacing=ex.SPACING, coefficients=N
         f'Excitation trajectory for identification (isoglide_ros excitation): Fourier series, '
         f'{excitation.harmonics} harmonics\n'
         f'of a {excitation.period:g} s period, {excitation.periods} periods = '
-        f'{excitation.duration:g} s, from rest at q = {list(np.round(start, 6))} m back to it.\n'
+        f'{excitation.duration:g} s, from rest at q = {np.round(start, 6).tolist()} m back to it.\n'
         f'Condition number of the base regressor over a period: {condition:.1f}; peak |qd| '
         f'{np.round(peak_v, 3).tolist()} m/s.\n'
         f'type: trajectory_msgs/msg/JointTrajectory; send it with\n'

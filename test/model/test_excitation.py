@@ -80,6 +80,21 @@ def test_joint_trajectory_message(designed, tmp_path):
     np.testing.assert_allclose([p['accelerations'] for p in points], qdd, atol=5.1e-7)
 
 
+def test_every_number_reads_back_as_a_float():
+    """PyYAML (YAML 1.1, what ros2 topic pub reads with) takes 9e-05 for a string: small
+    and large values are written so that they come back as the same floats."""
+    values = [9e-05, -3e-06, 1e-300, 1e+16, 0.0, -0.0, 0.7, 2.5e-08, 123456789.0]
+    point = {'positions': values[:3], 'velocities': values[3:6], 'accelerations': values[6:],
+             'time_from_start': {'sec': 1, 'nanosec': 5}}
+    message = {'header': {'stamp': {'sec': 0, 'nanosec': 0}, 'frame_id': ''},
+               'joint_names': ['q_a', 'q_b', 'q_c'], 'points': [point]}
+    (back,) = yaml.safe_load(ex.joint_trajectory_yaml(message))['points']
+    for field in ('positions', 'velocities', 'accelerations'):
+        assert all(type(v) is float for v in back[field]), back[field]
+        assert back[field] == point[field]
+    assert back['time_from_start'] == {'sec': 1, 'nanosec': 5}
+
+
 def test_coefficients_round_trip(designed):
     excitation, _ = designed
     again = ex.FourierExcitation.from_dict(yaml.safe_load(yaml.safe_dump(excitation.to_dict())))
