@@ -54,6 +54,7 @@ rate from the next setpoint.
 """
 
 import math
+import time
 from typing import NamedTuple
 
 import numpy as np
@@ -82,7 +83,8 @@ from isoglide_ros.feedforward import AXES, MODEL_TERMS, Feedforward, check_move
 from isoglide_ros.nodes.feedforward_output import (
     FLAG_REASONS, REFUSE_REASONS, Counters, FeedforwardOutput)
 from isoglide_ros.time_optimal import plan_time_optimal
-from isoglide_ros.trajectory import Remainder, holding, plan_quintic, plan_ruckig
+from isoglide_ros.trajectory import (
+    Remainder, first_workspace_failure, holding, plan_quintic, plan_ruckig)
 
 NAME = 'trajectory_node'
 DIAGNOSTIC_NAME = 'isoglide_ros: trajectory_node'
@@ -224,6 +226,7 @@ class TrajectoryNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NAME, **kwargs)
+        self._last_refusal = (None, 0.0)   # (reason, time.monotonic()) last logged
         for name, (default, desc) in PARAMETERS.items():
             declare_parameter(self, name, default, desc)
         self._robot = declare_robot_parameters(self)
@@ -412,6 +415,11 @@ class TrajectoryNode(Node):
             if source != TRAJECTORY:
                 check_move(self._robot, move)   # workspace and drive ratings, whole path
         except IsoglideError as error:
+            if source != TRAJECTORY and not isinstance(error, WorkspaceError):
+                # a goal out of reach is named so, not by the limit its plan broke first
+                failing = first_workspace_failure(self._robot, np.array([target], dtype=float))
+                if failing is not None:
+                    error = type(failing[1])(f'the goal is outside the workspace: {failing[2]}')
             if self._queue:
                 self.get_logger().warn(f'{len(self._queue)} later start-up goal(s) dropped')
                 self._queue = []
@@ -472,7 +480,12 @@ class TrajectoryNode(Node):
         return spline, first
 
     def _refuse(self, reason, error=None):
-        self.get_logger().warn(f'goal refused: {reason}', throttle_duration_sec=WARN_PERIOD)
+        # every refusal is logged (goals are a user's, rare), one that repeats the last
+        # within WARN_PERIOD not again (a client sending the same bad goal in a loop)
+        now = time.monotonic()
+        if reason != self._last_refusal[0] or now - self._last_refusal[1] >= WARN_PERIOD:
+            self.get_logger().warn(f'goal refused: {reason}')
+            self._last_refusal = (reason, now)
         failing = getattr(error, 'time', None)
         axis = getattr(error, 'axis', None)
         unit = {'force': 'N', 'velocity': 'm/s'}.get(getattr(error, 'kind', None), '')

@@ -137,6 +137,17 @@ def test_bad_goals_are_refused_and_the_node_holds(start, send, reason):
     assert np.array_equal(q, np.broadcast_to(P1, q.shape)) and not qd.any()
 
 
+def test_an_unreachable_goal_is_named_so_not_by_the_limit_its_plan_breaks(start):
+    """At the default 10 s and 0.2 m/s, a quintic to (3, 3, 3) m breaks the velocity limit
+    before any path is checked: the refusal names the goal's reach."""
+    h, _ = start(goals=[], rate=100.0)
+    count = len(h.statuses)
+    h.send_joint_goal(NAMES, [3.0, 3.0, 3.0])
+    reason = {v.key: v.value for v in h.wait_status('refused', count).values}['reason']
+    assert re.search(r'joint_goal q=\[3, 3, 3\]: the goal is outside the workspace: arm a: '
+                     'out of reach at q=.*links 2 and 3 cannot span', reason), reason
+
+
 def test_a_goal_refused_mid_move_leaves_the_move_running(start):
     h, _ = start(generator='ruckig', rate=100.0, **FAST)
     h.wait_status('moving', after=0)
