@@ -29,6 +29,7 @@ import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
+from rclpy.validate_topic_name import InvalidTopicNameException, validate_topic_name
 
 from isoglide_ros.errors import IsoglideError
 from isoglide_ros.nodes.draining import create_draining_subscription
@@ -187,10 +188,18 @@ def parse_args(argv):
     if args.duration is not None and not args.duration > 0:
         parser.error(f'--duration must be > 0, got {args.duration}')
     topics = []
-    for item in args.topics or DEFAULT_TOPICS:
+    for item in args.topics or DEFAULT_TOPICS:   # all checked before the bag is created
         name, _, msgtype = item.partition(':')
         if not name or (msgtype and msgtype.count('/') != 2):
             parser.error(f'{item!r}: expected TOPIC or TOPIC:pkg/msg/Type')
+        try:
+            validate_topic_name(name)
+            if msgtype:
+                message_class(msgtype)
+        except (InvalidTopicNameException, IsoglideError) as error:
+            parser.error(f'{item!r}: {str(error).splitlines()[0]}')
+        if name in (t for t, _ in topics):
+            parser.error(f'{name!r} given twice')
         topics.append((name, msgtype or None))
     args.topics = topics
     if not args.output:

@@ -78,3 +78,15 @@ def test_an_existing_bag_is_refused(tmp_path, node_graph):
     status = recorder.wait(timeout=30)
     output = recorder.output()
     assert status == 1 and 'exists already' in output, output
+
+
+def test_a_bad_topic_or_type_is_a_usage_error_and_leaves_no_folder(tmp_path):
+    """Checked before the bag is created: a retry with the same -o then works."""
+    import subprocess
+    for args, reason in ((['/joint_states:sensor_msgs/msg/JointStat'], 'is not installed'),
+                         (['/bad topic'], 'Invalid topic name'),
+                         (['/a', '/a'], "'/a' given twice")):
+        result = subprocess.run(record_command('-o', str(tmp_path / 'bag'), *args),
+                                capture_output=True, text=True, timeout=60)
+        assert result.returncode == 2 and reason in result.stderr, result.stderr
+        assert not (tmp_path / 'bag').exists()
