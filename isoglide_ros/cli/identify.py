@@ -88,45 +88,58 @@ def run_identification(run_path, params_path, output, topic=DEFAULT_TOPIC, plot=
     Raises:
         ParameterError: the nominal file is invalid.
         IdentificationError: the run cannot be identified from (its `kind` says why).
+        IsoglideError: `output` or `plot` cannot be written there (checked first).
         OSError: a file cannot be written.
     """
     nominal = RobotParams.from_yaml(params_path, node)
     names = nominal.joint_names
     if csv is None:
         csv = str(run_path).lower().endswith('.csv')
-    run = read_csv(run_path, names) if csv else read_run(run_path, names, topic)
-    result = identify(nominal, run, cutoff, order, bias_check)
-    comment = (f'Identified by isoglide_ros identify on '
-               f'{datetime.datetime.now().isoformat(timespec="seconds")}\n'
-               f'from {result.source}\nnominal parameters: {params_path}\n'
-               f'{result.base.rank} base parameters, condition number '
-               f'{result.fit.condition:.1f}, filter cut-off {cutoff:g} Hz\n'
-               'RMS force residual [N] (a, b, c): nominal '
-               + ', '.join(f'{v:.3g}' for v in result.rms_nominal) + '; identified '
-               + ', '.join(f'{v:.3g}' for v in result.rms_identified)
-               + (f'\nconstraints: {result.constraints}' if result.constraints else ''))
-    _atomic_write(output, lambda path: write_params_file(path, result.params, comment,
-                                                         params_path))
-    if plot:
-        _atomic_write(plot, lambda path: plot_forces(path, result), suffix='.png')
+    # where the files go is checked before any work; written only once both are ready
+    files = []
+    try:
+        files.append((output, _reserve('--output', output, '.yaml')))
+        if plot:
+            files.append((plot, _reserve('--plot', plot, '.png')))
+        run = read_csv(run_path, names) if csv else read_run(run_path, names, topic)
+        result = identify(nominal, run, cutoff, order, bias_check)
+        comment = (f'Identified by isoglide_ros identify on '
+                   f'{datetime.datetime.now().isoformat(timespec="seconds")}\n'
+                   f'from {result.source}\nnominal parameters: {params_path}\n'
+                   f'{result.base.rank} base parameters, condition number '
+                   f'{result.fit.condition:.1f}, filter cut-off {cutoff:g} Hz\n'
+                   'RMS force residual [N] (a, b, c): nominal '
+                   + ', '.join(f'{v:.3g}' for v in result.rms_nominal) + '; identified '
+                   + ', '.join(f'{v:.3g}' for v in result.rms_identified)
+                   + (f'\nconstraints: {result.constraints}' if result.constraints else ''))
+        write_params_file(files[0][1], result.params, comment, params_path)
+        if plot:
+            plot_forces(files[1][1], result)
+        umask = os.umask(0)
+        os.umask(umask)
+        for path, temporary in files:
+            os.chmod(temporary, 0o666 & ~umask)     # as open() would create it, not 0600
+            os.replace(temporary, path)
+    finally:
+        for _, temporary in files:
+            if os.path.exists(temporary):
+                os.unlink(temporary)
     return result, report_text(result, params_path, output + (f', {plot}' if plot else ''))
 
 
-def _atomic_write(path, write, suffix='.yaml'):
-    """Write through a temporary file in the same folder, then rename: no half file."""
+def _reserve(option, path, suffix):
+    """A temporary file in the folder of `path`, renamed to it once written (no half file):
+    made first, it shows that `path` can be written before the work starts."""
+    if os.path.isdir(path):
+        raise IsoglideError(f'{option} {path}: is a folder, expected a file name')
     folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=folder, suffix=suffix)
-    os.close(handle)
-    umask = os.umask(0)
-    os.umask(umask)
     try:
-        write(temporary)
-        os.chmod(temporary, 0o666 & ~umask)     # as open() would create it, not 0600
-        os.replace(temporary, path)
-    finally:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
+        os.makedirs(folder, exist_ok=True)
+        handle, temporary = tempfile.mkstemp(dir=folder, suffix=suffix)
+    except OSError as error:
+        raise IsoglideError(f'{option} {path}: cannot write there ({error.strerror})') from None
+    os.close(handle)
+    return temporary
 
 
 def main(argv=None):

@@ -136,6 +136,22 @@ def test_bad_input_clear_error_and_no_file(tmp_path, rng, capsys):
     assert got == 3 and 'not closed' in capsys.readouterr().err and not output.exists()
 
 
+def test_unwritable_outputs_are_refused_first_and_leave_nothing(tmp_path, rng, capsys):
+    """Named with the path given, before any work; no parameter file without its plot."""
+    write_run(tmp_path / 'run', rng)
+    (tmp_path / 'folder').mkdir()
+    output = tmp_path / 'identified.yaml'
+    for option, path, message in (('--output', tmp_path / 'folder', 'is a folder'),
+                                  ('--plot', '/proc/forces.png', 'cannot write there')):
+        args = ['--bag', str(tmp_path / 'run'), '--params', CONFIG]
+        args += (['--output', str(path)] if option == '--output' else
+                 ['--output', str(output), '--plot', str(path)])
+        status = identify_cli.main(args)
+        err = capsys.readouterr().err
+        assert status == 1 and f'{option} {path}: {message}' in err, err
+        assert sorted(p.name for p in tmp_path.iterdir()) == ['folder', 'run']   # no temp
+
+
 def test_standing_still_is_too_little_excitation(tmp_path, capsys):
     messages = []
     for k in range(1000):
