@@ -26,10 +26,12 @@ import yaml
 
 from isoglide_ros import excitation as ex
 from isoglide_ros.errors import IsoglideError
+from isoglide_ros.identification import WARN_CONDITION
 from isoglide_ros.paper import P1
 from isoglide_ros.params import RobotParams
 
 ARGUMENT_LIMIT = 131072   # bytes: the longest single argument Linux passes (MAX_ARG_STRLEN)
+MIN_POINTS_PER_CYCLE = 10  # of the top harmonic: the quintic spline through them follows it
 
 
 def parse_args(argv):
@@ -68,8 +70,14 @@ def parse_args(argv):
         if len(value) not in (1, 3):
             parser.error(f'--{option.replace("_", "-")}: give 1 or 3 values, got {len(value)}')
         setattr(args, option, value[0] if len(value) == 1 else value)
-    if not args.spacing > 0 or not args.period > 0 or args.periods < 1:
-        parser.error('--spacing and --period must be > 0, --periods >= 1')
+    if not args.spacing > 0 or not args.period > 0 or args.periods < 1 or args.harmonics < 1:
+        parser.error('--spacing and --period must be > 0, --periods and --harmonics >= 1')
+    cycle = args.period / args.harmonics       # the top harmonic's period [s]
+    if args.spacing * MIN_POINTS_PER_CYCLE > cycle:
+        parser.error(f'--spacing {args.spacing:g} s: JTC\'s spline through the points follows '
+                     f'the top harmonic (a {cycle:g} s cycle) only with at least '
+                     f'{MIN_POINTS_PER_CYCLE} points per cycle: at most '
+                     f'{cycle / MIN_POINTS_PER_CYCLE:g} s')
     return args
 
 
@@ -126,6 +134,10 @@ def main(argv=None):
               f'|qd| <= {np.abs(qd[:, k]).max():.3f} m/s, |qdd| <= {np.abs(qdd[:, k]).max():.3f} '
               f'm/s^2')
     print(f'wrote {args.output} ({size} bytes, a point every {args.spacing:g} s)')
+    if condition > WARN_CONDITION:
+        print(f'excitation: warning: condition number {condition:.1f} > {WARN_CONDITION:g}: '
+              'identify will warn of poor excitation (more --iterations, harmonics or '
+              'larger limits)', file=sys.stderr)
     if size > ARGUMENT_LIMIT:
         print(f'excitation: warning: {size} bytes is more than one command-line argument may '
               f'hold ({ARGUMENT_LIMIT}): use a larger --spacing for ros2 topic pub "$(cat ...)"',

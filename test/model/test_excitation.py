@@ -112,3 +112,13 @@ def test_bad_excitations_refused():
         ex.design_excitation(PARAMS, P1, max_velocity=0.0)
     with pytest.raises(TrajectoryError, match='singularity margin'):
         ex.design_excitation(PARAMS, (1.43, 0.2, 0.2), iterations=0)
+
+
+def test_the_command_refuses_points_too_sparse_for_the_top_harmonic(capsys):
+    """15 s and 5 harmonics: a 3 s top cycle needs a point every 0.3 s at most."""
+    from isoglide_ros.cli import excitation as excitation_cli
+    assert excitation_cli.parse_args(['--output', 'e.yaml', '--spacing', '0.3']).spacing == 0.3
+    with pytest.raises(SystemExit) as exit_:
+        excitation_cli.parse_args(['--output', 'e.yaml', '--spacing', '0.31'])
+    assert exit_.value.code == 2
+    assert '--spacing 0.31 s' in capsys.readouterr().err
