@@ -184,7 +184,6 @@ class DynamicsNode(Node):
         self._sub = create_draining_subscription(
             self, msg_type, INPUT_TOPICS[self._source], self._on_batch, qos, batch=True,
             on_lost=self._lost, raw=raw)
-        self._last_full_stamp = None
         self._last_stamp = None    # of the last setpoint that reached the model (ordering)
 
         self._latencies = []
@@ -268,21 +267,8 @@ class DynamicsNode(Node):
         except MessageError as error:
             return self._drop(error.reason, f'setpoint dropped: {error}')
         stamp = self._stamp(sec * NS_PER_S + nanosec, 0)
-        if stamp is None:
+        if stamp is None or not self._in_order(stamp, 'the acceleration history restarts'):
             return
-        last = self._last_stamp
-        if last is not None and stamp <= last:
-            if stamp < last:
-                self._estimator.reset()
-                self._last_stamp = None
-                return self._drop('stamp_backwards', f'setpoint dropped: stamp {stamp} ns is '
-                                  f'older than the last ({last} ns); the acceleration history '
-                                  'restarts with the next setpoint')
-            return self._drop('stamp_repeated', f'setpoint dropped: stamp {stamp} ns repeats '
-                              'the last one')
-        if last is not None and stamp - last < self._min_spacing:
-            return self._too_close(stamp, last)
-        self._last_stamp = stamp
         qdd, order = self._estimator.update(stamp, qd)
         if order in (START_ASSUMED, START_TWO_POINT):
             self._counters.count('start_samples')
@@ -303,20 +289,8 @@ class DynamicsNode(Node):
         except MessageError as error:
             return self._drop(error.reason, f'setpoint dropped: {error}')
         stamp = self._stamp(stamp_ns(msg.header.stamp), offset)
-        if stamp is None:
+        if stamp is None or not self._in_order(stamp, 'a new stream starts'):
             return
-        last = self._last_full_stamp
-        if last is not None and stamp <= last:
-            if stamp < last:
-                self._last_full_stamp = None
-                return self._drop('stamp_backwards', f'setpoint dropped: planned time {stamp} '
-                                  f'ns is older than the last ({last} ns); the next setpoint '
-                                  'starts a new stream')
-            return self._drop('stamp_repeated', f'setpoint dropped: planned time {stamp} ns '
-                              'repeats the last one')
-        if last is not None and stamp - last < self._min_spacing:
-            return self._too_close(stamp, last)
-        self._last_full_stamp = stamp
         if not serve:
             return self._stale(stamp)
         self._publish(stamp, q, qd, qdd, start)
@@ -327,11 +301,29 @@ class DynamicsNode(Node):
                             f'stale_after {self._stale_after * 1e-9:g} s behind, newer '
                             'setpoints are served first')
 
-    def _too_close(self, stamp, last):
-        self._drop('stamp_too_close', f'setpoint dropped: stamp {stamp} ns is '
-                   f'{(stamp - last) * 1e-3:.3f} us after the last, closer than '
-                   f'min_stamp_spacing {self._min_spacing * 1e-3:g} us (a stamp glitch, or '
-                   'two publishers on one topic)')
+    def _in_order(self, stamp, restart):
+        """Whether a setpoint's planned time [ns] comes after the last one's by at least
+        min_stamp_spacing (then it is the last one); if not, it is dropped and counted, and
+        an older one restarts the stream (`restart` says what that means)."""
+        last = self._last_stamp
+        if last is not None and stamp < last:
+            self._estimator.reset()
+            self._last_stamp = None
+            self._drop('stamp_backwards', f'setpoint dropped: planned time {stamp} ns is older '
+                       f'than the last ({last} ns); {restart} with the next setpoint')
+            return False
+        if last is not None and stamp == last:
+            self._drop('stamp_repeated', f'setpoint dropped: planned time {stamp} ns repeats '
+                       'the last one')
+            return False
+        if last is not None and stamp - last < self._min_spacing:
+            self._drop('stamp_too_close', f'setpoint dropped: planned time {stamp} ns is '
+                       f'{(stamp - last) * 1e-3:.3f} us after the last, closer than '
+                       f'min_stamp_spacing {self._min_spacing * 1e-3:g} us (a stamp glitch, '
+                       'or two publishers on one topic)')
+            return False
+        self._last_stamp = stamp
+        return True
 
     def _stamp(self, stamp, offset):
         """The planned time [ns]: the header stamp [ns] + offset; a zero header stamp is
