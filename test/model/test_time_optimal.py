@@ -160,10 +160,18 @@ def test_kinematic_limits_are_kept_too():
     assert np.max(np.abs(qd) / vmax) > 0.999 and np.max(np.abs(qdd) / amax) > 0.999
 
 
-@pytest.mark.parametrize('case', ['paper move 300 N', 'along Z 450 N', 'diagonal 600 N'])
+COULOMB_CASES = {   # TOPP-RA's constraint takes Coulomb friction (coulomb sign(s_dot delta))
+    'paper move 300 N, Coulomb 25 N': (robot(300.0, coulomb=25.0), P1, P2),
+    'along Z 450 N, Coulomb 40 N': (robot(450.0, coulomb=40.0), Z_START, Z_GOAL),
+}
+
+
+@pytest.mark.parametrize('case', ['paper move 300 N', 'along Z 450 N', 'diagonal 600 N',
+                                  *COULOMB_CASES])
 def test_not_slower_than_toppra(case):
-    """Within 1 % of TOPP-RA's duration (its discretized solution, 400 grid segments)."""
-    params, start, goal = CASES[case]
+    """Within 1 % of TOPP-RA's duration (its discretized solution, 400 grid segments),
+    without friction and with Coulomb friction."""
+    params, start, goal = {**CASES, **COULOMB_CASES}[case]
     ours = plan_time_optimal(params, start, ZERO, ZERO, goal).duration
     theirs = ToppraMove(params, start, goal, segments=400).duration
     assert ours <= 1.01 * theirs
