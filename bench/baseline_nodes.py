@@ -21,7 +21,7 @@ import argparse
 import sys
 
 NAMES = ['q_a', 'q_b', 'q_c']
-SETPOINT_DEPTH = 100   # the trajectory node's setpoint publishers keep the last 100
+SETPOINT_DEPTH = 100   # keep last 100 (the trajectory node's setpoint publishers keep 1000)
 
 
 def qos(depth):

@@ -11,7 +11,8 @@ Latency = arrival - send time: p50, p99, max; lost = sent - received. A sender m
 period late skips the setpoints it missed (as the trajectory node does): 'sched.' counts
 the setpoints planned, 'sent' those sent.
 
-QoS on every endpoint: reliable, keep last `--depth` (the node's default, 100), volatile.
+QoS on every endpoint: reliable, keep last `--depth` (100; the node's own default is 1000),
+volatile.
 The dynamics node's forces are checked against inverse_dynamics at the exact states of the
 stream before any figure is printed, and its own counts (from /diagnostics) say whether a
 loss happened before it or after it.
@@ -269,7 +270,7 @@ def main(argv=None):
     parser.add_argument('--rounds', type=int, default=6,
                         help='alternations of the subjects (more: fairer under load)')
     parser.add_argument('--depth', type=int, default=100,
-                        help="QoS depth everywhere (the node's default)")
+                        help="QoS depth everywhere, the node's qos_depth too (its default: 1000)")
     parser.add_argument('--json', help='also write the figures to this file')
     parser.add_argument('--receive', metavar='PATH', help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
