@@ -15,16 +15,17 @@ package's nodes do, so the recorder is never the heaviest process of a run.
 rclpy is imported when a Recorder is made.
 """
 
-import struct
 import time
+
+from isoglide_ros.nodes.cdr import read_stamp   # no ROS import
 
 DEPTH = 1000   # queue of a recorded topic: seconds of a 1 kHz stream on a starved machine
 
 
 def stamp_of(raw):
     """header.stamp [ns] of a serialized message that starts with a std_msgs/Header
-    (JointState, JointTrajectory, ...): little-endian CDR after its 4-byte encapsulation."""
-    sec, nanosec = struct.unpack_from('<iI', raw, 4)
+    (JointState, JointTrajectory, ...)."""
+    sec, nanosec = read_stamp(raw)
     return sec * 1_000_000_000 + nanosec
 
 
