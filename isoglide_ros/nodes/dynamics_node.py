@@ -181,6 +181,7 @@ class DynamicsNode(Node):
             self._reader = JointStateReader(params.joint_names)
         else:
             self._handle, msg_type, raw = self._setpoint_full, JointTrajectory, False
+            self._reader = None
         self._sub = create_draining_subscription(
             self, msg_type, INPUT_TOPICS[self._source], self._on_batch, qos, batch=True,
             on_lost=self._lost, raw=raw)
@@ -229,6 +230,8 @@ class DynamicsNode(Node):
 
     def _apply_robot(self, params):
         self._output.model = self._feedforward(params)
+        if self._reader is not None:   # its shortcut reads the robot's joint names
+            self._reader = JointStateReader(params.joint_names)
 
     # --- setpoints ------------------------------------------------------------------
 

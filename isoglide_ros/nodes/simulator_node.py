@@ -204,6 +204,7 @@ class SimulatorNode(Node):
                                    f'the next {COMMAND_TOPIC}')
 
     def _apply_robot(self, params):
+        self._reader = JointStateReader(params.joint_names)   # its shortcut reads the names
         sim = self._sim
         try:
             self._sim = Simulator(params, sim.drive, sim.q, sim.qd, rate=sim.rate, t=sim.t)

@@ -305,6 +305,20 @@ def test_parameter_change_applies_between_messages(start):
     assert values['model revision'] == '2'
 
 
+def test_renamed_joints_at_runtime_are_matched_by_their_new_names(start):
+    """joint_names set at runtime: setpoints with the new names get the forces, in the
+    new names' order, and the old names are refused (the new ones missing)."""
+    h = start()
+    names = ['x', 'y', 'z']
+    assert h.set_parameters([Parameter('joint_names', value=names)])[0].successful
+    out = h.send(h.setpoints, setpoint(EPOCH, P1, [0.0] * 3, names=names, order=(2, 0, 1)))
+    assert list(out.name) == names
+    np.testing.assert_allclose(out.effort, gravity_forces(PARAMS, np.array(P1)), atol=1e-9)
+    h.setpoints.publish(setpoint(EPOCH + 1_000_000, P1, [0.0] * 3))
+    assert spin_until(h.executor, lambda: "joint 'x' missing" in
+                      {v.key: v.value for v in h.status().values}['last error'])
+
+
 @pytest.mark.parametrize('changes, name', [
     ([Parameter('arm_a.link2.com', value=5.0)], 'arm_a.link2.com'),
     ([Parameter('platform.mass', value=10.0), Parameter('arm_b.link3.mass', value=-1.0)],
