@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
+import reference as ref_model
 from isoglide_ros.dynamics import drive_forces
 from isoglide_ros.errors import IdentificationError
 from isoglide_ros.excitation import design_excitation
@@ -35,11 +36,19 @@ def move():
     return excitation
 
 
+def true_forces(robot, q, qd, qdd):
+    """The drive forces of `robot`, computed independently of the library (whose kernel the
+    regressor shares): whole-chain virtual power plus the friction law written out."""
+    coulomb, viscous, band = (np.array(c) for c in robot.friction_constants)
+    return (ref_model.inverse_dynamics(ref_model.from_params(robot), q, qd, qdd)
+            + coulomb * np.tanh(qd / band) + viscous * qd)
+
+
 def exact_run(robot, move, rate=RATE):
     """The robot following `move` exactly: the efforts are its drive forces."""
     t = np.arange(0.0, move.duration, 1.0 / rate)
     q, qd, qdd = move.at(t)
-    return RunData(t, q, qd, drive_forces(robot, q, qd, qdd), NOMINAL.joint_names, 'exact')
+    return RunData(t, q, qd, true_forces(robot, q, qd, qdd), NOMINAL.joint_names, 'exact')
 
 
 def test_exact_data_give_the_base_parameters(move, rng):
@@ -56,7 +65,7 @@ def test_exact_data_give_the_base_parameters(move, rng):
     validation = plan_quintic(P1, np.zeros(3), np.zeros(3), P2, 2.0)
     q, qd, qdd = validation.at(np.linspace(0, 2, 501))
     np.testing.assert_allclose(drive_forces(result.params, q, qd, qdd),
-                               drive_forces(true, q, qd, qdd), atol=1e-4)
+                               true_forces(true, q, qd, qdd), atol=1e-4)
 
 
 def test_uneven_stamps_and_gaps(move, rng):
