@@ -403,12 +403,18 @@ def read_csv(path, joint_names):
                 raise IdentificationError('data', f'{path}: no column {joint}/{field} (joint '
                                           f'{joint!r} missing or its {field} absent)')
             columns.append(matches[0])
-    try:
-        table = np.array([[float(row[i]) for i in columns] for row in rows[1:] if row],
-                         dtype=float).reshape(-1, len(columns))
-    except (ValueError, IndexError) as error:
-        raise IdentificationError('data', f'{path}: a value is not a number ({error})') \
-            from None
+    values = []
+    for number, row in enumerate(rows[1:], start=2):   # the file's line numbers
+        if not row:
+            continue
+        try:
+            values.append([float(row[i]) for i in columns])
+        except (ValueError, IndexError):
+            bad = next(i for i in columns if i >= len(row) or not _is_number(row[i]))
+            cell = repr(row[bad]) if bad < len(row) else 'missing'
+            raise IdentificationError('data', f'{path}: line {number}, column '
+                                      f'{rows[0][bad]!r}: {cell} is not a number') from None
+    table = np.array(values, dtype=float).reshape(-1, len(columns))
     if not np.isfinite(table).all():
         row = int(np.argwhere(~np.isfinite(table))[0, 0])
         raise IdentificationError('data', f'{path}: data row {row + 1} holds a value that is '
@@ -419,6 +425,14 @@ def read_csv(path, joint_names):
     data = table[:, 1:].reshape(-1, 3, len(joint_names))
     return RunData(t - t[0], data[:, 0], data[:, 1], data[:, 2], tuple(joint_names),
                    str(path))
+
+
+def _is_number(text):
+    try:
+        float(text)
+        return True
+    except ValueError:
+        return False
 
 
 def read_run(path, joint_names, topic=DEFAULT_TOPIC):

@@ -211,6 +211,13 @@ def test_csv_bad_input(tmp_path):
     with pytest.raises(IdentificationError, match='row 2') as error:
         read_csv(path, NOMINAL.joint_names)
     assert error.value.kind == 'data'
+    for bad_row, message in (('0.2,1,1,,1,1,1,1,1,1', "line 3, column 'q_c/position': '' is"),
+                             ('0.2,1,1,1,1,x,1,1,1,1', "line 3, column 'q_b/velocity': 'x' is"),
+                             ('0.2,1,1', "line 3, column 'q_a/velocity': missing is")):
+        path.write_text(header + '\n0' + ',1' * 9 + '\n' + bad_row + '\n')
+        with pytest.raises(IdentificationError, match=message) as error:
+            read_csv(path, NOMINAL.joint_names)
+        assert error.value.kind == 'data'
     path.write_text('x,y\n1,2\n')
     with pytest.raises(IdentificationError, match='time column') as error:
         read_csv(path, NOMINAL.joint_names)
