@@ -411,9 +411,9 @@ def read_csv(path, joint_names):
             values.append([float(row[i]) for i in columns])
         except (ValueError, IndexError):
             bad = next(i for i in columns if i >= len(row) or not _is_number(row[i]))
-            cell = repr(row[bad]) if bad < len(row) else 'missing'
+            cell = f'{row[bad]!r} is not a number' if bad < len(row) else 'no value (short row)'
             raise IdentificationError('data', f'{path}: line {number}, column '
-                                      f'{rows[0][bad]!r}: {cell} is not a number') from None
+                                      f'{rows[0][bad]!r}: {cell}') from None
     table = np.array(values, dtype=float).reshape(-1, len(columns))
     if not np.isfinite(table).all():
         row = int(np.argwhere(~np.isfinite(table))[0, 0])

@@ -213,7 +213,7 @@ def test_csv_bad_input(tmp_path):
     assert error.value.kind == 'data'
     for bad_row, message in (('0.2,1,1,,1,1,1,1,1,1', "line 3, column 'q_c/position': '' is"),
                              ('0.2,1,1,1,1,x,1,1,1,1', "line 3, column 'q_b/velocity': 'x' is"),
-                             ('0.2,1,1', "line 3, column 'q_c/position': missing is")):
+                             ('0.2,1,1', "line 3, column 'q_c/position': no value")):
         path.write_text(header + '\n0' + ',1' * 9 + '\n' + bad_row + '\n')
         with pytest.raises(IdentificationError, match=message) as error:
             read_csv(path, NOMINAL.joint_names)
