@@ -118,10 +118,14 @@ def state_command(feedforward, q, qd, qdd):
         f = forces[j]
         if f > limit or f < -limit:
             if abs(f) > IMPLAUSIBLE_FACTOR * limit:
+                holding = state_forces(params, q, _REST, _REST)[j]   # the error path only
+                why = (f'holding the robot still here alone needs {holding:.6g} N: a '
+                       'force_limit below that cannot be the drive\'s'
+                       if abs(holding) > limit else 'no drive produced this motion')
                 raise ImplausibleStateError(
                     f'axis {AXES[j]}: the state needs {f:.6g} N, more than '
-                    f'{IMPLAUSIBLE_FACTOR:g} times the drive\'s force_limit {limit:g} N: no '
-                    f'drive produced this motion (qdd={[round(a, 6) for a in qdd]} m/s^2)')
+                    f'{IMPLAUSIBLE_FACTOR:g} times the drive\'s force_limit {limit:g} N: '
+                    f'{why} (qdd={[round(a, 6) for a in qdd]} m/s^2)')
             forces[j] = limit if f > 0 else -limit
             saturated += (j,)
     return forces, saturated

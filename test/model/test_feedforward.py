@@ -109,9 +109,10 @@ def test_the_line_between_clipped_and_refused_is_twice_the_rating():
     forces, saturated = state_command(
         Feedforward.of(robot(force_limit=(600.0, 600.0, limit)), 'full'), list(P1), ZERO, ZERO)
     assert saturated == (2,) and forces[2] == limit
-    with pytest.raises(ImplausibleStateError, match='axis c'):
+    with pytest.raises(ImplausibleStateError, match='axis c') as error:
         state_command(Feedforward.of(robot(force_limit=(600.0, 600.0, holding / 2.01)),
                                      'full'), list(P1), ZERO, ZERO)
+    assert 'holding the robot still here alone needs 24' in str(error.value)   # the cause
 
 
 def test_friction_alone_can_take_a_force_over_the_rating():
