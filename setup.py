@@ -49,7 +49,7 @@ setup(
             'trajectory_node = isoglide_ros.nodes.trajectory_node:main',
             'dynamics_node = isoglide_ros.nodes.dynamics_node:main',
             'simulator_node = isoglide_ros.nodes.simulator_node:main',
-            'record = isoglide_ros.nodes.record:main',
+            'record = isoglide_ros.nodes.record_node:main',
             'identify = isoglide_ros.cli.identify:main',
             'excitation = isoglide_ros.cli.excitation:main',
         ],

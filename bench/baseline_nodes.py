@@ -53,7 +53,7 @@ def timer_main(namespace, rate):
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
     from isoglide_ros.nodes.run import run
-    from isoglide_ros.paper import P1
+    from isoglide_ros.model.paper import P1
 
     def timer():
         node = Node('timer_baseline', namespace=namespace)

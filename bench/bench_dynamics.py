@@ -15,11 +15,11 @@ import timeit
 
 import numpy as np
 
-from isoglide_ros.arm import ARM_AXES
-from isoglide_ros import dynamics
-from isoglide_ros.dynamics import inverse_dynamics
-from isoglide_ros.paper import P1
-from isoglide_ros.params import RobotParams
+from isoglide_ros.model.arm import ARM_AXES
+from isoglide_ros.model import dynamics
+from isoglide_ros.model.dynamics import inverse_dynamics
+from isoglide_ros.model.paper import P1
+from isoglide_ros.model.params import RobotParams
 
 
 def textbook_inverse_dynamics(params, q, qd, qdd):

@@ -17,10 +17,10 @@ The dynamics node's forces are checked against inverse_dynamics at the exact sta
 stream before any figure is printed, and its own counts (from /diagnostics) say whether a
 loss happened before it or after it.
 
-CPU: each subject's process CPU time (isoglide_ros.graph, from /proc) over its own phases
+CPU: each subject's process CPU time (isoglide_ros.tools.process_graph, from /proc) over its own phases
 (warm-up and settling included), per message sent to it, and as a % of one core over those
 phases; the ratio is to the relay's CPU per message at the same rate. The processes run on
-isoglide_ros.graph (the nodes from the source tree).
+isoglide_ros.tools.process_graph (the nodes from the source tree).
 
     PYTHONPATH=. .venv/bin/python bench/bench_dynamics_node.py [--seconds 1] [--rounds 6]
         [--depth 100] [--json out.json]
@@ -43,8 +43,8 @@ import numpy as np
 
 from baseline_nodes import qos as _qos  # bench/ is the script's folder
 from cpu_table import CpuCount, print_cpu_table
-from isoglide_ros.executables import Executables
-from isoglide_ros.graph import NodeGraph, use_local_domain
+from isoglide_ros.tools.executables import Executables
+from isoglide_ros.tools.process_graph import NodeGraph, use_local_domain
 
 BASELINES = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'baseline_nodes.py')
 CONFIG = str(Executables.source().params_file)
@@ -115,7 +115,7 @@ def receive_main(path, depth):
 def paper_state(t):
     """(q, qd) of the paper's quintic at time t [s], out and back (period 20 s), as Python
     floats (cheap enough to call per message)."""
-    from isoglide_ros.paper import DURATION, P1, P2
+    from isoglide_ros.model.paper import DURATION, P1, P2
     t = t % (2 * DURATION)
     forward = t < DURATION
     s = (t if forward else t - DURATION) / DURATION
@@ -128,7 +128,7 @@ def paper_state(t):
 
 def paper_states(t):
     """(q, qd, qdd) of the same move at times t [s], arrays (N, 3)."""
-    from isoglide_ros.paper import DURATION, P1, P2
+    from isoglide_ros.model.paper import DURATION, P1, P2
     t = np.asarray(t) % (2 * DURATION)
     forward = (t < DURATION)[:, None]
     s = np.where(forward[:, 0], t, t - DURATION)[:, None] / DURATION
@@ -195,8 +195,8 @@ def check_forces(stamps, efforts, start_ns):
     stream within 1e-3 N, wherever the received stream is regular (the two spacings before
     a sample <= 1 ms: then the node differentiated over the same samples; away from the
     start rule's samples and from long, uneven spacings); returns the largest error [N]."""
-    from isoglide_ros.dynamics import inverse_dynamics
-    from isoglide_ros.params import RobotParams
+    from isoglide_ros.model.dynamics import inverse_dynamics
+    from isoglide_ros.model.params import RobotParams
     params = RobotParams.from_yaml(CONFIG)
     assert len(stamps) > 100 and np.isfinite(efforts).all(), 'no forces received'
     spacing = np.diff(stamps, prepend=stamps[0] - 10**9)

@@ -26,15 +26,15 @@ import numpy as np
 import scipy.signal
 
 from isoglide_ros.cli.identify import run_identification
-from isoglide_ros.excitation import design_excitation
-from isoglide_ros.identification import CUTOFF, fit, identify, prepare, segments
+from isoglide_ros.identification.excitation import design_excitation
+from isoglide_ros.identification.fit import CUTOFF, fit, identify, prepare, segments
 from isoglide_ros.nodes.convert import joint_state
-from isoglide_ros.nodes.record import write_messages
-from isoglide_ros.paper import P1
-from isoglide_ros.params import RobotParams
-from isoglide_ros.regressor import barycentric, base_parameters, regressor
-from isoglide_ros.runlog import read_run
-from isoglide_ros.simulation import SensorNoise, track
+from isoglide_ros.nodes.record_node import write_messages
+from isoglide_ros.model.paper import P1
+from isoglide_ros.model.params import RobotParams
+from isoglide_ros.identification.regressor import barycentric, base_parameters, regressor
+from isoglide_ros.io.bags import read_run
+from isoglide_ros.sim.simulator import SensorNoise, track
 
 CONFIG = os.path.join(os.path.dirname(__file__), '..', 'config', 'isoglide_t3.yaml')
 TRUE_ROBOT = """/**:

@@ -1,4 +1,4 @@
-"""Whole trajectories for JTC (isoglide_ros.jtc): annotation throughput [points/s] beside a
+"""Whole trajectories for JTC (isoglide_ros.planning.jtc): annotation throughput [points/s] beside a
 per-point loop doing the same work in the same run, and the points effort_tolerance adds.
 
 - batch: annotate_trajectory on a 1000-point trajectory (the paper's move, quintic), with
@@ -24,13 +24,13 @@ import time
 
 import numpy as np
 
-from isoglide_ros.feedforward import model_forces
-from isoglide_ros.jtc import (
+from isoglide_ros.planning.feedforward import model_forces
+from isoglide_ros.planning.jtc import (
     CURVATURE_SAFETY, SAMPLES, JointTrajectorySpline, annotate_trajectory, check_trajectory,
     move_trajectory)
-from isoglide_ros.paper import DURATION, P1, P2, paper_move
-from isoglide_ros.params import RobotParams
-from isoglide_ros.trajectory import plan_quintic, plan_ruckig
+from isoglide_ros.model.paper import DURATION, P1, P2, paper_move
+from isoglide_ros.model.params import RobotParams
+from isoglide_ros.planning.trajectory import plan_quintic, plan_ruckig
 
 TOLERANCE = 1e-3   # N
 
@@ -145,8 +145,8 @@ def stream_figures(n, seconds, rounds):
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory
-    from isoglide_ros.executables import Executables
-    from isoglide_ros.graph import NodeGraph, use_local_domain
+    from isoglide_ros.tools.executables import Executables
+    from isoglide_ros.tools.process_graph import NodeGraph, use_local_domain
     from isoglide_ros.nodes.convert import joint_state, stamp_ns
 
     use_local_domain()

@@ -3,7 +3,7 @@
 For each path (the paper's P1 -> P2, a move mostly along Z, a diagonal) and force limit
 (300, 450, 600 N on every axis; velocity limit 2 m/s), from rest to rest:
 
-- time_optimal: isoglide_ros.time_optimal.plan_time_optimal.
+- time_optimal: isoglide_ros.planning.time_optimal.plan_time_optimal.
 - TOPP-RA (toppra 0.6.10, 1000 grid segments, the drive forces as a second-order linear
   constraint from the same model, Interpolation discretization; see
   test/model/toppra_reference.py), with its default output parametrizer (a cubic spline
@@ -34,11 +34,11 @@ import timeit
 
 import numpy as np
 
-from isoglide_ros.feedforward import check_move, model_forces, shortest_quintic
-from isoglide_ros.paper import P1, P2
-from isoglide_ros.params import RobotParams, with_arms
-from isoglide_ros.time_optimal import plan_time_optimal
-from isoglide_ros.trajectory import plan_quintic
+from isoglide_ros.planning.feedforward import check_move, model_forces, shortest_quintic
+from isoglide_ros.model.paper import P1, P2
+from isoglide_ros.model.params import RobotParams, with_arms
+from isoglide_ros.planning.time_optimal import plan_time_optimal
+from isoglide_ros.planning.trajectory import plan_quintic
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'test',
                                 'model'))

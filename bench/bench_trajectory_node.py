@@ -21,7 +21,7 @@ whole joint_goal callback (message -> arrays, plan, check, status) while it move
 CPU: after each rate's stream, the same stream from a bare timer node (bench/baseline_nodes.py
 `timer`: the same two messages a tick, refilled from a fixed state, the same `run`, timer and
 subscriber; the floor of any node that streams these setpoints). For each, the process CPU
-time (isoglide_ros.graph, from /proc) over the measured window, per tick received (a tick is
+time (isoglide_ros.tools.process_graph, from /proc) over the measured window, per tick received (a tick is
 two messages), as a % of one core, and the trajectory node's ratio to the timer's per tick.
 
     PYTHONPATH=. .venv/bin/python bench/bench_trajectory_node.py [--seconds 10] [--json f]
@@ -37,8 +37,8 @@ import timeit
 import numpy as np
 
 from cpu_table import CpuCount, print_cpu_table  # bench/ is the script's folder
-from isoglide_ros.executables import Executables
-from isoglide_ros.graph import NodeGraph, use_local_domain
+from isoglide_ros.tools.executables import Executables
+from isoglide_ros.tools.process_graph import NodeGraph, use_local_domain
 
 BASELINES = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'baseline_nodes.py')
 CONFIG = str(Executables.source().params_file)
@@ -114,8 +114,8 @@ def receive(node, seconds, namespace, process):
 
 def check_stream(stamps, positions, start):
     """The setpoints are the paper's quintic (library) at their stamps."""
-    from isoglide_ros.paper import DURATION, P1, P2
-    from isoglide_ros.trajectory import plan_quintic
+    from isoglide_ros.model.paper import DURATION, P1, P2
+    from isoglide_ros.planning.trajectory import plan_quintic
     assert start is not None, 'no moving status received'
     move = plan_quintic(P1, (0, 0, 0), (0, 0, 0), P2, duration=DURATION)
     pick = np.arange(0, len(stamps), 97)
@@ -168,9 +168,9 @@ def replan_figures(repeat=200):
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState
     from isoglide_ros.nodes.trajectory_node import TrajectoryNode
-    from isoglide_ros.paper import P1, P2
-    from isoglide_ros.params import RobotParams
-    from isoglide_ros.trajectory import check_path, plan_ruckig
+    from isoglide_ros.model.paper import P1, P2
+    from isoglide_ros.model.params import RobotParams
+    from isoglide_ros.planning.trajectory import check_path, plan_ruckig
     limits = ([0.2] * 3, [0.5] * 3, [5.0] * 3)   # the node's defaults
     params = RobotParams.from_yaml(CONFIG)
     rng = np.random.default_rng(1)

@@ -35,10 +35,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from cpu_table import CpuCount, print_cpu_table  # noqa: E402  (bench/: the script's folder)
-from isoglide_ros.executables import (  # noqa: E402
+from isoglide_ros.tools.executables import (  # noqa: E402
     DEFAULT_BUILD_DIR, MODES, NODES, find_executables)
-from isoglide_ros.graph import GraphError, NodeGraph, use_local_domain  # noqa: E402
-from isoglide_ros.paper import P1, P2  # noqa: E402
+from isoglide_ros.tools.process_graph import GraphError, NodeGraph, use_local_domain  # noqa: E402
+from isoglide_ros.model.paper import P1, P2  # noqa: E402
 
 MOVE_DURATION = 3.0   # s: the quintic P1 <-> P2 within the trajectory node's default limits
 PERCENTILES = (50, 90, 99, 99.9)
@@ -95,7 +95,7 @@ def main():
     from sensor_msgs.msg import JointState
 
     from isoglide_ros.nodes.convert import joint_state
-    from isoglide_ros.recorder import Recorder
+    from isoglide_ros.tools.topic_recorder import Recorder
 
     # raw and draining, on the EventsExecutor, as the nodes: the recorder stays light
     recorder = Recorder('soak_recorder')

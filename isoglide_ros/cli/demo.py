@@ -35,9 +35,9 @@ from pathlib import Path
 import numpy as np
 
 from isoglide_ros.cli import demo_report
-from isoglide_ros.executables import DEFAULT_BUILD_DIR, MODES, NODES, find_executables
-from isoglide_ros.graph import GraphError, NodeGraph, use_local_domain
-from isoglide_ros.paper import DURATION, P1, P2
+from isoglide_ros.tools.executables import DEFAULT_BUILD_DIR, MODES, NODES, find_executables
+from isoglide_ros.tools.process_graph import GraphError, NodeGraph, use_local_domain
+from isoglide_ros.model.paper import DURATION, P1, P2
 
 NS = 1_000_000_000
 SHORT_DURATION = 3.0     # s: the shortest quintic P1 -> P2 within the trajectory node's limits
@@ -69,7 +69,7 @@ class Demo:
     line, the robot's joint names."""
 
     def __init__(self, args, executables, progress):
-        from isoglide_ros.params import RobotParams
+        from isoglide_ros.model.params import RobotParams
         self.args, self.executables, self.progress = args, executables, progress
         self.params_file = (str(Path(args.params_file).resolve()) if args.params_file
                             else executables.params_file)
@@ -152,7 +152,7 @@ def _play_move(demo, label, log_name, goal, overrides, nodes, params_file, bag, 
     from trajectory_msgs.msg import JointTrajectory
 
     from isoglide_ros.nodes.convert import joint_state, stamp_ns
-    from isoglide_ros.recorder import Recorder
+    from isoglide_ros.tools.topic_recorder import Recorder
 
     args = demo.args
     recorder = Recorder('demo_recorder', demo.domain_id)
@@ -320,8 +320,8 @@ def act_time_optimal(demo):
     """Act 2: the paper's path as fast as 300 N drives allow (generator time_optimal), the
     trajectory node publishing the feedforward itself (exact q-ddot, no dynamics node),
     beside the shortest quintic within the same ratings."""
-    from isoglide_ros.feedforward import shortest_quintic
-    from isoglide_ros.params import RobotParams
+    from isoglide_ros.planning.feedforward import shortest_quintic
+    from isoglide_ros.model.params import RobotParams
 
     limits = {f'arm_{a}.drive.force_limit': TIME_OPTIMAL_LIMIT for a in 'abc'}
     overrides = {'trajectory_node': {'generator': 'time_optimal', 'publish_feedforward': True,
@@ -355,7 +355,7 @@ def act_tuning(demo):
     from isoglide_ros.cli.excitation import make_excitation
     from isoglide_ros.cli.identify import run_identification
     from isoglide_ros.nodes.convert import fill_message
-    from isoglide_ros.params import RobotParams
+    from isoglide_ros.model.params import RobotParams
 
     nominal_file = str(Path(demo.params_file).with_name(TUNING_FILE))
     out = demo.output

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import numpy as np
 
-from isoglide_ros.paper import DURATION, P1, P2, PAPER_LEVELS, force_levels
+from isoglide_ros.model.paper import DURATION, P1, P2, PAPER_LEVELS, force_levels
 
 AXES = ('a', 'b', 'c')
 NS = 1_000_000_000
@@ -78,7 +78,7 @@ def print_paper_table(runs):
 
 def write_paper_outputs(runs, output):
     """Act 1's PNGs and CSV; returns their (path, what) pairs."""
-    from isoglide_ros.plots import plot_profiles
+    from isoglide_ros.cli.plots import plot_profiles
 
     ff, pd = runs
     out = Path(output)
@@ -158,13 +158,13 @@ def print_time_optimal_table(run, quintic, params):
 
 
 def quintic_forces(params, quintic, dt=1e-3):
-    from isoglide_ros.feedforward import model_forces
+    from isoglide_ros.planning.feedforward import model_forces
     t = np.append(np.arange(0.0, quintic.duration, dt), quintic.duration)
     return model_forces(params, 'full', *quintic.at(t))
 
 
 def write_time_optimal_outputs(run, params, output):
-    from isoglide_ros.plots import plot_profiles
+    from isoglide_ros.cli.plots import plot_profiles
 
     out = Path(output)
     out.mkdir(parents=True, exist_ok=True)

@@ -5,7 +5,7 @@
                [--max-excursion E] [--clearance C] [--spacing 0.1]
 
 A finite Fourier series per axis from rest at --start back to rest there, its coefficients
-optimized for the condition number of the base regressor (isoglide_ros.excitation), within
+optimized for the condition number of the base regressor (isoglide_ros.identification.excitation), within
 the workspace (singularity margin plus --clearance), the drives' force and velocity limits
 and the kinematic limits given. Written as a trajectory_msgs/JointTrajectory YAML (positions,
 velocities, accelerations every --spacing s), as ``ros2 topic pub`` takes it:
@@ -24,11 +24,11 @@ import sys
 import numpy as np
 import yaml
 
-from isoglide_ros import excitation as ex
+from isoglide_ros.identification import excitation as ex
 from isoglide_ros.errors import IsoglideError
-from isoglide_ros.identification import WARN_CONDITION
-from isoglide_ros.paper import P1
-from isoglide_ros.params import RobotParams
+from isoglide_ros.identification.fit import WARN_CONDITION
+from isoglide_ros.model.paper import P1
+from isoglide_ros.model.params import RobotParams
 
 ARGUMENT_LIMIT = 131072   # bytes: the longest single argument Linux passes (MAX_ARG_STRLEN)
 MIN_POINTS_PER_CYCLE = 10  # of the top harmonic: the quintic spline through them follows it

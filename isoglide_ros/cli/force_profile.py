@@ -22,12 +22,12 @@ import sys
 import numpy as np
 
 from isoglide_ros.errors import DriveLimitError, IsoglideError, WorkspaceError
-from isoglide_ros.feedforward import check_move, model_forces
-from isoglide_ros.paper import DURATION, P1, P2
-from isoglide_ros.params import RobotParams
-from isoglide_ros.plots import plot_profiles
-from isoglide_ros.time_optimal import plan_time_optimal
-from isoglide_ros.trajectory import plan_quintic, plan_ruckig
+from isoglide_ros.planning.feedforward import check_move, model_forces
+from isoglide_ros.model.paper import DURATION, P1, P2
+from isoglide_ros.model.params import RobotParams
+from isoglide_ros.cli.plots import plot_profiles
+from isoglide_ros.planning.time_optimal import plan_time_optimal
+from isoglide_ros.planning.trajectory import plan_quintic, plan_ruckig
 
 AXES = ('a', 'b', 'c')
 COLUMNS = (['t'] + [f'q_{j}' for j in AXES] + [f'qd_{j}' for j in AXES]

@@ -6,7 +6,7 @@
 Reads the joint states of a run (a rosbag2 directory, MCAP or sqlite3, as ``ros2 bag
 record`` or this package's ``record`` writes it; or a CSV file), identifies the base
 parameters of the robot's masses, centres of mass, inertias and friction
-(isoglide_ros.identification), and writes a complete parameter file that every node and
+(isoglide_ros.identification.fit), and writes a complete parameter file that every node and
 RobotParams.from_yaml load, with a PNG of measured vs predicted forces. The report table
 goes to the terminal. Nothing is written unless the identification succeeds.
 
@@ -23,10 +23,10 @@ import sys
 import tempfile
 
 from isoglide_ros.errors import IdentificationError, IsoglideError
-from isoglide_ros.identification import CUTOFF, FILTER_ORDER, identify, write_params_file
-from isoglide_ros.identification_report import plot_forces, report_text
-from isoglide_ros.params import RobotParams
-from isoglide_ros.runlog import DEFAULT_TOPIC, read_csv, read_run
+from isoglide_ros.identification.fit import CUTOFF, FILTER_ORDER, identify, write_params_file
+from isoglide_ros.identification.report import plot_forces, report_text
+from isoglide_ros.model.params import RobotParams
+from isoglide_ros.io.bags import DEFAULT_TOPIC, read_csv, read_run
 
 EXIT_PARAMETERS = 1
 

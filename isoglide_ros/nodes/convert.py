@@ -20,7 +20,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from isoglide_ros.errors import MessageError, TrajectoryError
-from isoglide_ros.jtc import KINDS, joint_permutation
+from isoglide_ros.planning.jtc import KINDS, joint_permutation
 
 NS_PER_S = 1_000_000_000
 
@@ -134,7 +134,7 @@ def trajectory_arrays(msg, joint_names):
     the fields both ends of a segment carry: a mixture would make JTC run a mix of kinds,
     and accelerations without velocities zero commands). ``effort`` may be empty or one
     value per joint (JTC does not check its length). Times are not checked here
-    (isoglide_ros.jtc.JointTrajectorySpline refuses times that do not increase).
+    (isoglide_ros.planning.jtc.JointTrajectorySpline refuses times that do not increase).
 
     Args:
         msg: the JointTrajectory; its joints matched by name, in any order.
@@ -210,7 +210,7 @@ def annotated_message(msg, arrays, annotated):
     Args:
         msg: the JointTrajectory `arrays` was read from (trajectory_arrays).
         arrays: its TrajectoryArrays.
-        annotated: isoglide_ros.jtc.AnnotatedTrajectory of the spline through `arrays`
+        annotated: isoglide_ros.planning.jtc.AnnotatedTrajectory of the spline through `arrays`
             (its original points are those of `arrays`, in order).
 
     Returns:
@@ -254,7 +254,7 @@ def annotated_message(msg, arrays, annotated):
 
 
 def trajectory_message(joint_names, stamp, points):
-    """A trajectory_msgs/JointTrajectory of annotated points (isoglide_ros.jtc), in the order
+    """A trajectory_msgs/JointTrajectory of annotated points (isoglide_ros.planning.jtc), in the order
     of `joint_names` (the robot's).
 
     Args:

@@ -9,7 +9,7 @@ with cascaded position and velocity loops and force feedforward.
 Input (parameter ``acceleration_source``, fixed at start):
 
 - ``differentiate``: ``joint_setpoints`` (sensor_msgs/JointState, position and velocity);
-  qdd is reconstructed from the velocities over the stamps (isoglide_ros.acceleration).
+  qdd is reconstructed from the velocities over the stamps (isoglide_ros.planning.acceleration_estimator).
 - ``trajectory``: ``joint_setpoints_full`` (trajectory_msgs/JointTrajectory with one point
   with positions, velocities, accelerations; planned time = header.stamp + time_from_start),
   which gives exact forces.
@@ -55,19 +55,19 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from isoglide_ros.acceleration import START_ASSUMED, START_TWO_POINT, AccelerationEstimator
+from isoglide_ros.planning.acceleration_estimator import START_ASSUMED, START_TWO_POINT, AccelerationEstimator
 from isoglide_ros.errors import ParameterError
-from isoglide_ros.feedforward import MODEL_TERMS, Feedforward
+from isoglide_ros.planning.feedforward import MODEL_TERMS, Feedforward
 from isoglide_ros.nodes.feedforward_output import (
     FLAG_REASONS, REFUSE_REASONS, Counters, FeedforwardOutput)
-from isoglide_ros.nodes.cdr import JointStateReader, read_stamp
+from isoglide_ros.io.cdr import JointStateReader, read_stamp
 from isoglide_ros.nodes.convert import (
     NS_PER_S, MessageError, duration_ns, pick_joints, stamp_ns, trajectory_point_arrays)
 from isoglide_ros.nodes.draining import create_draining_subscription
-from isoglide_ros.nodes.robot_parameters import (
+from isoglide_ros.nodes.parameters import (
     RobotParameterGuard, declare_parameter, declare_robot_parameters)
 from isoglide_ros.nodes.run import run
-from isoglide_ros.nodes.status import publish_status
+from isoglide_ros.nodes.diagnostics import publish_status
 from isoglide_ros.nodes.trajectory_annotator import TrajectoryAnnotator
 
 NAME = 'dynamics_node'

@@ -2,7 +2,7 @@
 
 The dynamics node (setpoints from any planner) and the trajectory node with
 ``publish_feedforward`` (its own exact setpoints) both publish through FeedforwardOutput:
-the same model (isoglide_ros.feedforward.state_command: model terms, friction, the drives'
+the same model (isoglide_ros.planning.feedforward.state_command: model terms, friction, the drives'
 ratings), the same refusals and clipping, the same counts on /diagnostics.
 """
 
@@ -13,8 +13,8 @@ from sensor_msgs.msg import JointState
 from isoglide_ros.errors import (
     DriveLimitError, ImplausibleStateError, IsoglideError, OutOfReachError, ParameterError,
     SingularityError)
-from isoglide_ros.feedforward import AXES, state_command
-from isoglide_ros.nodes.cdr import JointStateWriter
+from isoglide_ros.planning.feedforward import AXES, state_command
+from isoglide_ros.io.cdr import JointStateWriter
 
 NS_PER_S = 1_000_000_000
 
@@ -68,7 +68,7 @@ class FeedforwardOutput:
     """Publishes joint_feedforward (JointState: the setpoint's stamp, joint_names order,
     position and velocity copied, effort = the drive forces [N]) for states.
 
-    `model` (an isoglide_ros.feedforward.Feedforward) is swapped as a whole between two
+    `model` (an isoglide_ros.planning.feedforward.Feedforward) is swapped as a whole between two
     messages; `last_state` is the last state given a force (for retune checks).
     """
 

@@ -5,7 +5,7 @@ The message: header.stamp = the move's planned start (node clock), joint_names t
 points from time_from_start 0 with positions, velocities, accelerations and efforts (the
 drive forces [N] of ``model_terms``), spaced so that JTC's quintic through them stays within
 1e-7 m of the move and its linear interpolation of the efforts within ``effort_tolerance``
-of the model's force (isoglide_ros.jtc.move_trajectory). A joint_trajectory goal comes out
+of the model's force (isoglide_ros.planning.jtc.move_trajectory). A joint_trajectory goal comes out
 as its own points (and kind), the join from the node's state first.
 
 Computed in a thread of its own (5-15 ms a move: in the tick it would skip setpoints);
@@ -18,7 +18,7 @@ import time
 from trajectory_msgs.msg import JointTrajectory
 
 from isoglide_ros.errors import IsoglideError
-from isoglide_ros.jtc import move_trajectory
+from isoglide_ros.planning.jtc import move_trajectory
 from isoglide_ros.nodes.convert import trajectory_message
 from isoglide_ros.nodes.feedforward_output import Counters
 from isoglide_ros.nodes.trajectory_annotator import QOS

@@ -2,7 +2,7 @@
 isoglide_ros simulator_node``).
 
 It integrates the direct dynamics under the PD + feedforward drive of
-`isoglide_ros.simulation` (RK4, fixed step 1 / ``rate``) and publishes ``joint_states``
+`isoglide_ros.sim.simulator` (RK4, fixed step 1 / ``rate``) and publishes ``joint_states``
 (sensor_msgs/JointState: measured position [m], velocity [m/s], and the applied, saturated
 drive force as effort [N], what ros2_control's joint_state_broadcaster publishes on a real
 robot) at ``publish_rate``, stamped on the node's clock. It measures like a real drive:
@@ -54,15 +54,15 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from isoglide_ros.errors import IsoglideError, ParameterError
-from isoglide_ros.nodes.cdr import JointStateReader, JointStateWriter
+from isoglide_ros.io.cdr import JointStateReader, JointStateWriter
 from isoglide_ros.nodes.convert import MessageError, pick_joints
 from isoglide_ros.nodes.draining import create_draining_subscription, drain
-from isoglide_ros.nodes.robot_parameters import (
+from isoglide_ros.nodes.parameters import (
     RobotParameterGuard, declare_parameter, declare_robot_parameters)
 from isoglide_ros.nodes.run import run
-from isoglide_ros.nodes.status import publish_status
-from isoglide_ros.paper import P1
-from isoglide_ros.simulation import Command, Drive, SensorNoise, Simulator
+from isoglide_ros.nodes.diagnostics import publish_status
+from isoglide_ros.model.paper import P1
+from isoglide_ros.sim.simulator import Command, Drive, SensorNoise, Simulator
 
 NAME = 'simulator_node'
 COMMAND_TOPIC = 'joint_feedforward'

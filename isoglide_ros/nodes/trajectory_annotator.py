@@ -4,7 +4,7 @@
 For each trajectory_msgs/JointTrajectory on ``trajectory_in`` (any number of points, joints
 matched by name) it publishes the same trajectory on ``trajectory_out``: header, joint order,
 the points' fields and times as given, ``effort`` = the drive forces [N] of the state JTC
-commands at each point (isoglide_ros.jtc: the spline JTC runs, quintic, cubic or linear by
+commands at each point (isoglide_ros.planning.jtc: the spline JTC runs, quintic, cubic or linear by
 the fields given). With ``effort_tolerance`` > 0 points are inserted on that spline until
 JTC's linear interpolation of the efforts stays within the tolerance of the model's force.
 
@@ -24,7 +24,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from isoglide_ros.errors import (
     DriveLimitError, MessageError, OutOfReachError, SingularityError, TrajectoryError)
-from isoglide_ros.jtc import JointTrajectorySpline, annotate_trajectory
+from isoglide_ros.planning.jtc import JointTrajectorySpline, annotate_trajectory
 from isoglide_ros.nodes.convert import annotated_message, trajectory_arrays
 from isoglide_ros.nodes.feedforward_output import Counters
 from isoglide_ros.nodes.worker import Worker

@@ -18,7 +18,7 @@ Goals (``joint_goal``: sensor_msgs/JointState, positions matched by name;
 ``cartesian_goal``: geometry_msgs/PointStamped, the platform point E in the base frame,
 q = E + l4) are planned from the state of the last published setpoint (a goal during a
 move replans without a jump in q, qd or qdd) with the ``generator`` (quintic or ruckig),
-and the whole path is checked before it is accepted (isoglide_ros.feedforward.check_move):
+and the whole path is checked before it is accepted (isoglide_ros.planning.feedforward.check_move):
 against the workspace, and the model's drive forces and the velocities along it against the
 drives' ``force_limit`` and ``velocity_limit``. A refused goal (NaN, a joint missing,
 unknown or repeated, lengths that differ, out of reach, in the singularity margin, beyond
@@ -27,7 +27,7 @@ point and the node goes on with what it was doing.
 
 Whole trajectories (``joint_trajectory``: trajectory_msgs/JointTrajectory, as from a planner,
 joints matched by name) are played through the spline JTC runs through their points
-(isoglide_ros.jtc.JointTrajectorySpline), with JTC's timing: a header.stamp of 0 puts the
+(isoglide_ros.planning.jtc.JointTrajectorySpline), with JTC's timing: a header.stamp of 0 puts the
 points after the current setpoint, another stamp at stamp + time_from_start. A first point
 after the current setpoint is joined from its state as JTC joins (no jump); a first point
 at or before it must be where the trajectory meets the current setpoint (within
@@ -68,22 +68,22 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from isoglide_ros.errors import IsoglideError, ParameterError, TrajectoryError, WorkspaceError
-from isoglide_ros.jtc import JointTrajectorySpline, check_trajectory
-from isoglide_ros.kinematics import inverse_geometry, passive_angles
-from isoglide_ros.nodes.cdr import JointStateWriter, SetpointTrajectoryWriter
+from isoglide_ros.planning.jtc import JointTrajectorySpline, check_trajectory
+from isoglide_ros.model.kinematics import inverse_geometry, passive_angles
+from isoglide_ros.io.cdr import JointStateWriter, SetpointTrajectoryWriter
 from isoglide_ros.nodes.convert import joint_state_arrays, stamp_ns, trajectory_arrays
 from isoglide_ros.nodes.draining import create_draining_subscription
 from isoglide_ros.nodes.planned_trajectory import PlannedTrajectoryPublisher
-from isoglide_ros.nodes.robot_parameters import (
+from isoglide_ros.nodes.parameters import (
     RobotParameterGuard, declare_parameter, declare_robot_parameters)
 from isoglide_ros.nodes.run import run
-from isoglide_ros.nodes.status import publish_status
-from isoglide_ros.paper import DURATION, P1, P2
-from isoglide_ros.feedforward import AXES, MODEL_TERMS, Feedforward, check_move
+from isoglide_ros.nodes.diagnostics import publish_status
+from isoglide_ros.model.paper import DURATION, P1, P2
+from isoglide_ros.planning.feedforward import AXES, MODEL_TERMS, Feedforward, check_move
 from isoglide_ros.nodes.feedforward_output import (
     FLAG_REASONS, REFUSE_REASONS, Counters, FeedforwardOutput)
-from isoglide_ros.time_optimal import plan_time_optimal
-from isoglide_ros.trajectory import (
+from isoglide_ros.planning.time_optimal import plan_time_optimal
+from isoglide_ros.planning.trajectory import (
     Remainder, first_workspace_failure, holding, plan_quintic, plan_ruckig)
 
 NAME = 'trajectory_node'

@@ -9,7 +9,7 @@ Fixtures:
   rng             numpy Generator, fixed seed, fresh per test.
   make_robot      make_robot(rng) -> RefRobot, a random robot (see `random_robot`).
   make_states     make_states(rng, ref, n, clearance=0.05) -> q (n, 3) [m].
-  to_params       to_params(ref) -> isoglide_ros.params.RobotParams of the same robot.
+  to_params       to_params(ref) -> isoglide_ros.model.params.RobotParams of the same robot.
   robot_cases     list of Case(ref, params, q, qd, qdd) for many random robots (session).
 """
 
@@ -84,7 +84,7 @@ def reachable_states(rng, ref, n, clearance=0.05):
 
 def params_of(ref):
     """The library's RobotParams for a RefRobot, built with the public constructors."""
-    from isoglide_ros.params import ArmParams, LinkParams, PlatformParams, RobotParams
+    from isoglide_ros.model.params import ArmParams, LinkParams, PlatformParams, RobotParams
 
     def arm(a):
         return ArmParams(slider_mass=a.m1,

@@ -1,6 +1,6 @@
 """A stand-in for the joint trajectory controller's interpolation (ros2_controllers, "splines").
 
-Written from JTC's documented behaviour, not from isoglide_ros.jtc (numpy only):
+Written from JTC's documented behaviour, not from isoglide_ros.planning.jtc (numpy only):
 
 - userdoc.rst: a segment is linear where its points give positions only, cubic with
   positions and velocities, quintic with positions, velocities and accelerations; the effort

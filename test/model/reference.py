@@ -221,7 +221,7 @@ def default_robot():
 
 
 def from_params(p):
-    """RefRobot from an ``isoglide_ros.params.RobotParams`` (public attributes only)."""
+    """RefRobot from an ``isoglide_ros.model.params.RobotParams`` (public attributes only)."""
     arms = []
     for a in (p.arm_a, p.arm_b, p.arm_c):
         arms.append(RefArm(

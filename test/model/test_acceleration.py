@@ -1,11 +1,11 @@
-"""The q-double-dot reconstruction of isoglide_ros.acceleration on analytic streams."""
+"""The q-double-dot reconstruction of isoglide_ros.planning.acceleration_estimator on analytic streams."""
 
 import math
 
 import numpy as np
 import pytest
 
-from isoglide_ros.acceleration import (
+from isoglide_ros.planning.acceleration_estimator import (
     START_ASSUMED, START_TWO_POINT, THREE_POINT, AccelerationEstimator, differentiate,
     three_point_weights)
 from isoglide_ros.errors import StateError

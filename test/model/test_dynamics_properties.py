@@ -4,9 +4,9 @@ inverting the inverse dynamics, single states equal batches, and bad states refu
 import numpy as np
 import pytest
 
-from isoglide_ros import dynamics, kinematics
+from isoglide_ros.model import dynamics, kinematics
 from isoglide_ros.errors import StateError
-from isoglide_ros.params import RobotParams
+from isoglide_ros.model.params import RobotParams
 
 P1 = np.array([0.7, 0.8, 0.9])
 

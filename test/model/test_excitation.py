@@ -6,12 +6,12 @@ import pytest
 import yaml
 
 import reference as ref_model
-from isoglide_ros import excitation as ex
+from isoglide_ros.identification import excitation as ex
 from isoglide_ros.errors import TrajectoryError
-from isoglide_ros.feedforward import check_move
-from isoglide_ros.identification import WARN_CONDITION
-from isoglide_ros.paper import P1
-from isoglide_ros.params import RobotParams
+from isoglide_ros.planning.feedforward import check_move
+from isoglide_ros.identification.fit import WARN_CONDITION
+from isoglide_ros.model.paper import P1
+from isoglide_ros.model.params import RobotParams
 
 PARAMS = RobotParams()
 LIMITS = dict(max_velocity=0.4, max_acceleration=1.5, max_excursion=0.15, clearance=0.15)

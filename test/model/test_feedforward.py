@@ -1,18 +1,18 @@
-"""The drive command of a state (isoglide_ros.feedforward): ratings, saturation, the
+"""The drive command of a state (isoglide_ros.planning.feedforward): ratings, saturation, the
 plausibility bound, and the batch checks of a move (numpy and pytest only)."""
 
 
 import numpy as np
 import pytest
 
-from isoglide_ros.dynamics import drive_forces, forward_dynamics, gravity_forces, inverse_dynamics
+from isoglide_ros.model.dynamics import drive_forces, forward_dynamics, gravity_forces, inverse_dynamics
 from isoglide_ros.errors import DriveLimitError, ImplausibleStateError, ParameterError
 from isoglide_ros.errors import OutOfReachError
-from isoglide_ros.feedforward import (
+from isoglide_ros.planning.feedforward import (
     Feedforward, check_drive_limits, check_move, state_command)
-from isoglide_ros.paper import P1, P2
-from isoglide_ros.params import RobotParams, with_arms
-from isoglide_ros.trajectory import plan_quintic
+from isoglide_ros.model.paper import P1, P2
+from isoglide_ros.model.params import RobotParams, with_arms
+from isoglide_ros.planning.trajectory import plan_quintic
 
 ZERO = [0.0, 0.0, 0.0]
 
@@ -181,7 +181,7 @@ def test_check_move_refuses_a_move_too_fast_for_the_drives():
 
 def test_the_shortest_quintic_within_the_drives_touches_a_limit():
     """P1 -> P2 with 300 N drives: the issue's 0.908 s; 1 % faster breaks a limit."""
-    from isoglide_ros.feedforward import shortest_quintic
+    from isoglide_ros.planning.feedforward import shortest_quintic
     params = robot(force_limit=(300.0,) * 3)
     move = shortest_quintic(params, np.array(P1), np.array(P2))
     assert move.duration == pytest.approx(0.908, abs=0.001)

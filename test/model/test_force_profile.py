@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 import yaml
 
-from isoglide_ros import plots
+from isoglide_ros.cli import plots
 from isoglide_ros.cli import force_profile
-from isoglide_ros.dynamics import drive_forces, inverse_dynamics
-from isoglide_ros.paper import P1, P2, PAPER_LEVELS, paper_move
-from isoglide_ros.params import RobotParams
+from isoglide_ros.model.dynamics import drive_forces, inverse_dynamics
+from isoglide_ros.model.paper import P1, P2, PAPER_LEVELS, paper_move
+from isoglide_ros.model.params import RobotParams
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 CONFIG = os.path.join(REPO, 'config', 'isoglide_t3.yaml')

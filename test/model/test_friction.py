@@ -9,10 +9,10 @@ import pytest
 
 import reference as ref_model
 
-from isoglide_ros.dynamics import drive_forces, friction_forces, inverse_dynamics
+from isoglide_ros.model.dynamics import drive_forces, friction_forces, inverse_dynamics
 from isoglide_ros.errors import StateError
-from isoglide_ros.paper import DURATION, paper_move
-from isoglide_ros.params import FrictionParams, RobotParams
+from isoglide_ros.model.paper import DURATION, paper_move
+from isoglide_ros.model.params import FrictionParams, RobotParams
 
 
 def robot_with_friction(coulomb, viscous, band):

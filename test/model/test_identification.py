@@ -11,19 +11,19 @@ import pytest
 import yaml
 
 import reference as ref_model
-from isoglide_ros.dynamics import drive_forces
+from isoglide_ros.model.dynamics import drive_forces
 from isoglide_ros.errors import IdentificationError
-from isoglide_ros.excitation import design_excitation
-from isoglide_ros.identification import (
+from isoglide_ros.identification.excitation import design_excitation
+from isoglide_ros.identification.fit import (
     MIN_SAMPLES, identify, prepare, write_params_file)
-from isoglide_ros.paper import P1, P2
-from isoglide_ros.params import RobotParams
-from isoglide_ros.physical import (
+from isoglide_ros.model.paper import P1, P2
+from isoglide_ros.model.params import RobotParams
+from isoglide_ros.identification.physical_parameters import (
     MIN_MASS, params_from_barycentric, physical_parameters, physical_violations)
-from isoglide_ros.regressor import PARAMETER_NAMES, barycentric, base_parameters, regressor
-from isoglide_ros.runlog import RunData, read_csv, read_run, write_csv
-from isoglide_ros.simulation import off_nominal_robot
-from isoglide_ros.trajectory import plan_quintic
+from isoglide_ros.identification.regressor import PARAMETER_NAMES, barycentric, base_parameters, regressor
+from isoglide_ros.io.bags import RunData, read_csv, read_run, write_csv
+from isoglide_ros.sim.simulator import off_nominal_robot
+from isoglide_ros.planning.trajectory import plan_quintic
 
 NOMINAL = RobotParams()
 RATE = 500.0   # Hz

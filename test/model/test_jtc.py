@@ -1,4 +1,4 @@
-"""isoglide_ros.jtc against a stand-in of JTC's interpolation (jtc_stand_in.py, written from
+"""isoglide_ros.planning.jtc against a stand-in of JTC's interpolation (jtc_stand_in.py, written from
 ros2_controllers' documented behaviour): the spline JTC runs, the efforts it interpolates
 between the points of an annotated trajectory, and the refusals."""
 
@@ -10,13 +10,13 @@ import pytest
 from jtc_stand_in import JtcStandIn
 from isoglide_ros.errors import (
     DriveLimitError, MessageError, OutOfReachError, StateError, TrajectoryError, WorkspaceError)
-from isoglide_ros.feedforward import check_move, model_forces
-from isoglide_ros.jtc import (
+from isoglide_ros.planning.feedforward import check_move, model_forces
+from isoglide_ros.planning.jtc import (
     JointTrajectorySpline, annotate_trajectory, check_trajectory, joint_permutation,
     move_trajectory)
-from isoglide_ros.paper import DURATION, P1, P2, paper_move
-from isoglide_ros.params import DriveParams, FrictionParams, RobotParams
-from isoglide_ros.trajectory import check_path, plan_quintic, plan_ruckig
+from isoglide_ros.model.paper import DURATION, P1, P2, paper_move
+from isoglide_ros.model.params import DriveParams, FrictionParams, RobotParams
+from isoglide_ros.planning.trajectory import check_path, plan_quintic, plan_ruckig
 
 PARAMS = RobotParams()
 FIELDS = {'quintic': 3, 'cubic': 2, 'linear': 1}

@@ -6,7 +6,7 @@ import os
 import pytest
 
 from isoglide_ros.errors import ParameterError
-from isoglide_ros.params import ArmParams, LinkParams, RobotParams, parameter_specs
+from isoglide_ros.model.params import ArmParams, LinkParams, RobotParams, parameter_specs
 
 CONFIG = os.path.join(os.path.dirname(__file__), '..', '..', 'config', 'isoglide_t3.yaml')
 P = '/**:\n  ros__parameters:\n'

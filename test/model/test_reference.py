@@ -15,7 +15,7 @@ import pytest
 
 import reference as R
 
-from isoglide_ros import dynamics, kinematics
+from isoglide_ros.model import dynamics, kinematics
 from isoglide_ros.errors import OutOfReachError, SingularityError, WorkspaceError
 
 TOL = 1e-8          # relative agreement required of every check
@@ -412,12 +412,12 @@ def test_states_well_inside_are_accepted(rng, make_robot, make_states, to_params
 # The default robot and the paper's test move
 # ----------------------------------------------------------------------------------------
 def test_default_params_are_the_model_md_robot():
-    from isoglide_ros.params import RobotParams
+    from isoglide_ros.model.params import RobotParams
     assert R.from_params(RobotParams()) == R.default_robot()
 
 
 def test_default_robot_at_p1_and_p2():
-    from isoglide_ros.params import RobotParams
+    from isoglide_ros.model.params import RobotParams
     p = RobotParams()
     ref = R.default_robot()
     rng = np.random.default_rng(7)
@@ -441,7 +441,7 @@ def test_default_robot_at_p1_and_p2():
 def test_paper_test_move_levels():
     """Fig. 5-7: F_Aa peaks near 12 N, |F_Ab| near 22 N, F_Ac from about 249 to 255 N;
     the inertial part stays below 1 N.  Both the reference and the library."""
-    from isoglide_ros.params import RobotParams
+    from isoglide_ros.model.params import RobotParams
     p = RobotParams()
     ref = R.default_robot()
     t = np.linspace(0.0, R.T_MOVE, 401)

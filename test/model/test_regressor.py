@@ -7,10 +7,10 @@ import pytest
 
 import reference as ref_model
 from conftest import params_of, random_robot, reachable_states
-from isoglide_ros.dynamics import drive_forces
-from isoglide_ros.excitation import FourierExcitation
-from isoglide_ros.params import FrictionParams, RobotParams
-from isoglide_ros.regressor import (
+from isoglide_ros.model.dynamics import drive_forces
+from isoglide_ros.identification.excitation import FourierExcitation
+from isoglide_ros.model.params import FrictionParams, RobotParams
+from isoglide_ros.identification.regressor import (
     FIRST_FRICTION, PARAMETER_NAMES, barycentric, base_parameters, lagrange_columns,
     regressor)
 

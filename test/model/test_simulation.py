@@ -6,12 +6,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-from isoglide_ros.dynamics import (
+from isoglide_ros.model.dynamics import (
     drive_forces, forward_dynamics, friction_forces, inverse_dynamics, mass_matrix)
 from isoglide_ros.errors import OutOfReachError, ParameterError, WorkspaceError
-from isoglide_ros.paper import DURATION, P1, P2, paper_move
-from isoglide_ros.params import RobotParams, with_arms
-from isoglide_ros.simulation import Command, Drive, Simulator, accelerations
+from isoglide_ros.model.paper import DURATION, P1, P2, paper_move
+from isoglide_ros.model.params import RobotParams, with_arms
+from isoglide_ros.sim.simulator import Command, Drive, Simulator, accelerations
 
 RATE = 2000.0   # Hz, the simulator's default
 NO_GRAVITY = dataclasses.replace(RobotParams(), gravity=(0.0, 0.0, 0.0))
@@ -215,7 +215,7 @@ def test_rate_is_validated():
 
 
 def test_sensor_noise():
-    from isoglide_ros.simulation import SensorNoise
+    from isoglide_ros.sim.simulator import SensorNoise
     rng = np.random.default_rng(3)
     q = rng.uniform(0.5, 1.0, (20000, 3))
     qd = rng.normal(size=q.shape)

@@ -1,4 +1,4 @@
-"""isoglide_ros.time_optimal: the time-optimal timing of the straight path within the drive
+"""isoglide_ros.planning.time_optimal: the time-optimal timing of the straight path within the drive
 limits.
 
 The references are independent of the planner: the model's forces at the sampled states
@@ -18,10 +18,10 @@ import pytest
 import reference as ref_model
 from isoglide_ros.errors import (
     OutOfReachError, SingularityError, StateError, TrajectoryError, WorkspaceError)
-from isoglide_ros.feedforward import check_move, model_forces
-from isoglide_ros.params import ArmParams, LinkParams, RobotParams, with_arms
-from isoglide_ros.time_optimal import plan_time_optimal
-from isoglide_ros.trajectory import check_path
+from isoglide_ros.planning.feedforward import check_move, model_forces
+from isoglide_ros.model.params import ArmParams, LinkParams, RobotParams, with_arms
+from isoglide_ros.planning.time_optimal import plan_time_optimal
+from isoglide_ros.planning.trajectory import check_path
 from toppra_reference import ToppraMove
 
 P1, P2 = ref_model.P1, ref_model.P2
@@ -100,7 +100,7 @@ def test_random_robots_keep_every_limit(rng, make_robot, make_states, to_params)
     """Random robots (masses, lengths, offsets, elbows, gravity in any direction), random
     drives, friction and short moves, from rest or moving: every plan keeps every limit at
     20 kHz, starts at the given state and ends exactly at the goal, at rest."""
-    from isoglide_ros.dynamics import gravity_forces
+    from isoglide_ros.model.dynamics import gravity_forces
     planned = 0
     for _ in range(12):
         ref = make_robot(rng)
@@ -131,7 +131,7 @@ def test_a_pass_that_lands_on_the_goal_keeps_its_friction_lines(monkeypatch):
     range of the fitted friction lines: the pass fell back to three tables and then to the
     one without friction's help, a move 0.24 % slower (17 of 200 random moves fell back).
     From rest the fitted lines hold on the whole line."""
-    import isoglide_ros.line_timing as line_timing
+    import isoglide_ros.planning.line_timing as line_timing
     modes = []
     prepare = line_timing.Line.prepare
 

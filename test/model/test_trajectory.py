@@ -1,4 +1,4 @@
-"""isoglide_ros.trajectory: quintic and Ruckig moves, and the workspace check of a path.
+"""isoglide_ros.planning.trajectory: quintic and Ruckig moves, and the workspace check of a path.
 
 The references are independent of the library: the paper's profile formula (reference.py),
 finite differences of the sampled trajectory, the limits themselves, and the reference
@@ -12,8 +12,8 @@ import pytest
 
 import reference as ref_model
 from isoglide_ros.errors import OutOfReachError, SingularityError, StateError, WorkspaceError
-from isoglide_ros.params import RobotParams
-from isoglide_ros.trajectory import (
+from isoglide_ros.model.params import RobotParams
+from isoglide_ros.planning.trajectory import (
     DEFAULT_SPACING, TrajectoryError, check_path, path_spacing, plan_quintic, plan_ruckig)
 
 P1, P2 = ref_model.P1, ref_model.P2

@@ -18,7 +18,7 @@ import toppra.algorithm
 import toppra.constraint
 from toppra.constraint.linear_constraint import LinearConstraint, canlinear_colloc_to_interpolate
 
-from isoglide_ros.dynamics import inverse_dynamics
+from isoglide_ros.model.dynamics import inverse_dynamics
 
 toppra.setup_logging('WARNING')
 

@@ -7,8 +7,8 @@ import node_helpers  # noqa: F401  (sets the DDS environment before rclpy starts
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
-from isoglide_ros.executables import Executables
-from isoglide_ros.graph import NodeGraph
+from isoglide_ros.tools.executables import Executables
+from isoglide_ros.tools.process_graph import NodeGraph
 
 
 @pytest.fixture

@@ -14,7 +14,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from node_helpers import CONFIG, spin_until
 from isoglide_ros.nodes.convert import joint_state, time_msg
 from isoglide_ros.nodes.dynamics_node import DIAGNOSTIC_NAME, DynamicsNode
-from isoglide_ros.params import RobotParams
+from isoglide_ros.model.params import RobotParams
 
 PARAMS = RobotParams.from_yaml(CONFIG)
 NAMES = list(PARAMS.joint_names)

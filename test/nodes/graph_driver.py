@@ -4,8 +4,8 @@ namespace argv[1], until SIGINT. Prints `pgids {name: pgid}` once all of them pu
 import json
 import sys
 
-from isoglide_ros.executables import NODES, Executables
-from isoglide_ros.graph import NodeGraph
+from isoglide_ros.tools.executables import NODES, Executables
+from isoglide_ros.tools.process_graph import NodeGraph
 
 
 def main():

@@ -1,5 +1,5 @@
 """Helpers for tests that start real ROS 2 nodes (imported as `node_helpers`); node
-processes run on isoglide_ros.graph (the `node_graph` fixture of conftest.py).
+processes run on isoglide_ros.tools.process_graph (the `node_graph` fixture of conftest.py).
 
 DDS traffic stays on this machine and on a domain of this test run, so parallel runs
 (and other developers' nodes) do not hear each other.
@@ -8,7 +8,7 @@ DDS traffic stays on this machine and on a domain of this test run, so parallel 
 import os
 import time
 
-from isoglide_ros.graph import use_local_domain
+from isoglide_ros.tools.process_graph import use_local_domain
 
 use_local_domain(os.environ.get('ROS_DOMAIN_ID') or 20 + os.getpid() % 80)
 

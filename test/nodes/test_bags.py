@@ -14,8 +14,8 @@ from sensor_msgs.msg import JointState
 from isoglide_ros.cli import identify as identify_cli
 from isoglide_ros.errors import IdentificationError
 from isoglide_ros.nodes.convert import joint_state
-from isoglide_ros.nodes.record import write_messages
-from isoglide_ros.runlog import bag_messages, read_run
+from isoglide_ros.nodes.record_node import write_messages
+from isoglide_ros.io.bags import bag_messages, read_run
 
 NAMES = ('q_a', 'q_b', 'q_c')
 START = 1_750_000_000_123_456_789   # ns
@@ -169,7 +169,7 @@ def test_joint_state_parser_matches_rclpy(rng):
     """Fast DDS pads a message to 8 bytes (rosbags 0.11 refuses such JointStates): every
     shape reads as rclpy reads it."""
     from rclpy.serialization import serialize_message
-    from isoglide_ros.runlog import parse_joint_state
+    from isoglide_ros.io.bags import parse_joint_state
     for _ in range(200):
         count = int(rng.integers(0, 6))
         names = [''.join(rng.choice(list('abcdefgh_'), int(rng.integers(1, 12))))

@@ -8,7 +8,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 
 from isoglide_ros.errors import MessageError
-from isoglide_ros.nodes.cdr import JointStateReader, JointStateWriter, read_joint_state
+from isoglide_ros.io.cdr import JointStateReader, JointStateWriter, read_joint_state
 
 
 def random_joint_state(rng):
@@ -103,7 +103,7 @@ def test_truncated_bytes_are_malformed(cut):
 
 def test_rclpy_reads_the_setpoint_trajectory_writer():
     from trajectory_msgs.msg import JointTrajectory
-    from isoglide_ros.nodes.cdr import SetpointTrajectoryWriter
+    from isoglide_ros.io.cdr import SetpointTrajectoryWriter
     rng = np.random.default_rng(6)
     for names in (['q_a', 'q_b', 'q_c'], ['joint_1', 'x', 'é3']):
         writer = SetpointTrajectoryWriter(names)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from node_helpers import REPO
-from isoglide_ros.graph import NodeGraph
+from isoglide_ros.tools.process_graph import NodeGraph
 
 TIMEOUT = 240   # s: the short demo takes about 60 s
 
@@ -124,7 +124,7 @@ def test_the_time_optimal_act_is_faster_than_the_quintic_within_the_same_limits(
 def test_the_tuning_act_identifies_the_real_robot_and_tracks_better(short_demo):
     """The identified file tracks the real robot (payload, friction) far better than the
     nominal one; the PD alone is the worst; the files are written and loadable."""
-    from isoglide_ros.params import RobotParams
+    from isoglide_ros.model.params import RobotParams
     out, stdout, _ = short_demo
     nominal = max(table_row(stdout, 'nominal file + PD'))
     identified = max(table_row(stdout, 'identified file + PD'))

@@ -8,10 +8,10 @@ from rclpy.parameter import Parameter
 
 from dynamics_harness import PARAMS, full_setpoint, setpoint
 from node_helpers import spin_until
-from isoglide_ros.acceleration import differentiate
-from isoglide_ros.dynamics import drive_forces, gravity_forces, inverse_dynamics
-from isoglide_ros.paper import P1, P2
-from isoglide_ros.trajectory import plan_quintic
+from isoglide_ros.planning.acceleration_estimator import differentiate
+from isoglide_ros.model.dynamics import drive_forces, gravity_forces, inverse_dynamics
+from isoglide_ros.model.paper import P1, P2
+from isoglide_ros.planning.trajectory import plan_quintic
 
 EPOCH = 1_700_000_000 * 10**9   # ns
 PERIOD = 2_000_000              # ns: 500 Hz

@@ -14,11 +14,11 @@ from trajectory_msgs.msg import JointTrajectory
 
 from node_helpers import CONFIG, spin_until
 from dynamics_harness import NAMES, PARAMS, full_setpoint, namespace, setpoint
-from isoglide_ros.dynamics import gravity_forces, inverse_dynamics, mass_matrix
+from isoglide_ros.model.dynamics import gravity_forces, inverse_dynamics, mass_matrix
 from isoglide_ros.nodes.convert import joint_state, stamp_ns, time_msg
 from isoglide_ros.nodes.dynamics_node import DIAGNOSTIC_NAME, DynamicsNode
-from isoglide_ros.paper import DURATION, P1, P2, paper_move
-from isoglide_ros.params import RobotParams
+from isoglide_ros.model.paper import DURATION, P1, P2, paper_move
+from isoglide_ros.model.params import RobotParams
 
 EPOCH = 1_700_000_000 * 10**9  # ns: stamps like ROS time, to exercise their precision
 Q_SINGULAR = [0.4, 0.5, 1.4227]  # m: arm a stretched, |sin phi2| = 0.081 < 0.1

@@ -5,11 +5,11 @@ import numpy as np
 
 from dynamics_harness import PARAMS, setpoint
 from node_helpers import spin_until
-from isoglide_ros.acceleration import differentiate
-from isoglide_ros.dynamics import drive_forces
+from isoglide_ros.planning.acceleration_estimator import differentiate
+from isoglide_ros.model.dynamics import drive_forces
 from isoglide_ros.nodes.convert import stamp_ns
-from isoglide_ros.paper import P1, P2
-from isoglide_ros.trajectory import plan_quintic
+from isoglide_ros.model.paper import P1, P2
+from isoglide_ros.planning.trajectory import plan_quintic
 
 EPOCH = 1_700_000_000 * 10**9   # ns
 PERIOD = 2_000_000              # ns: 500 Hz

@@ -21,10 +21,10 @@ from jtc_stand_in import JtcStandIn  # noqa: E402
 
 from dynamics_harness import NAMES, PARAMS, setpoint  # noqa: E402
 from node_helpers import spin_until  # noqa: E402
-from isoglide_ros.dynamics import drive_forces  # noqa: E402
+from isoglide_ros.model.dynamics import drive_forces  # noqa: E402
 from isoglide_ros.nodes.convert import duration_ns, time_msg  # noqa: E402
-from isoglide_ros.paper import P1, P2, paper_move  # noqa: E402
-from isoglide_ros.trajectory import plan_ruckig  # noqa: E402
+from isoglide_ros.model.paper import P1, P2, paper_move  # noqa: E402
+from isoglide_ros.planning.trajectory import plan_ruckig  # noqa: E402
 
 FIELDS = ('positions', 'velocities', 'accelerations')
 ORDER = [2, 0, 1]          # the messages list q_c, q_a, q_b

@@ -9,10 +9,10 @@ from sensor_msgs.msg import JointState
 
 from node_helpers import CONFIG, spin_until
 from trajectory_harness import FAST, NAMES, NAMESPACE, P1, P2, PARAMS, ZERO, trajectory_starter
-from isoglide_ros.dynamics import drive_forces
+from isoglide_ros.model.dynamics import drive_forces
 from isoglide_ros.nodes.convert import stamp_ns
 from isoglide_ros.nodes.dynamics_node import DynamicsNode
-from isoglide_ros.trajectory import plan_ruckig
+from isoglide_ros.planning.trajectory import plan_ruckig
 
 NS = 1_000_000_000
 FRICTION = {'arm_a.friction.coulomb': 8.0, 'arm_c.friction.viscous': 40.0}

@@ -1,4 +1,4 @@
-"""isoglide_ros.graph: a node that dies is named with its log tail, a stop is bounded, and
+"""isoglide_ros.tools.process_graph: a node that dies is named with its log tail, a stop is bounded, and
 nothing of a graph outlives its driver's Ctrl-C (checked by process group, in /proc)."""
 
 import json
@@ -10,7 +10,7 @@ import time
 import pytest
 
 from node_helpers import REPO
-from isoglide_ros.graph import NodeExited, group_alive, parameter_args
+from isoglide_ros.tools.process_graph import NodeExited, group_alive, parameter_args
 
 TIMEOUT = 30.0   # s: the helper's wait for a graph to come up
 

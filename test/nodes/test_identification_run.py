@@ -17,19 +17,19 @@ import numpy as np
 import pytest
 
 from isoglide_ros.cli.identify import run_identification
-from isoglide_ros.dynamics import drive_forces
-from isoglide_ros.excitation import design_excitation
-from isoglide_ros.identification import identify, write_params_file
+from isoglide_ros.model.dynamics import drive_forces
+from isoglide_ros.identification.excitation import design_excitation
+from isoglide_ros.identification.fit import identify, write_params_file
 from isoglide_ros.nodes.convert import joint_state
 from isoglide_ros.nodes.dynamics_node import DynamicsNode
-from isoglide_ros.nodes.record import write_messages
-from isoglide_ros.nodes.robot_parameters import robot_params_of
-from isoglide_ros.paper import P1, P2
-from isoglide_ros.params import RobotParams
-from isoglide_ros.regressor import barycentric
-from isoglide_ros.runlog import RunData
-from isoglide_ros.simulation import off_nominal_robot, SensorNoise, track
-from isoglide_ros.trajectory import plan_quintic
+from isoglide_ros.nodes.record_node import write_messages
+from isoglide_ros.nodes.parameters import robot_params_of
+from isoglide_ros.model.paper import P1, P2
+from isoglide_ros.model.params import RobotParams
+from isoglide_ros.identification.regressor import barycentric
+from isoglide_ros.io.bags import RunData
+from isoglide_ros.sim.simulator import off_nominal_robot, SensorNoise, track
+from isoglide_ros.planning.trajectory import plan_quintic
 
 CONFIG = os.path.join(os.path.dirname(__file__), '..', '..', 'config', 'isoglide_t3.yaml')
 NOMINAL = RobotParams.from_yaml(CONFIG)

@@ -19,12 +19,12 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from node_helpers import CONFIG, REPO, spin_until
-from isoglide_ros.dynamics import drive_forces, gravity_forces, inverse_dynamics
-from isoglide_ros.jtc import JointTrajectorySpline, joint_permutation
+from isoglide_ros.model.dynamics import drive_forces, gravity_forces, inverse_dynamics
+from isoglide_ros.planning.jtc import JointTrajectorySpline, joint_permutation
 from isoglide_ros.nodes.convert import duration_ns, fill_message, stamp_ns
 from isoglide_ros.nodes.dynamics_node import DynamicsNode
-from isoglide_ros.paper import P1, P2, paper_move
-from isoglide_ros.params import RobotParams
+from isoglide_ros.model.paper import P1, P2, paper_move
+from isoglide_ros.model.params import RobotParams
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'model'))
 from jtc_stand_in import JtcStandIn  # noqa: E402  (JTC's interpolation, from its docs)

@@ -5,7 +5,7 @@ import pytest
 from rclpy.node import Node
 
 from isoglide_ros.nodes.param_files import _matches, own_sections_first
-from isoglide_ros.nodes.robot_parameters import robot_params_of
+from isoglide_ros.nodes.parameters import robot_params_of
 from isoglide_ros.nodes.simulator_node import SimulatorNode
 
 SHARED = '/**:\n  ros__parameters:\n    platform: {mass: 5.0}\n    arm_a: {slider_mass: 2.0}\n'
@@ -76,7 +76,7 @@ def test_wildcards_and_namespaces(ros_context, tmp_path):
 def test_the_tuning_demo_file(ros_context):
     """config/tuning_demo.yaml: the simulator plays its own robot, the others the nominal."""
     import os
-    from isoglide_ros.params import RobotParams
+    from isoglide_ros.model.params import RobotParams
     path = os.path.join(os.path.dirname(__file__), '..', '..', 'config', 'tuning_demo.yaml')
     nominal = RobotParams.from_yaml(path)
     real = RobotParams.from_yaml(path, 'simulator_node')

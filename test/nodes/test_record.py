@@ -8,13 +8,13 @@ import yaml
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
-from isoglide_ros.runlog import bag_messages, read_run
+from isoglide_ros.io.bags import bag_messages, read_run
 
 NAMES = ('q_a', 'q_b', 'q_c')
 
 
 def record_command(*args):
-    return [sys.executable, '-m', 'isoglide_ros.nodes.record', *args]
+    return [sys.executable, '-m', 'isoglide_ros.nodes.record_node', *args]
 
 
 def wait_for(process, text, timeout):

@@ -6,8 +6,8 @@ import pytest
 from rclpy.node import Node
 
 from isoglide_ros.errors import ParameterError
-from isoglide_ros.nodes.robot_parameters import declare_robot_parameters
-from isoglide_ros.params import RobotParams
+from isoglide_ros.nodes.parameters import declare_robot_parameters
+from isoglide_ros.model.params import RobotParams
 
 from node_helpers import CONFIG, spin_until
 

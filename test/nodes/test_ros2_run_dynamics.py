@@ -14,12 +14,12 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from node_helpers import CONFIG, spin_until
-from isoglide_ros.dynamics import gravity_forces
-from isoglide_ros.executables import Executables, clean_env, colcon_build, site_packages
-from isoglide_ros.graph import NodeGraph
+from isoglide_ros.model.dynamics import gravity_forces
+from isoglide_ros.tools.executables import Executables, clean_env, colcon_build, site_packages
+from isoglide_ros.tools.process_graph import NodeGraph
 from isoglide_ros.nodes.convert import joint_state, stamp_ns
-from isoglide_ros.paper import P1
-from isoglide_ros.params import RobotParams
+from isoglide_ros.model.paper import P1
+from isoglide_ros.model.params import RobotParams
 
 PACKAGE = 'isoglide_ros'
 

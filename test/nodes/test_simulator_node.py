@@ -12,13 +12,13 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from node_helpers import spin_until
-from isoglide_ros.dynamics import gravity_forces
+from isoglide_ros.model.dynamics import gravity_forces
 from isoglide_ros.errors import ParameterError
-from isoglide_ros.kinematics import passive_angles
+from isoglide_ros.model.kinematics import passive_angles
 from isoglide_ros.nodes.convert import joint_state, stamp_ns
 from isoglide_ros.nodes.simulator_node import SimulatorNode
-from isoglide_ros.paper import P1
-from isoglide_ros.params import RobotParams
+from isoglide_ros.model.paper import P1
+from isoglide_ros.model.params import RobotParams
 
 NAMES = ('q_a', 'q_b', 'q_c')
 PARAMS = RobotParams()

@@ -20,7 +20,7 @@ from jtc_stand_in import JtcStandIn  # noqa: E402
 from trajectory_harness import (  # noqa: E402
     FAST, NAMES, NS, P1, P2, PARAMS, ZERO, trajectory_starter)
 from isoglide_ros.nodes.convert import duration_ns, stamp_ns, time_msg  # noqa: E402
-from isoglide_ros.trajectory import plan_quintic, plan_ruckig  # noqa: E402
+from isoglide_ros.planning.trajectory import plan_quintic, plan_ruckig  # noqa: E402
 
 FIELDS = ('positions', 'velocities', 'accelerations')
 ORDER = [1, 2, 0]                    # the messages list q_b, q_c, q_a

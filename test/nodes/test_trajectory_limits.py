@@ -9,7 +9,7 @@ from rclpy.parameter_client import AsyncParameterClient
 
 from node_helpers import spin_until
 from trajectory_harness import NAMES, NAMESPACE, P1, P2, PARAMS, paper_profile, trajectory_starter
-from isoglide_ros.dynamics import gravity_forces, inverse_dynamics
+from isoglide_ros.model.dynamics import gravity_forces, inverse_dynamics
 
 
 @pytest.fixture
@@ -104,8 +104,8 @@ def test_time_optimal_streams_the_fastest_move_within_the_drives(start):
     """|F| <= 300 N, |q-dot| <= 2 m/s: P1 -> P2 in 0.574 s (TOPP-RA: 0.574 s). Every
     setpoint is the planned move at its stamp, and its drive forces, by the model at the
     setpoint's q, q-dot, q-ddot, are within the limit to 0.1 %."""
-    from isoglide_ros.dynamics import drive_forces
-    from isoglide_ros.time_optimal import plan_time_optimal
+    from isoglide_ros.model.dynamics import drive_forces
+    from isoglide_ros.planning.time_optimal import plan_time_optimal
     h, node = start(**TIME_OPTIMAL)
     h.send_joint_goal(NAMES, P2)
     moving = status_values(h.wait_status('moving'))
@@ -130,7 +130,7 @@ def test_time_optimal_streams_the_fastest_move_within_the_drives(start):
 
 
 def test_a_goal_during_a_time_optimal_move_brakes_without_a_jump(start):
-    from isoglide_ros.dynamics import drive_forces
+    from isoglide_ros.model.dynamics import drive_forces
     h, node = start(**TIME_OPTIMAL)
     h.send_joint_goal(NAMES, P2)
     h.wait_status('moving')

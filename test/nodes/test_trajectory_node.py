@@ -20,10 +20,10 @@ from trajectory_harness import (
     FAST, NAMES, NAMESPACE, NS, P1, P2, PARAMS, Q_SINGULAR, ZERO, Harness, paper_profile,
     trajectory_starter)
 from isoglide_ros.errors import ParameterError
-from isoglide_ros.kinematics import passive_angles
+from isoglide_ros.model.kinematics import passive_angles
 from isoglide_ros.nodes.convert import time_msg
 from isoglide_ros.nodes.trajectory_node import TrajectoryNode
-from isoglide_ros.trajectory import plan_ruckig
+from isoglide_ros.planning.trajectory import plan_ruckig
 
 
 @pytest.fixture

@@ -16,7 +16,7 @@ from trajectory_msgs.msg import JointTrajectory
 from node_helpers import CONFIG, spin_until
 from isoglide_ros.nodes.convert import stamp_ns
 from isoglide_ros.nodes.trajectory_node import TrajectoryNode
-from isoglide_ros.params import RobotParams
+from isoglide_ros.model.params import RobotParams
 
 PARAMS = RobotParams.from_yaml(CONFIG)
 NAMES = list(PARAMS.joint_names)

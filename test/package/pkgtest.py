@@ -1,10 +1,10 @@
 """Helpers of the packaging tests: the executables, a clean env, their checks (processes on
-isoglide_ros.graph)."""
+isoglide_ros.tools.process_graph)."""
 
 from pathlib import Path
 
-from isoglide_ros import executables
-from isoglide_ros.graph import GraphTimeout, NodeGraph
+from isoglide_ros.tools import executables
+from isoglide_ros.tools.process_graph import GraphTimeout, NodeGraph
 
 REPO = Path(__file__).resolve().parents[2]
 PACKAGE = 'isoglide_ros'
@@ -24,7 +24,7 @@ EXECUTABLES = {
     'trajectory_node': ('isoglide_ros.nodes.trajectory_node', 'spin'),
     'dynamics_node': ('isoglide_ros.nodes.dynamics_node', 'spin'),
     'simulator_node': ('isoglide_ros.nodes.simulator_node', 'spin'),
-    'record': ('isoglide_ros.nodes.record', 'help'),
+    'record': ('isoglide_ros.nodes.record_node', 'help'),
     'identify': ('isoglide_ros.cli.identify', 'help'),
     'excitation': ('isoglide_ros.cli.excitation', 'help'),
 }
@@ -52,7 +52,7 @@ class Env(dict):
 
 def clean_env(**extra):
     """This process's environment without ROS/colcon workspace variables, plus ``extra``
-    (isoglide_ros.executables.clean_env: the venv's own bootstrap stays)."""
+    (isoglide_ros.tools.executables.clean_env: the venv's own bootstrap stays)."""
     return Env(executables.clean_env(**extra))
 
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
 
-from isoglide_ros.executables import colcon_build
+from isoglide_ros.tools.executables import colcon_build
 from pkgtest import EXECUTABLES, PACKAGE, REPO, check_runs, clean_env, module_in_source
 
 PYVER = f'python{sys.version_info.major}.{sys.version_info.minor}'

@@ -6,7 +6,7 @@ a, b, c and SI units; results keep the leading shape. The arithmetic is in `arm.
 
 import numpy as np
 
-from isoglide_ros.arm import ArmSolution, arm_solve, refuse
+from isoglide_ros.model.arm import ArmSolution, arm_solve, refuse
 from isoglide_ros.errors import StateError
 
 _STATE_NAMES = ('q', 'qd', 'qdd')

@@ -32,11 +32,11 @@ import numpy as np
 import scipy.signal
 import yaml
 
-from isoglide_ros.dynamics import drive_forces
+from isoglide_ros.model.dynamics import drive_forces
 from isoglide_ros.errors import IdentificationError, WorkspaceError
-from isoglide_ros.params import RobotParams, _merge, parameter_specs
-from isoglide_ros.physical import params_from_barycentric, physical_parameters, scales
-from isoglide_ros.regressor import (
+from isoglide_ros.model.params import RobotParams, _merge, parameter_specs
+from isoglide_ros.identification.physical_parameters import params_from_barycentric, physical_parameters, scales
+from isoglide_ros.identification.regressor import (
     PARAMETER_NAMES, barycentric, base_parameters, lagrange_columns, regressor)
 
 CUTOFF = 10.0            # Hz: the default cut-off of the filter (-6 dB after two passes)

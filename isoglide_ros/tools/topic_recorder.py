@@ -17,7 +17,7 @@ rclpy is imported when a Recorder is made.
 
 import time
 
-from isoglide_ros.nodes.cdr import read_stamp   # no ROS import
+from isoglide_ros.io.cdr import read_stamp   # no ROS import
 
 DEPTH = 1000   # queue of a recorded topic: seconds of a 1 kHz stream on a starved machine
 

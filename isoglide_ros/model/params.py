@@ -159,7 +159,7 @@ class RobotParams:
     @functools.cached_property
     def arm_constants(self):
         """Per-arm constants of the closed-form model, derived once (the params are frozen)."""
-        from isoglide_ros.arm import arm_constants
+        from isoglide_ros.model.arm import arm_constants
         return arm_constants(self)
 
     @classmethod

@@ -27,7 +27,7 @@ import numpy as np
 import ruckig
 
 from isoglide_ros.errors import StateError, TrajectoryError, WorkspaceError
-from isoglide_ros.kinematics import as_states, passive_angles
+from isoglide_ros.model.kinematics import as_states, passive_angles
 
 RUCKIG_MAX_DURATION = 7e3   # s, the longest trajectory Ruckig computes
 QUINTIC_MAX_DURATION = 7e3  # s, the longest quintic the shortest-duration search tries

@@ -13,9 +13,9 @@ import math
 
 import numpy as np
 
-from isoglide_ros.arm import arm_mass, arm_solve, single_check
+from isoglide_ros.model.arm import arm_mass, arm_solve, single_check
 from isoglide_ros.errors import StateError
-from isoglide_ros.kinematics import as_state_set, as_states, batch_check
+from isoglide_ros.model.kinematics import as_state_set, as_states, batch_check
 
 _REST = (0.0, 0.0, 0.0)
 CHUNK = 8192  # states per numpy pass (bench/bench_dynamics.py: 4096 to 16384 are best)

@@ -4,8 +4,8 @@ import math
 
 import numpy as np
 
-from isoglide_ros.identification import WARN_BIAS_SIGMA, relative_std
-from isoglide_ros.regressor import PARAMETER_NAMES, unit
+from isoglide_ros.identification.fit import WARN_BIAS_SIGMA, relative_std
+from isoglide_ros.identification.regressor import PARAMETER_NAMES, unit
 
 AXES = 'abc'
 PLOT_POINTS = 3000   # samples per curve at most (the figure stays light)

@@ -1,4 +1,4 @@
-"""The robot's ROS parameters, declared from the one schema in isoglide_ros.params.
+"""The robot's ROS parameters, declared from the one schema in isoglide_ros.model.params.
 
 Every node of the package declares the same robot parameters (dotted names such as
 ``arm_a.link2.mass``, read from the ``/**`` section of config/isoglide_t3.yaml) and
@@ -13,7 +13,7 @@ from rclpy.parameter import Parameter
 
 from isoglide_ros.errors import IsoglideError, ParameterError
 from isoglide_ros.nodes.param_files import own_sections_first
-from isoglide_ros.params import RobotParams, parameter_specs
+from isoglide_ros.model.params import RobotParams, parameter_specs
 
 SPECS = parameter_specs()
 NAMES = frozenset(spec.name for spec in SPECS)

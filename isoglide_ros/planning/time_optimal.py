@@ -19,7 +19,7 @@ instant, not only at grid points. The timing is the largest x at every s that ca
 stop at the goal: a backward pass computes, segment by segment, the largest controllable x
 (exact for the discretized problem: a small linear programme in (u, x) solved in closed
 form) and a forward pass accelerates as hard as the limits allow without leaving it; both
-are loops over precomputed lines (isoglide_ros.line_timing).
+are loops over precomputed lines (isoglide_ros.planning.line_timing).
 
 A start that moves (a goal that arrives during a move) continues along its line if the goal
 lies ahead on it and can still be reached at rest; otherwise the move brakes time-optimally
@@ -34,10 +34,10 @@ import math
 
 import numpy as np
 
-from isoglide_ros.dynamics import inverse_dynamics
+from isoglide_ros.model.dynamics import inverse_dynamics
 from isoglide_ros.errors import TrajectoryError
-from isoglide_ros.line_timing import Line, OutOfRange
-from isoglide_ros.trajectory import _limits, _vector, path_spacing
+from isoglide_ros.planning.line_timing import Line, OutOfRange
+from isoglide_ros.planning.trajectory import _limits, _vector, path_spacing
 
 MIN_SEGMENTS = 200          # segments of s on any line (accuracy of the timing)
 MAX_SEGMENTS = 4000         # a line longer than this many path_spacing steps: coarser steps

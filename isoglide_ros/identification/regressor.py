@@ -25,8 +25,8 @@ from typing import NamedTuple
 import numpy as np
 import scipy.linalg
 
-from isoglide_ros.arm import ARM_NAMES, arm_solve
-from isoglide_ros.kinematics import as_state_set, batch_check
+from isoglide_ros.model.arm import ARM_NAMES, arm_solve
+from isoglide_ros.model.kinematics import as_state_set, batch_check
 
 ARM_CONSTANTS = ('a0', 'a1_const', 'a2', 'h', 'gm1', 'gm2')
 ARM_PARAMETERS = ('slider_mass', 'link2.mass', 'link2.first_moment', 'link2.joint_inertia',

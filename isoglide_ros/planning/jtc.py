@@ -5,7 +5,7 @@ interpolates a trajectory_msgs/JointTrajectory segment by segment: quintic where
 carry positions, velocities and accelerations, cubic with positions and velocities, linear
 with positions alone; the ``effort`` field linearly. :class:`JointTrajectorySpline` is that
 spline, built from point arrays; it has the ``duration``, ``speed_bound`` and ``at(t)`` of the
-planners of :mod:`isoglide_ros.trajectory`, so ``trajectory.check_path`` and
+planners of :mod:`isoglide_ros.planning.trajectory`, so ``trajectory.check_path`` and
 ``feedforward.check_move`` take it unchanged.
 
 - :func:`annotate_trajectory`: the drive forces at every point (one batch model call), the
@@ -34,7 +34,7 @@ import numpy.ma  # noqa: F401
 
 from isoglide_ros.errors import (
     DriveLimitError, MessageError, StateError, TrajectoryError, WorkspaceError)
-from isoglide_ros.feedforward import check_drive_limits, model_forces
+from isoglide_ros.planning.feedforward import check_drive_limits, model_forces
 
 KINDS = ('linear', 'cubic', 'quintic')   # by the fields every point carries
 NS = 1e-9                     # s: time_from_start is integer nanoseconds
@@ -337,7 +337,7 @@ def check_trajectory(params, spline, terms='full', spacing=None):
             point, or of the point that starts the failing segment (-1: the join before
             point 0); the message names it.
     """
-    from isoglide_ros.trajectory import first_workspace_failure, sample_path
+    from isoglide_ros.planning.trajectory import first_workspace_failure, sample_path
 
     times, q, qd, qdd = sample_path(params, spline, spacing, spline.times)
     try:   # the model refuses the poses the workspace check refuses (one kernel)

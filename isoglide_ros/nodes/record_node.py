@@ -34,7 +34,7 @@ from rclpy.validate_topic_name import InvalidTopicNameException, validate_topic_
 from isoglide_ros.errors import IsoglideError
 from isoglide_ros.nodes.draining import create_draining_subscription
 from isoglide_ros.nodes.run import STOP_TIMEOUT, run
-from isoglide_ros.runlog import STORAGES, BagWriter
+from isoglide_ros.io.bags import STORAGES, BagWriter
 
 NAME = 'record'
 DEFAULT_TOPICS = ('/joint_states',)

@@ -19,7 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from isoglide_ros.dynamics import drive_forces, gravity_forces, inverse_dynamics, state_forces
+from isoglide_ros.model.dynamics import drive_forces, gravity_forces, inverse_dynamics, state_forces
 from isoglide_ros.errors import (
     DriveLimitError, ImplausibleStateError, ParameterError, WorkspaceError)
 
@@ -184,7 +184,7 @@ def check_move(params, trajectory, terms='full', spacing=None):
         DriveLimitError: the first sample over a rating (message names the time, axis and
             force; the error carries .time, .q, .axis, .value, .limit).
     """
-    from isoglide_ros.trajectory import raise_path_failure, sample_path   # imports ruckig
+    from isoglide_ros.planning.trajectory import raise_path_failure, sample_path   # imports ruckig
 
     times, q, qd, qdd = sample_path(params, trajectory, spacing)
     try:   # the model refuses the poses check_path refuses (the same kernel and check)
@@ -215,7 +215,7 @@ def shortest_quintic(params, start, goal, terms='full', tolerance=1e-4):
         DriveLimitError: no duration up to 1000 s fits (holding still needs more).
         OutOfReachError, SingularityError: the path leaves the workspace.
     """
-    from isoglide_ros.trajectory import plan_quintic
+    from isoglide_ros.planning.trajectory import plan_quintic
 
     rest = np.zeros(3)
 

@@ -12,7 +12,7 @@ drives' velocity_limit), |q - q0| within an excursion, every arm's |sin phi2| at
 singularity margin plus a clearance. The result is then checked as a whole move by
 feedforward.check_move (workspace at the path spacing, drive force and velocity limits).
 
-`FourierExcitation` is a trajectory like those of `isoglide_ros.trajectory` (``.at(t)``,
+`FourierExcitation` is a trajectory like those of `isoglide_ros.planning.trajectory` (``.at(t)``,
 ``.duration``, ``.start``, ``.goal``, ``.speed_bound``); `joint_trajectory` turns it into a
 trajectory_msgs/JointTrajectory as a nested dict (the YAML that ``ros2 topic pub`` takes).
 No ROS import.
@@ -25,10 +25,10 @@ import scipy.linalg
 import scipy.optimize
 import yaml
 
-from isoglide_ros.arm import arm_solve
+from isoglide_ros.model.arm import arm_solve
 from isoglide_ros.errors import TrajectoryError
-from isoglide_ros.feedforward import check_move
-from isoglide_ros.regressor import base_parameters, columns, lenient_check
+from isoglide_ros.planning.feedforward import check_move
+from isoglide_ros.identification.regressor import base_parameters, columns, lenient_check
 
 PERIOD = 15.0           # s, base period (4 periods: the 60 s run)
 PERIODS = 4
@@ -39,6 +39,11 @@ MAX_EXCURSION = 0.2     # m, largest |q - q0| per axis
 CLEARANCE = 0.1         # added to the singularity margin on |sin phi2|
 SAMPLES = 100           # per period, for the condition number
 CONSTRAINT_SAMPLES = 400   # per period, for the limits
+FINE_SAMPLES = 8000     # per period, for the final bound of every peak
+# sin^2 phi2 dips between two fine samples by at most max|d^2/dt^2| h^2 / 8: about 2e-6
+# at the excitation's speeds and accelerations on links of 0.63 m (h = 2 ms); 1e-5 covers
+# links down to 0.15 m
+CLEARANCE_SLACK = 1e-5
 ITERATIONS = 60         # SLSQP iterations
 SPACING = 0.1           # s between JointTrajectory points (the YAML stays < 128 kB for 60 s)
 
@@ -214,13 +219,35 @@ class _Problem:
                 bounds += [np.full(len(per_axis), limit[j])] * 2
         return np.vstack(rows), np.concatenate(bounds)
 
-    def fine_ratio(self, x):
-        """The largest |q - q0|, |qd|, |qdd| over their limits on a 20-times finer sampling
-        of the period (the constraints hold on CONSTRAINT_SAMPLES)."""
-        fine = np.arange(20 * CONSTRAINT_SAMPLES) * self.period / (20 * CONSTRAINT_SAMPLES)
+    def peak_ratio(self, x):
+        """An upper bound of the largest |q - q0|, |qd|, |qdd| over their limits, over the
+        whole period (the constraints hold only at CONSTRAINT_SAMPLES).
+
+        Each is a trigonometric polynomial f: at its peak f' = 0, so a sample within h/2
+        of it is below the peak by at most max|f''| h^2 / 8, and max|f''| is at most the
+        sum of its harmonics' amplitudes (k w)^2 hypot(alpha_k, beta_k) (times (k w)^n
+        for the n-th derivative). Scaling x by 1 / peak_ratio puts every peak within its
+        limit by construction, whatever the machine's last digits."""
+        fine = np.arange(FINE_SAMPLES) * self.period / FINE_SAMPLES
+        h = self.period / FINE_SAMPLES
         q, qd, qdd = self.states(x, _design_matrices(self.harmonics, self.period, fine))
-        return max(float((np.abs(v) / limit).max())
-                   for v, limit in zip((q - self.q0, qd, qdd), self.limits))
+        alpha, beta = self.coefficients(x)
+        w = 2.0 * math.pi / self.period * np.arange(1, self.harmonics + 1)
+        amplitude = np.hypot(alpha, beta)                              # (3, H)
+        ratio = 0.0
+        for n, (values, limit) in enumerate(zip((q - self.q0, qd, qdd), self.limits)):
+            curvature = amplitude @ w ** (n + 2)                       # (3,) max |f''|
+            peak = np.abs(values).max(axis=0) + curvature * h ** 2 / 8.0
+            ratio = max(ratio, float((peak / limit).max()))
+        return ratio * (1.0 + 1e-12)   # the rounding of the bound itself
+
+    def fine_clearance(self, x):
+        """The smallest sin^2 phi2 - (margin + clearance)^2 over arms on the fine sampling,
+        less CLEARANCE_SLACK (what a sin^2 phi2 can dip between two fine samples)."""
+        fine = np.arange(FINE_SAMPLES) * self.period / FINE_SAMPLES
+        q = self.states(x, _design_matrices(self.harmonics, self.period, fine))[0]
+        cos2 = arm_cosines(self.params, q)
+        return float((1.0 - cos2 ** 2 - self.min_sin_sq).min()) - CLEARANCE_SLACK
 
     def workspace(self, x):
         """sin^2 phi2 - (margin + clearance)^2 >= 0 at every fine sample and arm."""
@@ -295,11 +322,27 @@ def design_excitation(params, q0, period=PERIOD, periods=PERIODS, harmonics=HARM
     x = _shrink_into(problem, A, b, result.x)   # SLSQP may stop a hair outside a limit
     if problem.objective(x) > problem.objective(x0):
         x = x0   # it did worse than its feasible start
-    x = x / max(1.0, problem.fine_ratio(x))     # peaks between the constraint samples
+    x = x / max(1.0, problem.peak_ratio(x))     # peaks between the constraint samples
+    x = _keep_clearance(problem, x)
     alpha, beta = problem.coefficients(x)
     excitation = FourierExcitation(q0, alpha, beta, period, periods)
     check_move(params, excitation)
     return excitation, 10.0 ** problem.objective(x)
+
+
+def _keep_clearance(problem, x):
+    """x, or x scaled down (towards q0, which has the clearance) until the fine sampling
+    keeps the clearance too."""
+    if problem.fine_clearance(x) >= 0:
+        return x
+    low, high = 0.0, 1.0
+    for _ in range(40):
+        middle = 0.5 * (low + high)
+        low, high = (middle, high) if problem.fine_clearance(middle * x) >= 0 else (low, middle)
+    if low == 0.0:
+        raise TrajectoryError('no excitation keeps the clearance: q0 itself is within '
+                              f'{CLEARANCE_SLACK:g} of it in sin^2 phi2')
+    return low * x
 
 
 def _feasible_start(problem, A, b, rng):

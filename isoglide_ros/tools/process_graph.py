@@ -7,8 +7,8 @@ own (never a pipe nobody reads: a chatty node would block on it), and is stopped
 to its process group, a bounded wait, then SIGKILL. Used as a context manager, nothing
 outlives a failed test or a Ctrl-C.
 
-    from isoglide_ros.executables import find_executables
-    from isoglide_ros.graph import NodeGraph
+    from isoglide_ros.tools.executables import find_executables
+    from isoglide_ros.tools.process_graph import NodeGraph
 
     with NodeGraph(find_executables('source'), log_dir='out/logs') as graph:
         graph.start('dynamics_node', overrides={'qos_depth': 100})
@@ -255,7 +255,7 @@ class NodeGraph:
     """Processes of the package's executables (or any command), stopped together.
 
     Args:
-        executables: an isoglide_ros.executables.Executables (how each executable is
+        executables: an isoglide_ros.tools.executables.Executables (how each executable is
             started, its default parameter file and environment), or None for start_command
             alone.
         log_dir: folder of the log files ('<log_prefix><name>.log'); default a temporary

@@ -23,7 +23,7 @@ import numpy as np
 import scipy.optimize
 
 from isoglide_ros.errors import IdentificationError
-from isoglide_ros.regressor import (
+from isoglide_ros.identification.regressor import (
     FIRST_ARM, FIRST_FRICTION, PARAMETER_NAMES, PLATFORM, barycentric)
 
 MIN_MASS = 1e-3          # kg, the smallest mass the constrained fit may give a body

@@ -18,7 +18,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from isoglide_ros.graph import GraphError
+from isoglide_ros.tools.process_graph import GraphError
 
 PACKAGE = 'isoglide_ros'
 NODES = ('simulator_node', 'dynamics_node', 'trajectory_node')

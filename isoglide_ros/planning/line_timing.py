@@ -30,9 +30,9 @@ import math
 
 import numpy as np
 
-from isoglide_ros.dynamics import inverse_dynamics
+from isoglide_ros.model.dynamics import inverse_dynamics
 from isoglide_ros.errors import TrajectoryError, WorkspaceError
-from isoglide_ros.trajectory import first_workspace_failure
+from isoglide_ros.planning.trajectory import first_workspace_failure
 
 REL_MARGIN = 1e-7           # taken off every force limit: rounding of the planned forces
 CHORD_SAFETY = 4.0          # factor on the estimated force deviation inside a segment

@@ -6,7 +6,7 @@ Each slider has a drive that turns a command (position, velocity, effort) into a
 
 (the effort is left out with feedforward off; limit_j is the robot's
 arm_j.drive.force_limit, the same rating the nodes respect), and the robot answers with the
-direct dynamics qdd = M(q)^-1 (F - friction(qd) - h(q, qd)) of `isoglide_ros.dynamics`: the
+direct dynamics qdd = M(q)^-1 (F - friction(qd) - h(q, qd)) of `isoglide_ros.model.dynamics`: the
 sliders' friction (arm_j.friction) acts against the drive. `Simulator.step`
 advances one fixed step with the classical fourth-order Runge-Kutta scheme.
 
@@ -26,7 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from isoglide_ros.dynamics import state_friction, state_mass_bias
+from isoglide_ros.model.dynamics import state_friction, state_mass_bias
 from isoglide_ros.errors import ParameterError, StateError
 
 DEFAULT_RATE = 2000.0   # Hz, internal integration rate
@@ -270,8 +270,8 @@ def track(robot, feedforward_params, trajectory, drive=None, rate=500.0, substep
     Args:
         robot: RobotParams of the simulated ("real") robot.
         feedforward_params: RobotParams of the model that computes the feedforward.
-        trajectory: anything with .duration, .start and .at(t) (isoglide_ros.trajectory,
-            isoglide_ros.excitation).
+        trajectory: anything with .duration, .start and .at(t) (isoglide_ros.planning.trajectory,
+            isoglide_ros.identification.excitation).
         drive: Drive (default Drive()).
         rate: sample rate of the result [Hz]; substeps: RK4 steps per sample.
         terms: feedforward.MODEL_TERMS.
@@ -280,7 +280,7 @@ def track(robot, feedforward_params, trajectory, drive=None, rate=500.0, substep
         (t (N,), q, qd, force (N, 3)): the true states and drive forces at each sample,
         from t = 0 to the end of the trajectory.
     """
-    from isoglide_ros.feedforward import model_forces
+    from isoglide_ros.planning.feedforward import model_forces
     drive = Drive() if drive is None else drive
     step = 1.0 / (rate * substeps)
     steps = int(round(trajectory.duration * rate)) * substeps
