@@ -4,6 +4,8 @@ Every error is a ``ValueError`` so that callers that only know the standard libr
 can still catch bad input; the subclasses say what was wrong.
 """
 
+from isoglide_ros.reasons import MESSAGE_REASONS, Reason
+
 
 class IsoglideError(ValueError):
     """Base class of every error raised by isoglide_ros."""
@@ -18,14 +20,14 @@ class StateError(IsoglideError):
 
 
 class MessageError(StateError):
-    """A message that cannot become a state; `reason` is one of REASONS."""
+    """A message that cannot become a state; `reason` is one of reasons.MESSAGE_REASONS
+    (a name outside the registry raises ValueError where the error is made)."""
 
-    REASONS = ('missing_joint', 'unknown_joint', 'duplicate_joint', 'length_mismatch',
-               'not_finite', 'point_count', 'mixed_fields')
-
-    def __init__(self, reason, message):
+    def __init__(self, reason: 'Reason | str', message: str) -> None:
         super().__init__(message)
-        self.reason = reason
+        self.reason = Reason(reason)
+        if self.reason not in MESSAGE_REASONS:
+            raise ValueError(f'{self.reason}: not a message reason')
 
 
 class ImplausibleStateError(StateError):

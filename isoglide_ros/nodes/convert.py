@@ -20,7 +20,8 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from isoglide_ros.errors import MessageError, TrajectoryError
-from isoglide_ros.planning.jtc import KINDS, joint_permutation
+from isoglide_ros.model.joints import joint_indices, joint_permutation
+from isoglide_ros.planning.jtc import KINDS
 
 NS_PER_S = 1_000_000_000
 
@@ -63,7 +64,7 @@ def pick_joints(names, fields, joint_names, extra_joints=False):
     Raises:
         MessageError: as joint_state_arrays.
     """
-    index = _indices(names, tuple(joint_names), extra_joints)
+    index = joint_indices(names, tuple(joint_names), extra_joints)
     return tuple(_pick(values, field, names, index) for field, values in fields)
 
 
@@ -90,7 +91,7 @@ def trajectory_point_arrays(msg, joint_names, index=0,
                            f'point {index} wanted')
     point = msg.points[index]
     names = tuple(msg.joint_names)
-    order = _indices(names, tuple(joint_names), False)
+    order = joint_indices(names, tuple(joint_names), False)
     arrays = tuple(_pick(getattr(point, f), f, names, order) for f in fields)
     if not lists:
         arrays = tuple(np.array(a) for a in arrays)
@@ -345,27 +346,6 @@ def fill_message(msg, values):
             value = _scalar(slot, value)
         setattr(msg, key, value)
     return msg
-
-
-@functools.lru_cache(maxsize=64)
-def _indices(names, joint_names, extra_joints):
-    """Position in `names` of each of `joint_names` (cached: streams repeat their names)."""
-    if names == joint_names:
-        return None  # already in order
-    seen = set()
-    for name in names:
-        if name in seen:
-            raise MessageError('duplicate_joint', f'joint {name!r} appears twice in {list(names)}')
-        seen.add(name)
-    missing = [n for n in joint_names if n not in seen]
-    if missing:
-        raise MessageError('missing_joint', f'joint {missing[0]!r} missing from '
-                           f'{list(names)} (expected {list(joint_names)})')
-    if not extra_joints and len(names) != len(joint_names):
-        unknown = [n for n in names if n not in joint_names]
-        raise MessageError('unknown_joint', f'unknown joint {unknown[0]!r} in {list(names)} '
-                           f'(expected {list(joint_names)})')
-    return tuple(names.index(n) for n in joint_names)
 
 
 def _pick(values, field, names, index):

@@ -57,6 +57,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from isoglide_ros.planning.acceleration_estimator import START_ASSUMED, START_TWO_POINT, AccelerationEstimator
 from isoglide_ros.errors import ParameterError
+from isoglide_ros.reasons import DROP_REASONS, OVERLOAD_REASONS, Reason
 from isoglide_ros.planning.feedforward import MODEL_TERMS, Feedforward
 from isoglide_ros.nodes.feedforward_output import (
     FLAG_REASONS, REFUSE_REASONS, Counters, FeedforwardOutput)
@@ -76,10 +77,7 @@ INPUT_TOPICS = {'differentiate': 'joint_setpoints', 'trajectory': 'joint_setpoin
 OUTPUT_TOPIC = 'joint_feedforward'
 RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
                'best_effort': ReliabilityPolicy.BEST_EFFORT}
-DROP_REASONS = MessageError.REASONS + ('stamp_backwards', 'stamp_repeated',
-                                       'stamp_out_of_range', 'stamp_too_close')
-OVERLOAD_REASONS = ('stale', 'queue_drops')   # the node fell behind, or its queue overflowed
-INTERNAL_ERROR = 'internal_error'   # a bug met by one message: counted, the node goes on
+INTERNAL_ERROR = Reason.INTERNAL_ERROR   # a bug met by one message: counted, the node goes on
 TIME_LIMIT_NS = 2**31 * 10**9   # builtin_interfaces/Time: sec is an int32
 MIN_EFFORT_TOLERANCE = 1e-4     # N: finer asks for thousands of points, below any drive's use
 

@@ -15,12 +15,12 @@ from isoglide_ros.errors import (
     SingularityError)
 from isoglide_ros.planning.feedforward import AXES, state_command
 from isoglide_ros.io.cdr import JointStateWriter
+from isoglide_ros.reasons import FLAG_REASONS as FLAGS, REFUSE_REASONS, Reason
 
 NS_PER_S = 1_000_000_000
 
-REFUSE_REASONS = ('velocity_over_limit', 'acceleration_implausible', 'out_of_reach',
-                  'singularity', 'model_error')
-FLAG_REASONS = ('force_saturated',) + tuple(f'force_saturated_{a}' for a in AXES)
+# the output's counter keys: the refusals and flags of reasons.py, and the saturation per axis
+FLAG_REASONS = FLAGS + tuple(f'force_saturated_{a}' for a in AXES)
 WARN_PERIOD = 1.0  # s, per reason
 
 
@@ -95,15 +95,15 @@ class FeedforwardOutput:
         try:
             force, saturated = state_command(model, q, qd, qdd)
         except DriveLimitError as error:
-            return self._refuse('velocity_over_limit', error)
+            return self._refuse(Reason.VELOCITY_OVER_LIMIT, error)
         except ImplausibleStateError as error:
-            return self._refuse('acceleration_implausible', error)
+            return self._refuse(Reason.ACCELERATION_IMPLAUSIBLE, error)
         except OutOfReachError as error:
-            return self._refuse('out_of_reach', error)
+            return self._refuse(Reason.OUT_OF_REACH, error)
         except SingularityError as error:
-            return self._refuse('singularity', error)
+            return self._refuse(Reason.SINGULARITY, error)
         except IsoglideError as error:
-            return self._refuse('model_error', error)
+            return self._refuse(Reason.MODEL_ERROR, error)
         if saturated:
             self._saturated(q, saturated, force)
         names = model.params.joint_names
@@ -133,7 +133,7 @@ class FeedforwardOutput:
         for j in axes:
             self._counters.count(f'force_saturated_{AXES[j]}')
         limits = ', '.join(f'axis {AXES[j]} at {force[j]:+g} N' for j in axes)
-        self._counters.problem('force_saturated', f'effort clipped to the drive\'s force_limit '
+        self._counters.problem(Reason.FORCE_SATURATED, f'effort clipped to the drive\'s force_limit '
                                f'({limits}) at q={text(q)}: the model needs more than the '
                                'drive can give')
 

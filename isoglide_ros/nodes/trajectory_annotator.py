@@ -24,6 +24,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from isoglide_ros.errors import (
     DriveLimitError, MessageError, OutOfReachError, SingularityError, TrajectoryError)
+from isoglide_ros.reasons import TRAJECTORY_REASONS, Reason
 from isoglide_ros.planning.jtc import JointTrajectorySpline, annotate_trajectory
 from isoglide_ros.nodes.convert import annotated_message, trajectory_arrays
 from isoglide_ros.nodes.feedforward_output import Counters
@@ -35,9 +36,7 @@ DEPTH = 10   # trajectories waiting (subscription, publisher and the worker's qu
 # a JTC (re)connecting would run a stale move
 QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
                  reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-REFUSE_REASONS = MessageError.REASONS + (
-    'times', 'out_of_reach', 'singularity', 'force_over_limit', 'velocity_over_limit',
-    'tolerance', 'internal_error')
+REFUSE_REASONS = TRAJECTORY_REASONS
 
 
 class TrajectoryAnnotator:
@@ -86,18 +85,18 @@ class TrajectoryAnnotator:
             spline = JointTrajectorySpline(arrays.times, arrays.positions, arrays.velocities,
                                            arrays.accelerations)
         except TrajectoryError as error:
-            return self._refuse('times', f'{what}: {error}')
+            return self._refuse(Reason.TIMES, f'{what}: {error}')
         try:
             points = annotate_trajectory(model.params, spline, model.terms, tolerance)
             out = annotated_message(msg, arrays, points)
         except OutOfReachError as error:
-            return self._refuse('out_of_reach', f'{what}: {error}')
+            return self._refuse(Reason.OUT_OF_REACH, f'{what}: {error}')
         except SingularityError as error:
-            return self._refuse('singularity', f'{what}: {error}')
+            return self._refuse(Reason.SINGULARITY, f'{what}: {error}')
         except DriveLimitError as error:
-            return self._refuse(f'{error.kind}_over_limit', f'{what}: {error}')
+            return self._refuse(Reason(f'{error.kind}_over_limit'), f'{what}: {error}')
         except TrajectoryError as error:
-            return self._refuse('tolerance', f'{what}: {error}')
+            return self._refuse(Reason.TOLERANCE, f'{what}: {error}')
         self._pub.publish(out)
         counters.count('annotated')
         counters.count('points_added', points.added)
@@ -108,7 +107,7 @@ class TrajectoryAnnotator:
         self.counters.problem(reason, text, error=True)
 
     def _crashed(self, error):
-        self._refuse('internal_error', f'trajectory refused: {type(error).__name__}: {error}')
+        self._refuse(Reason.INTERNAL_ERROR, f'trajectory refused: {type(error).__name__}: {error}')
 
     def refused_since_report(self):
         """Trajectories refused since the last call (executor's thread)."""

@@ -34,6 +34,7 @@ import numpy.ma  # noqa: F401
 
 from isoglide_ros.errors import (
     DriveLimitError, MessageError, StateError, TrajectoryError, WorkspaceError)
+from isoglide_ros.model.joints import joint_permutation  # noqa: F401 (re-exported)
 from isoglide_ros.planning.feedforward import check_drive_limits, model_forces
 
 KINDS = ('linear', 'cubic', 'quintic')   # by the fields every point carries
@@ -42,34 +43,6 @@ SAMPLES = 16                  # sub-intervals of each interval checked for the t
 CURVATURE_SAFETY = 2.0        # |F''| between samples: at most this times the sampled maximum
 MAX_POINTS = 200_000          # refinement gives up beyond this many points
 JUMP_WINDOW = 1e-3            # s: where a force jump at a point is bridged
-
-
-def joint_permutation(names, joint_names):
-    """Column order that takes a trajectory's joints to the robot's.
-
-    Args:
-        names: the trajectory's joint names, in its order.
-        joint_names: the robot's joint names (a, b, c).
-
-    Returns:
-        (3,) int array p: ``values[:, p]`` is in robot order; ``np.argsort(p)`` goes back.
-
-    Raises:
-        MessageError: a joint missing, unknown or repeated (reason as convert.py's).
-    """
-    names, joint_names = list(names), list(joint_names)
-    for k, name in enumerate(names):
-        if name in names[:k]:
-            raise MessageError('duplicate_joint', f'joint {name!r} appears twice in {names}')
-    for name in joint_names:
-        if name not in names:
-            raise MessageError('missing_joint', f'joint {name!r} missing from {names} '
-                               f'(expected {joint_names})')
-    for name in names:
-        if name not in joint_names:
-            raise MessageError('unknown_joint', f'unknown joint {name!r} in {names} '
-                               f'(expected {joint_names})')
-    return np.array([names.index(n) for n in joint_names])
 
 
 def _segment_coefficients(kind, duration, qa, va, aa, qb, vb, ab):

@@ -22,8 +22,19 @@ from isoglide_ros.tools.process_graph import GraphError
 
 PACKAGE = 'isoglide_ros'
 NODES = ('simulator_node', 'dynamics_node', 'trajectory_node')
+# executable -> its module, as setup.py's console_scripts install them (a test checks)
+ENTRY_POINTS = {
+    'demo': 'isoglide_ros.cli.demo',
+    'force_profile': 'isoglide_ros.cli.force_profile',
+    'trajectory_node': 'isoglide_ros.nodes.trajectory_node',
+    'dynamics_node': 'isoglide_ros.nodes.dynamics_node',
+    'simulator_node': 'isoglide_ros.nodes.simulator_node',
+    'record': 'isoglide_ros.nodes.record_node',
+    'identify': 'isoglide_ros.cli.identify',
+    'excitation': 'isoglide_ros.cli.excitation',
+}
 MODES = ('auto', 'installed', 'build', 'source')
-SOURCE_TREE = Path(__file__).resolve().parents[1]
+SOURCE_TREE = Path(__file__).resolve().parents[2]
 DEFAULT_BUILD_DIR = SOURCE_TREE / 'build' / 'demo_ws'
 CONFIG = 'isoglide_t3.yaml'
 BUILD_TIMEOUT = 300.0    # s
@@ -72,11 +83,11 @@ class Executables:
             if not os.access(path, os.X_OK):
                 raise GraphError(f'not installed: {path}')
             return [str(path)]
-        for package in ('nodes', 'cli'):
-            if (SOURCE_TREE / PACKAGE / package / f'{name}.py').is_file():
-                return [sys.executable, '-m', f'{PACKAGE}.{package}.{name}']
-        raise GraphError(f'no module {PACKAGE}.nodes.{name} or {PACKAGE}.cli.{name} in '
-                         f'{SOURCE_TREE}')
+        module = ENTRY_POINTS.get(name)
+        if module is None or not (SOURCE_TREE / (module.replace('.', '/') + '.py')).is_file():
+            raise GraphError(f'no executable {name!r} in {SOURCE_TREE} (executables: '
+                             f'{", ".join(ENTRY_POINTS)})')
+        return [sys.executable, '-m', module]
 
     def missing(self, names):
         """Those of `names` that cannot be started."""

@@ -18,16 +18,11 @@ PACKAGE = 'isoglide_ros'
 #   None     the module is not written yet: only the installed wrapper is checked.
 # Give an executable a check as soon as its module exists (test_run_check_listed fails
 # until you do); a check on a module that does not exist fails.
-EXECUTABLES = {
-    'demo': ('isoglide_ros.cli.demo', 'help'),
-    'force_profile': ('isoglide_ros.cli.force_profile', 'help'),
-    'trajectory_node': ('isoglide_ros.nodes.trajectory_node', 'spin'),
-    'dynamics_node': ('isoglide_ros.nodes.dynamics_node', 'spin'),
-    'simulator_node': ('isoglide_ros.nodes.simulator_node', 'spin'),
-    'record': ('isoglide_ros.nodes.record_node', 'help'),
-    'identify': ('isoglide_ros.cli.identify', 'help'),
-    'excitation': ('isoglide_ros.cli.excitation', 'help'),
-}
+CHECK = {'demo': 'help', 'force_profile': 'help', 'trajectory_node': 'spin',
+         'dynamics_node': 'spin', 'simulator_node': 'spin', 'record': 'help',
+         'identify': 'help', 'excitation': 'help'}
+EXECUTABLES = {name: (module, CHECK.get(name))
+               for name, module in executables.ENTRY_POINTS.items()}
 
 CHECKS = ('help', 'spin', 'import')
 SPIN_SECONDS = 3.0
