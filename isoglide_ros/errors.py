@@ -4,7 +4,7 @@ Every error is a ``ValueError`` so that callers that only know the standard libr
 can still catch bad input; the subclasses say what was wrong.
 """
 
-from isoglide_ros.reasons import MESSAGE_REASONS, Reason
+from isoglide_ros.reasons import MESSAGE_REASONS, STAMP_REASONS, Reason
 
 
 class IsoglideError(ValueError):
@@ -28,6 +28,16 @@ class MessageError(StateError):
         self.reason = Reason(reason)
         if self.reason not in MESSAGE_REASONS:
             raise ValueError(f'{self.reason}: not a message reason')
+
+
+class StampError(StateError):
+    """A setpoint whose stamp cannot be served; `reason` is one of reasons.STAMP_REASONS."""
+
+    def __init__(self, reason: 'Reason | str', message: str) -> None:
+        super().__init__(message)
+        self.reason = Reason(reason)
+        if self.reason not in STAMP_REASONS:
+            raise ValueError(f'{self.reason}: not a stamp reason')
 
 
 class ImplausibleStateError(StateError):
@@ -94,5 +104,5 @@ class IdentificationError(IsoglideError):
 __all__ = [
     'DriveLimitError', 'IdentificationError', 'ImplausibleStateError', 'IsoglideError',
     'MessageError', 'OutOfReachError', 'ParameterError',
-    'SingularityError', 'StateError', 'TrajectoryError', 'WorkspaceError',
+    'SingularityError', 'StampError', 'StateError', 'TrajectoryError', 'WorkspaceError',
 ]

@@ -8,10 +8,8 @@ was wrong; :func:`trajectory_arrays` reads a whole JointTrajectory and
 dict (YAML as ``ros2 topic pub`` takes it) into a message.
 """
 
-import functools
 import importlib
 import math
-from typing import NamedTuple
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
@@ -19,11 +17,12 @@ from rosidl_parser.definition import AbstractSequence, Array, BasicType, Namespa
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from isoglide_ros.constants import NS_PER_S
 from isoglide_ros.errors import MessageError, TrajectoryError
 from isoglide_ros.model.joints import joint_indices, joint_permutation
 from isoglide_ros.planning.jtc import KINDS
+from isoglide_ros.planning.takeover import TrajectoryArrays
 
-NS_PER_S = 1_000_000_000
 
 
 def joint_state_arrays(msg, joint_names, fields=('position', 'velocity'), extra_joints=False,
@@ -96,32 +95,6 @@ def trajectory_point_arrays(msg, joint_names, index=0,
     if not lists:
         arrays = tuple(np.array(a) for a in arrays)
     return (duration_ns(point.time_from_start),) + arrays
-
-
-class TrajectoryArrays(NamedTuple):
-    """A JointTrajectory's points as arrays in the robot's joint order.
-
-    Attributes:
-        times_ns: (N,) int64, each point's time_from_start [ns], as given.
-        kind: 'linear' (positions), 'cubic' (+ velocities) or 'quintic' (+ accelerations):
-            the segments JTC runs through the points.
-        positions: (N, 3) [m]; velocities (N, 3) [m/s] and accelerations (N, 3) [m/s^2], or
-            None where the points carry none.
-        permutation: (3,) int, the message's column of each robot joint:
-            ``message_values[:, permutation]`` is in robot order, ``np.argsort`` goes back.
-    """
-
-    times_ns: np.ndarray
-    kind: str
-    positions: np.ndarray
-    velocities: object
-    accelerations: object
-    permutation: np.ndarray
-
-    @property
-    def times(self):
-        """time_from_start of the points [s], (N,)."""
-        return self.times_ns / NS_PER_S
 
 
 _POINT_FIELDS = ('positions', 'velocities', 'accelerations', 'effort')
@@ -255,8 +228,8 @@ def annotated_message(msg, arrays, annotated):
 
 
 def trajectory_message(joint_names, stamp, points):
-    """A trajectory_msgs/JointTrajectory of annotated points (isoglide_ros.planning.jtc), in the order
-    of `joint_names` (the robot's).
+    """A trajectory_msgs/JointTrajectory of annotated points (isoglide_ros.planning.jtc), in
+    the order of `joint_names` (the robot's).
 
     Args:
         joint_names: the robot's joint names.

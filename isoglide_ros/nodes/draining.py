@@ -57,7 +57,7 @@ def drain(subscription, handler, limit):
 
 
 def create_draining_subscription(node, msg_type, topic, handler, qos, batch=False,
-                                 on_lost=None, raw=False):
+                                 on_lost=None, raw=False, qos_overriding_options=None):
     """node.create_subscription whose callback hands its message to `handler`, then every
     message that queued meanwhile (at most the history depth); with `raw`, messages are
     the serialized bytes.
@@ -72,20 +72,23 @@ def create_draining_subscription(node, msg_type, topic, handler, qos, batch=Fals
             one message at a time: a node that falls behind can serve the newest.
         on_lost: called with the number of messages lost before the one just taken (see
             Drain).
+        qos_overriding_options: rclpy's, to let parameters override the QoS.
     """
-    depth = qos if isinstance(qos, int) else qos.depth
     draining = Drain(on_lost)
+    depth = []   # the history depth, once the QoS overrides applied
 
     def callback(msg):    # one argument: the EventsExecutor calls no other kind
         draining.delivered()
-        msgs = [msg] + draining.take(depth)
+        msgs = [msg] + draining.take(depth[0])
         if batch:
             handler(msgs)
         else:
             for m in msgs:
                 handler(m)
 
-    subscription = node.create_subscription(msg_type, topic, callback, qos, raw=raw)
+    subscription = node.create_subscription(msg_type, topic, callback, qos, raw=raw,
+                                            qos_overriding_options=qos_overriding_options)
+    depth.append(max(1, subscription.qos_profile.depth))
     draining.subscription = subscription
     subscription.drain = draining
     return subscription

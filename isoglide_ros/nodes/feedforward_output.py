@@ -6,62 +6,20 @@ the same model (isoglide_ros.planning.feedforward.state_command: model terms, fr
 ratings), the same refusals and clipping, the same counts on /diagnostics.
 """
 
-import time
-
 from sensor_msgs.msg import JointState
 
 from isoglide_ros.errors import (
     DriveLimitError, ImplausibleStateError, IsoglideError, OutOfReachError, ParameterError,
     SingularityError)
-from isoglide_ros.planning.feedforward import AXES, state_command
+from isoglide_ros.constants import AXES, NS_PER_S
+from isoglide_ros.planning.feedforward import state_command
 from isoglide_ros.io.cdr import JointStateWriter
 from isoglide_ros.reasons import FLAG_REASONS as FLAGS, REFUSE_REASONS, Reason
 
-NS_PER_S = 1_000_000_000
 
 # the output's counter keys: the refusals and flags of reasons.py, and the saturation per axis
 FLAG_REASONS = FLAGS + tuple(f'force_saturated_{a}' for a in AXES)
-WARN_PERIOD = 1.0  # s, per reason
-
-
-class Counters:
-    """Counts per key since start and since the last report, throttled logging per key, and
-    the last error: what a node's /diagnostics shows."""
-
-    def __init__(self, logger, keys):
-        self._logger = logger
-        self.total = dict.fromkeys(keys, 0)
-        self._window = dict(self.total)
-        self._last_warn = {}
-        self.last_error = ''
-
-    def count(self, key, n=1):
-        self.total[key] += n
-        self._window[key] += n
-
-    def take_window(self):
-        """The counts since the last call (and start a new window)."""
-        window, self._window = self._window, dict.fromkeys(self.total, 0)
-        return window
-
-    def problem(self, key, text, error=False):
-        """Count `key`, keep `text` as the last error and log it (throttled)."""
-        self.count(key)
-        self.last_error = f'{key}: {text}'
-        self.warn(key, text, error)
-
-    def warn(self, key, text, error=False):
-        """Log at most once per WARN_PERIOD per key, with the count so far."""
-        now = time.monotonic()
-        if now - self._last_warn.get(key, -WARN_PERIOD) < WARN_PERIOD:
-            return
-        self._last_warn[key] = now
-        text = f'{text} [{key}: {self.total.get(key, 0)} so far]'
-        # one call site per severity: rclpy refuses a severity change at a call site
-        if error:
-            self._logger.error(text)
-        else:
-            self._logger.warn(text)
+COUNTER_KEYS = REFUSE_REASONS + FLAG_REASONS
 
 
 class FeedforwardOutput:
@@ -72,11 +30,12 @@ class FeedforwardOutput:
     messages; `last_state` is the last state given a force (for retune checks).
     """
 
-    def __init__(self, node, topic, qos, model, counters):
+    def __init__(self, node, topic, qos, model, counters, qos_overriding_options=None):
         self.model = model
         self.last_state = None
         self._counters = counters
-        self._pub = node.create_publisher(JointState, topic, qos)
+        self._pub = node.create_publisher(JointState, topic, qos,
+                                          qos_overriding_options=qos_overriding_options)
         self._writer = JointStateWriter(model.params.joint_names)
         self._writer_names = model.params.joint_names
 
@@ -133,9 +92,9 @@ class FeedforwardOutput:
         for j in axes:
             self._counters.count(f'force_saturated_{AXES[j]}')
         limits = ', '.join(f'axis {AXES[j]} at {force[j]:+g} N' for j in axes)
-        self._counters.problem(Reason.FORCE_SATURATED, f'effort clipped to the drive\'s force_limit '
-                               f'({limits}) at q={text(q)}: the model needs more than the '
-                               'drive can give')
+        self._counters.problem(Reason.FORCE_SATURATED, 'effort clipped to the drive\'s '
+                               f'force_limit ({limits}) at q={text(q)}: the model needs more '
+                               'than the drive can give')
 
     def diagnostics(self):
         """The output's counts and model, as /diagnostics values."""

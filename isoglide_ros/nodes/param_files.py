@@ -30,10 +30,27 @@ def own_sections_first(node, cli_args=None, args=None):
     Returns:
         The names whose override was changed (what rclpy would have got wrong).
     """
+    sections = given_sections(node, cli_args, args)
+    if sections is None:
+        return []
+    wildcard, own, assignments = sections
+    resolved = {**wildcard, **own, **assignments}
+    overrides = getattr(node, '_parameter_overrides', {})   # rclpy keeps no public accessor
+    changed = []
+    for key, value in resolved.items():
+        current = overrides.get(key)
+        if current is not None and not _same(current.value, value):
+            overrides[key] = Parameter(key, value=value)
+            changed.append(key)
+    return changed
+
+
+def given_sections(node, cli_args=None, args=None):
+    """What the node's arguments give it, by source: (wildcard sections, its own sections,
+    -p assignments), each a {dotted name: value} dict, the later file winning within each;
+    None if a parameter file cannot be read (rcl refuses it and says why itself)."""
     arguments = list(sys.argv if args is None else args) + list(cli_args or [])
     files, assignments = _ros_arguments(arguments)
-    if not files:
-        return []
     name = node.get_name()
     fqn = node.get_fully_qualified_name()
     wildcard, own = {}, {}
@@ -42,9 +59,9 @@ def own_sections_first(node, cli_args=None, args=None):
             with open(path, encoding='utf-8') as stream:
                 document = yaml.safe_load(stream) or {}
         except (OSError, yaml.YAMLError):
-            return []          # rcl has refused, or will refuse, the file itself
+            return None          # rcl has refused, or will refuse, the file itself
         if not isinstance(document, dict):
-            return []
+            return None
         for section, body in document.items():
             if not isinstance(body, dict) or not isinstance(body.get('ros__parameters'), dict):
                 continue
@@ -54,18 +71,8 @@ def own_sections_first(node, cli_args=None, args=None):
                     wildcard.update(values)
             elif '/' + str(section).lstrip('/') == fqn:
                 own.update(values)
-    resolved = {**wildcard, **own}
-    for target, key, value in assignments:
-        if target in (None, name, fqn):
-            resolved[key] = value
-    overrides = getattr(node, '_parameter_overrides', {})   # rclpy keeps no public accessor
-    changed = []
-    for key, value in resolved.items():
-        current = overrides.get(key)
-        if current is not None and not _same(current.value, value):
-            overrides[key] = Parameter(key, value=value)
-            changed.append(key)
-    return changed
+    cli = {key: value for target, key, value in assignments if target in (None, name, fqn)}
+    return wildcard, own, cli
 
 
 def _same(a, b):

@@ -20,7 +20,7 @@ from trajectory_msgs.msg import JointTrajectory
 from isoglide_ros.errors import IsoglideError
 from isoglide_ros.planning.jtc import move_trajectory
 from isoglide_ros.nodes.convert import trajectory_message
-from isoglide_ros.nodes.feedforward_output import Counters
+from isoglide_ros.nodes.diagnostics import Counters
 from isoglide_ros.nodes.trajectory_annotator import QOS
 from isoglide_ros.nodes.worker import Worker
 

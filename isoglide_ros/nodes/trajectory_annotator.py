@@ -27,7 +27,7 @@ from isoglide_ros.errors import (
 from isoglide_ros.reasons import TRAJECTORY_REASONS, Reason
 from isoglide_ros.planning.jtc import JointTrajectorySpline, annotate_trajectory
 from isoglide_ros.nodes.convert import annotated_message, trajectory_arrays
-from isoglide_ros.nodes.feedforward_output import Counters
+from isoglide_ros.nodes.diagnostics import Counters
 from isoglide_ros.nodes.worker import Worker
 
 INPUT_TOPIC, OUTPUT_TOPIC = 'trajectory_in', 'trajectory_out'

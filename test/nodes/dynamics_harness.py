@@ -79,19 +79,30 @@ class Harness:
         return future.result().result if atomically else future.result().results
 
 
+def qos_parameters(ns, topic, **policies):
+    """rclpy's QoS overrides of the dynamics node's `topic` subscription and of its
+    joint_feedforward publisher in namespace `ns` (depth=..., reliability=...)."""
+    return {f'qos_overrides.{ns}/{name}.{kind}.{policy}': value
+            for name, kind in ((topic, 'subscription'), ('joint_feedforward', 'publisher'))
+            for policy, value in policies.items()}
+
+
 def starter(ros_context, executor):
     """start(**parameters) -> Harness connected to a fresh DynamicsNode with those
-    parameters over the shipped parameter file (the `start` fixture of conftest.py)."""
-    def make(qos=10, **parameters):
+    parameters over the shipped parameter file (the `start` fixture of conftest.py); `qos`
+    is the test's side, `node_qos` ({'depth': 10, ...}) the node's QoS overrides."""
+    def make(qos=10, node_qos=None, **parameters):
         parameters.setdefault('diagnostics_period', 0.2)
         ns = namespace()
+        source = parameters.get('acceleration_source', 'differentiate')
+        topic = 'joint_setpoints' if source == 'differentiate' else 'joint_setpoints_full'
+        parameters.update(qos_parameters(ns, topic, **(node_qos or {})))
         node = DynamicsNode(context=ros_context, namespace=ns,
                             cli_args=['--ros-args', '--params-file', CONFIG],
                             parameter_overrides=[Parameter(k, value=v)
                                                  for k, v in parameters.items()])
         executor.add_node(node)
         harness = Harness(ros_context, executor, ns, qos)
-        source = parameters.get('acceleration_source', 'differentiate')
         harness.connect(harness.setpoints if source == 'differentiate' else harness.full)
         harness.dynamics = node
         return harness

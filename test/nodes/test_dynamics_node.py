@@ -16,7 +16,7 @@ from node_helpers import CONFIG, spin_until
 from dynamics_harness import NAMES, PARAMS, full_setpoint, namespace, setpoint
 from isoglide_ros.model.dynamics import gravity_forces, inverse_dynamics, mass_matrix
 from isoglide_ros.nodes.convert import joint_state, stamp_ns, time_msg
-from isoglide_ros.nodes.dynamics_node import DIAGNOSTIC_NAME, DynamicsNode
+from isoglide_ros.nodes.dynamics_node import DIAGNOSTIC_NAME, INPUT_TOPICS, DynamicsNode
 from isoglide_ros.model.paper import DURATION, P1, P2, paper_move
 from isoglide_ros.model.params import RobotParams
 
@@ -344,8 +344,10 @@ def test_refused_parameter_change_keeps_the_old_model(start, changes, name):
 
 def test_read_only_parameters_are_refused(start):
     h = start()
-    for p in (Parameter('qos_depth', value=3), Parameter('acceleration_source',
-                                                         value='trajectory')):
+    depth = f'qos_overrides.{h.dynamics.resolve_topic_name("joint_setpoints")}' \
+        '.subscription.depth'
+    for p in (Parameter(depth, value=3), Parameter('acceleration_source', value='trajectory'),
+              Parameter('diagnostics_period', value=0.5)):
         assert not h.set_parameters([p])[0].successful
 
 
@@ -382,7 +384,7 @@ def test_stream_switches_model_atomically(start):
 
 def test_best_effort(start):
     qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
-    h = start(qos=qos, qos_reliability='best_effort', qos_depth=5)
+    h = start(qos=qos, node_qos={'reliability': 'best_effort', 'depth': 5})
     out = h.send(h.setpoints, setpoint(EPOCH, P1, [0.0] * 3))
     np.testing.assert_allclose(out.effort, gravity_forces(PARAMS, np.array(P1)), atol=1e-9)
     assert {v.key: v.value for v in h.status().values}['qos'] == \
@@ -392,8 +394,14 @@ def test_best_effort(start):
 @pytest.mark.parametrize('name, value, why', [
     ('model_terms', 'everything', 'model_terms: must be one of full, rigid_body, gravity_only'),
     ('acceleration_source', 'guess', 'acceleration_source: must be one of'),
-    ('qos_depth', 10.0, 'qos_depth: .*the default is 1000'),
-    ('qos_depth', 0, 'qos_depth: '),
+    ('qos_overrides./joint_setpoints.subscription.depth', 10.5,
+     r'qos_overrides\./joint_setpoints: .*depth'),
+    ('qos_overrides./joint_setpoints.subscription.depth', 0,
+     r'qos_overrides\./joint_setpoints: depth must be >= 1'),
+    ('qos_overrides./joint_setpoints.subscription.reliability', 'sometimes',
+     r'qos_overrides\./joint_setpoints: .*reliability'),
+    ('qos_depth', 100, r'qos_depth: unknown parameter'),
+    ('stale_afterr', 0.1, r'stale_afterr: unknown parameter \(did you mean stale_after\?\)'),
     ('stamp_gap_timeout', -1.0, 'stamp_gap_timeout: '),
 ])
 def test_bad_own_parameter_at_start_is_refused(ros_context, name, value, why):
@@ -488,7 +496,8 @@ def test_stream_from_the_trajectory_node(ros_context, executor, generator):
             cli_args=['--ros-args', '--params-file', CONFIG, '-r', f'__node:=dyn_{source}',
                       '-r', f'joint_feedforward:=feedforward_{source}'],
             parameter_overrides=[Parameter('acceleration_source', value=source),
-                                 Parameter('qos_depth', value=200)])
+                                 Parameter(f'qos_overrides.{ns}/{INPUT_TOPICS[source]}'
+                                           '.subscription.depth', value=200)])
         executor.add_node(dynamics[source])
     rig = Node('stream_test', namespace=ns, context=ros_context)
     planned, out, statuses = {}, {s: [] for s in dynamics}, []
@@ -596,8 +605,10 @@ def test_convert_trajectory_point_and_times():
 
 
 def test_process_with_a_bad_parameter_exits_1_naming_it(node_graph):
-    node = node_graph.start('dynamics_node', overrides={'qos_depth': 0})
+    node = node_graph.start('dynamics_node', overrides={
+        'qos_overrides./joint_setpoints.subscription.depth': 0})
     code = node.wait(timeout=30)
     output = node.output()
     assert code == 1, output
-    assert 'qos_depth: ' in output and 'Traceback' not in output, output
+    assert 'qos_overrides./joint_setpoints: depth must be >= 1' in output, output
+    assert 'Traceback' not in output, output

@@ -38,7 +38,7 @@ def test_a_backlog_is_served_newest_first_and_its_stale_part_counted(start):
     stale_after = 50 ms older than the newest get no force and are counted stale; the newest
     get exactly the forces of the uninterrupted stream (the stale velocities still entered
     the q'' history)."""
-    h = start(qos=200, qos_depth=200)
+    h = start(qos=200, node_qos={'depth': 200})
     stamps, q, qd = burst(h, 100)
     fresh = stamps >= stamps[-1] - 50_000_000
     assert 20 < fresh.sum() < 30
@@ -53,18 +53,18 @@ def test_a_backlog_is_served_newest_first_and_its_stale_part_counted(start):
 
 
 def test_without_stale_after_every_setpoint_of_the_backlog_gets_its_force(start):
-    h = start(qos=200, qos_depth=200, stale_after=0.0)
+    h = start(qos=200, node_qos={'depth': 200}, stale_after=0.0)
     stamps, _, _ = burst(h, 100)
     assert len(h.out) == 100
     assert values(h)['stale (no force, the node behind)'] == '0'
 
 
 def test_messages_lost_in_a_full_queue_are_counted(start):
-    """qos_depth 10: two setpoints taken in one wake-up (the second, taken from the queue,
+    """A QoS depth of 10: two setpoints taken in one wake-up (the second, taken from the queue,
     carries the publisher's sequence number: the baseline), then a burst of 60 while the
     node does not run. The reader's history keeps the newest 10, and the gap in the
     sequence numbers is counted as queue drops: exactly the 50 lost."""
-    h = start(qos=100, qos_depth=10)
+    h = start(qos=100, node_qos={'depth': 10})
     burst(h, 2, spin=False)
     spin_until(h.executor, lambda: len(h.out) == 2, timeout=2.0)
     stamps, _, _ = burst(h, 60)

@@ -165,8 +165,7 @@ def test_random_setpoints_never_break_the_node(ros_context, executor, node_graph
     rig.create_subscription(DiagnosticArray, '/diagnostics', lambda m: status.extend(
         s for s in m.status if s.name == DIAGNOSTIC_NAME), 10)
     executor.add_node(rig)
-    node = node_graph.start('dynamics_node', overrides={'acceleration_source': source,
-                                                       'qos_depth': 1000})
+    node = node_graph.start('dynamics_node', overrides={'acceleration_source': source})
     node_graph.wait_for_publishers(['joint_feedforward'], timeout=20.0, node=rig)
     assert spin_until(executor, lambda: pub.get_subscription_count() > 0, 20.0), node.output()
     spin_until(executor, lambda: False, timeout=0.3)

@@ -102,8 +102,8 @@ def test_force_limit_saturates(ros_context, executor):
 def test_stops_before_a_bad_state_and_restarts(ros_context, executor):
     rig = Rig(ros_context, executor, kp=[0.0] * 3, kd=[0.0] * 3)
     rig.command(P1)   # no force at all: it falls out of the workspace
-    assert rig.wait(lambda: rig.sim._fault, timeout=5.0), 'no fault'
-    assert 'refused the step' in rig.sim._fault
+    assert rig.wait(lambda: rig.sim.simulation.fault, timeout=5.0), 'no fault'
+    assert 'refused the step' in rig.sim.simulation.fault
     q, qd, effort = rig.settle(0.2)
     passive_angles(PARAMS, q)   # the last published pose is a good one
     assert np.linalg.norm(q - P1) > 0.05
@@ -116,7 +116,7 @@ def test_stops_before_a_bad_state_and_restarts(ros_context, executor):
     start = [0.75, 0.85, 0.85]
     result = rig.sim.set_parameters([Parameter('initial_position', value=start)])
     assert result[0].successful, result[0].reason
-    assert not rig.sim._fault
+    assert not rig.sim.simulation.fault
     q, _, _ = rig.settle(0.2)
     np.testing.assert_array_equal(q, start)
 
@@ -130,16 +130,16 @@ def test_stops_before_a_bad_state_and_restarts(ros_context, executor):
 ])
 def test_bad_commands_are_dropped(rig, names, position, effort):
     rig.command(position, effort=effort, names=names)
-    assert rig.wait(lambda: rig.sim._counts['dropped'] == 1)
+    assert rig.wait(lambda: rig.sim.counts['dropped'] == 1)
     q, _, _ = rig.settle(0.2)
     np.testing.assert_array_equal(q, P1)   # still braked
-    assert rig.sim._command is None
+    assert rig.sim.simulation.command_in_force is None
 
 
 @pytest.mark.parametrize('name, value, reason', [
-    ('kp', [1.0, -1.0, 1.0], 'kp: must be >= 0'),
+    ('kp', [1.0, -1.0, 1.0], 'kp: every value must be >= 0'),
     ('arm_b.drive.force_limit', 0.0, r'arm_b\.drive\.force_limit: must be > 0'),
-    ('kd', [1.0, 1.0], 'kd: expected 3 finite'),
+    ('kd', [1.0, 1.0], 'kd: expected an array of 3 numbers'),
     ('initial_position', [3.0, 3.0, 3.0], 'initial_position: .*out of reach'),
 ])
 def test_bad_parameters_are_refused(rig, name, value, reason):
@@ -154,8 +154,8 @@ def test_gains_change_at_runtime(rig):
     result = rig.sim.set_parameters([Parameter('kp', value=[100.0, 200.0, 300.0]),
                                      Parameter('feedforward', value=False)])
     assert result[0].successful, result[0].reason
-    assert rig.sim._sim.drive.kp == (100.0, 200.0, 300.0)
-    assert rig.sim._sim.drive.feedforward is False
+    assert rig.sim.simulation.simulator.drive.kp == (100.0, 200.0, 300.0)
+    assert rig.sim.simulation.simulator.drive.feedforward is False
 
 
 @pytest.mark.parametrize('overrides, match', [
@@ -212,10 +212,10 @@ def test_a_command_takes_effect_at_its_stamp(rig):
                                 (0.0, 0.0, 0.0), hold))
     q, _, _ = rig.settle(0.15)
     np.testing.assert_array_equal(q, P1)              # not yet
-    assert rig.sim._start_ns is None
+    assert rig.sim.simulation.start is None
     q, _, _ = rig.settle(0.6)
     assert q[0] > P1[0] + 0.003                        # moving to its position
-    released = rig.sim._start_ns - (now + 300_000_000)
+    released = rig.sim.simulation.start - (now + 300_000_000)
     assert 0 <= released < 50_000_000   # at the stamp (or the first tick after), not on arrival
 
 
@@ -225,9 +225,9 @@ def test_a_late_or_odd_stamp_acts_at_once(rig, stamp):
     before = rig.io.get_clock().now().nanoseconds
     ns = {'zero': 0, 'old': 5 * 10**9, 'far ahead': before + 10 * 10**9}[stamp]
     rig.pub.publish(joint_state(NAMES, ns, P1, (0.0, 0.0, 0.0), hold))
-    assert rig.wait(lambda: rig.sim._start_ns is not None, timeout=1.0)
+    assert rig.wait(lambda: rig.sim.simulation.start is not None, timeout=1.0)
     # released at once: at the simulated time of arrival (20 ms behind the clock)
-    assert before - 50_000_000 <= rig.sim._start_ns <= before + 500_000_000
+    assert before - 50_000_000 <= rig.sim.simulation.start <= before + 500_000_000
 
 
 def test_measures_like_a_drive(ros_context, executor):
@@ -251,7 +251,7 @@ def test_measures_like_a_drive(ros_context, executor):
     np.testing.assert_allclose(qd.std(0), 0.01, rtol=0.25)
     result = rig.sim.set_parameters([Parameter('effort_noise', value=0.0)])
     assert result[0].successful, result[0].reason
-    assert rig.sim._noise.effort == 0.0
+    assert rig.sim.noise.effort == 0.0
     result = rig.sim.set_parameters([Parameter('velocity_noise', value=-1.0)])
     assert not result[0].successful
 
@@ -269,8 +269,8 @@ def test_late_and_superseded_commands_are_counted(rig):
     for k in range(5):                                                # within 5 us
         rig.pub.publish(joint_state(NAMES, ahead + 1000 * k, P1, (0.0,) * 3, hold))
     rig.settle(0.4)
-    assert rig.sim._counts['late_commands'] >= 1
-    assert rig.sim._counts['superseded_commands'] >= 4
+    assert rig.sim.simulation.counts['late_commands'] >= 1
+    assert rig.sim.simulation.counts['superseded_commands'] >= 4
 
 
 def test_commands_lost_in_the_queue_are_counted(rig):
@@ -280,10 +280,10 @@ def test_commands_lost_in_the_queue_are_counted(rig):
     for _ in range(3):                           # the first wake-up numbers the stream
         rig.command(P1, effort=hold)
     rig.settle(0.1)
-    taken = rig.sim._counts['commands']
+    taken = rig.sim.counts['commands']
     for _ in range(1100):
         rig.command(P1, effort=hold)
     rig.settle(0.5)
-    received = rig.sim._counts['commands'] - taken
+    received = rig.sim.counts['commands'] - taken
     assert received < 1100
-    assert rig.sim._counts['queue_drops'] == 1100 - received
+    assert rig.sim.counts['queue_drops'] == 1100 - received

@@ -248,8 +248,8 @@ def test_bad_parameter_changes_are_refused(start):
 @pytest.mark.parametrize('name, value, match', [
     ('initial_position', [0.7, 0.8, 2.5], 'initial_position: .*out of reach'),
     ('goals', [0.9, 0.9, 0.9, 0.9], 'goals: expected a multiple of 3'),
-    ('generator', 'spline', 'generator: expected one of quintic, ruckig'),
-    ('max_acceleration', [1.0, -1.0, 1.0], 'max_acceleration: expected 3 values > 0'),
+    ('generator', 'spline', 'generator: must be one of quintic, ruckig'),
+    ('max_acceleration', [1.0, -1.0, 1.0], 'max_acceleration: every value must be > 0'),
 ])
 def test_bad_start_up_parameters_refuse_to_start(ros_context, name, value, match):
     with pytest.raises(ParameterError, match=match):
@@ -323,4 +323,4 @@ def test_a_bad_parameter_file_value_exits_with_status_1(node_graph):
     process = node_graph.start('trajectory_node', overrides={'generator': 'spline'})
     code = process.wait(timeout=30.0)
     output = process.output()
-    assert code == 1 and 'generator: expected one of quintic, ruckig' in output
+    assert code == 1 and 'generator: must be one of quintic, ruckig' in output

@@ -1,0 +1,72 @@
+"""What a setpoint stream follows: a move on planned time, or a position held at rest."""
+
+from typing import Any, Optional, Tuple
+
+import numpy as np
+
+from isoglide_ros.constants import NS_PER_S, q_text
+from isoglide_ros.planning.trajectory import Remainder, holding
+
+State = Tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+class Motion:
+    """The state of a stream at any planned time: on the running move, or at rest at the
+    held position (where the last move ended, or where the stream started).
+
+    Args:
+        hold: the position held at start (3,) [m].
+
+    Attributes:
+        hold: the position held when no move runs.
+        move: the move being followed (``at(t)``, ``duration``, ``goal``), or None.
+        start: its planned start [ns, on the stream's clock].
+    """
+
+    def __init__(self, hold: Any) -> None:
+        self.hold = np.array(hold, dtype=float)
+        self.move: Any = None
+        self.start = 0
+
+    @property
+    def end(self) -> Optional[int]:
+        """The running move's planned end [ns], or None while holding."""
+        if self.move is None:
+            return None
+        return self.start + round(self.move.duration * NS_PER_S)
+
+    def state_at(self, t: int) -> State:
+        """(q, qd, qdd) at planned time t [ns]: on the move, or at rest where it holds."""
+        if self.move is None:
+            return self.hold, np.zeros(3), np.zeros(3)
+        return self.move.at((t - self.start) / NS_PER_S)
+
+    def follow(self, move: Any, start: int) -> None:
+        """Follow `move` from planned time `start` [ns] (it replaces the running one)."""
+        self.move, self.start = move, start
+
+    def arrive_by(self, t: int) -> Optional[int]:
+        """If the move is over by planned time t [ns], hold its goal and return its end
+        [ns]; else None."""
+        end = self.end
+        if end is None or t < end:
+            return None
+        self.hold = np.array(self.move.goal, dtype=float)
+        self.move = None
+        return end
+
+    def shift(self, ns: int) -> None:
+        """Move the planned times by `ns` (the stream's clock was re-anchored)."""
+        self.start += ns
+
+    def rest(self, t: Optional[int]) -> Tuple[str, Any]:
+        """(what, a move) of what is left from planned time `t` [ns] on, for the checks of a
+        retune: the held position, or the rest of the running move."""
+        if self.move is None:
+            return f'the held position q={q_text(self.hold)}', holding(self.hold)
+        now = 0.0 if t is None else (t - self.start) / NS_PER_S
+        return (f'the rest of the current move (from t={now:.4f} s)',
+                Remainder(self.move, now))
+
+
+__all__ = ['Motion']
