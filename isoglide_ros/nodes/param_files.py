@@ -22,6 +22,10 @@ from rclpy.parameter import Parameter
 def own_sections_first(node, cli_args=None, args=None):
     """Rewrite the node's parameter overrides with the precedence described above.
 
+    A value given to the Node's constructor (``parameter_overrides``, which rclpy lets win
+    over files and ``-p``) is kept: only a value that is what rcl read from the files and
+    ``-p`` is rewritten.
+
     Args:
         node: an rclpy Node that has declared nothing yet.
         cli_args: the node's own arguments (Node(cli_args=...)), after the global ones.
@@ -33,13 +37,14 @@ def own_sections_first(node, cli_args=None, args=None):
     sections = given_sections(node, cli_args, args)
     if sections is None:
         return []
-    wildcard, own, assignments = sections
+    wildcard, own, assignments, as_rcl_reads = sections
     resolved = {**wildcard, **own, **assignments}
     overrides = getattr(node, '_parameter_overrides', {})   # rclpy keeps no public accessor
     changed = []
     for key, value in resolved.items():
         current = overrides.get(key)
-        if current is not None and not _same(current.value, value):
+        if (current is not None and not _same(current.value, value)
+                and _same(current.value, as_rcl_reads.get(key))):
             overrides[key] = Parameter(key, value=value)
             changed.append(key)
     return changed
@@ -47,13 +52,16 @@ def own_sections_first(node, cli_args=None, args=None):
 
 def given_sections(node, cli_args=None, args=None):
     """What the node's arguments give it, by source: (wildcard sections, its own sections,
-    -p assignments), each a {dotted name: value} dict, the later file winning within each;
-    None if a parameter file cannot be read (rcl refuses it and says why itself)."""
+    -p assignments, all of them merged as rclpy 7.1 merges them: -p first, then the
+    sections in file order, the later winning), each a {dotted name: value} dict, the later
+    file winning within each; None if a parameter file cannot be read (rcl refuses it and
+    says why)."""
     arguments = list(sys.argv if args is None else args) + list(cli_args or [])
     files, assignments = _ros_arguments(arguments)
     name = node.get_name()
     fqn = node.get_fully_qualified_name()
-    wildcard, own = {}, {}
+    cli = {key: value for target, key, value in assignments if target in (None, name, fqn)}
+    wildcard, own, as_rcl_reads = {}, {}, dict(cli)
     for path in files:
         try:
             with open(path, encoding='utf-8') as stream:
@@ -67,12 +75,15 @@ def given_sections(node, cli_args=None, args=None):
                 continue
             values = _flatten(body['ros__parameters'])
             if '*' in str(section):
-                if _matches(str(section), fqn):
-                    wildcard.update(values)
+                if not _matches(str(section), fqn):
+                    continue
+                wildcard.update(values)
             elif '/' + str(section).lstrip('/') == fqn:
                 own.update(values)
-    cli = {key: value for target, key, value in assignments if target in (None, name, fqn)}
-    return wildcard, own, cli
+            else:
+                continue
+            as_rcl_reads.update(values)
+    return wildcard, own, cli, as_rcl_reads
 
 
 def _same(a, b):

@@ -124,13 +124,13 @@ def check_given_names(node: Node, own: Iterable[str], cli_args: Optional[list] =
         ParameterError: the name, the closest known one, and where it was given.
     """
     known = ROBOT_NAMES | frozenset(own)
-    sections = given_sections(node, cli_args) or ({}, {}, {})
-    wildcard, _, _ = sections
+    sections = given_sections(node, cli_args) or ({}, {}, {}, {})
+    wildcard, own_sections, cli, _ = sections
     given = getattr(node, '_parameter_overrides', {})   # rclpy keeps no public accessor
     for name in sorted(given):
         if name in known or name.startswith(QOS_PREFIX) or node.has_parameter(name):
             continue
-        if name in wildcard and name not in set().union(*sections[1:]):
+        if name in wildcard and name not in own_sections and name not in cli:
             if name in PACKAGE_NAMES:
                 continue         # another node's parameter, in the section all nodes read
             where = 'in a shared section (/**) that every node reads'

@@ -26,7 +26,8 @@ class Tick(NamedTuple):
 
 class SetpointClock:
     """Planned times t_k = t_0 + k / rate [ns]: the first tick is t_0; k skips a period only
-    if a tick came a whole period late; stamps never repeat nor run ahead of the clock.
+    if a tick came a whole period late; stamps never repeat, and run ahead of the clock by
+    less than a period (a timer that fires early stamps the next grid point).
 
     Args:
         rate: setpoints per second [Hz].
