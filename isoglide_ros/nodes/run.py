@@ -1,20 +1,29 @@
-"""The `main` shared by the package's nodes: start, spin, always clean up."""
+"""The `main` shared by the package's nodes: start, spin, always clean up.
+
+A node that cannot start (a parameter file missing or malformed, a parameter refused)
+says why in one line and exits 1. SIGINT and SIGTERM, however many arrive (a terminal's
+Ctrl-C reaches the whole process group, and ``ros2 launch`` sends its own on top), stop
+the node with exit status 0.
+"""
 
 import gc
 import os
 import signal
 import sys
+from typing import Any, Callable, List, Optional
 
 import rclpy
+import yaml
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 from isoglide_ros.errors import IsoglideError
 
 SPIN_TIMEOUT = 0.1  # s: EventsExecutor.spin() without a timeout busy-waits and runs nothing
-STOP_TIMEOUT = 5.0  # s: the longest teardown before the process leaves regardless
+STOP_TIMEOUT = 5.0  # s: the longest a stop may take before the process leaves regardless
 
 
-def _executor():
+def _executor() -> Any:
     """rclpy's EventsExecutor (a third of the CPU per message of the default executor at
     1 kHz); ISOGLIDE_EXECUTOR=single_threaded selects the default one."""
     if os.environ.get('ISOGLIDE_EXECUTOR', 'events') == 'single_threaded':
@@ -23,19 +32,22 @@ def _executor():
     return EventsExecutor()
 
 
-def _stop_on_signals():
+def _stop_on_signals() -> List[int]:
     """SIGINT and SIGTERM only ask the spin loop to stop (it looks between two spin_once).
 
     rclpy's own handler raises KeyboardInterrupt wherever Python runs, often inside a
     callback that the EventsExecutor called from C++; rclpy 7.1.6 cannot hand such an
     exception back ('Unable to convert call argument') and the node exited 1 about once
-    in 12 stops. A flag lets the callback finish; the loop leaves within SPIN_TIMEOUT.
+    in 12 stops; a second signal raising during the teardown made it die of SIGINT. Here
+    a signal never raises: the first arms SIGALRM (its default action ends the process, no
+    Python needed), so a callback that never returns cannot hold the stop past
+    STOP_TIMEOUT; later ones change nothing.
     """
-    stop = []
+    stop: List[int] = []
 
-    def handler(signum, frame):
-        if stop:                  # a second one: do not wait for the loop
-            raise KeyboardInterrupt
+    def handler(signum: int, frame: Any) -> None:
+        if not stop:
+            signal.alarm(int(STOP_TIMEOUT))
         stop.append(signum)
 
     signal.signal(signal.SIGINT, handler)
@@ -43,10 +55,44 @@ def _stop_on_signals():
     return stop
 
 
-def run(node_class, args=None):
-    """Spin one node until Ctrl-C, SIGTERM or shutdown; a bad parameter file exits with
-    status 1."""
-    rclpy.init(args=args, signal_handler_options=rclpy.SignalHandlerOptions.NO)
+def params_file_problem(args: List[str]) -> Optional[str]:
+    """Why a ``--params-file`` among the ROS arguments cannot be read, in one line, or None.
+    rcl would say it in a traceback (rclpy.init raises RCLError)."""
+    inside = False
+    for arg, following in zip(args, args[1:] + ['']):
+        if arg == '--ros-args':
+            inside = True
+        elif arg == '--' and inside:
+            inside = False
+        elif inside and arg == '--params-file':
+            try:
+                with open(following, encoding='utf-8') as stream:
+                    document = yaml.safe_load(stream)
+            except OSError as error:
+                return f'--params-file {following}: {error.strerror or error}'
+            except yaml.YAMLError as error:
+                where = getattr(error, 'problem_mark', None)
+                line = f' (line {where.line + 1})' if where is not None else ''
+                return f'--params-file {following}: not YAML{line}: ' \
+                       f'{getattr(error, "problem", None) or error}'
+            if document is not None and not isinstance(document, dict):
+                return f'--params-file {following}: expected a mapping of node names'
+    return None
+
+
+def run(node_class: Callable[[], Any], args: Optional[List[str]] = None) -> None:
+    """Spin one node until Ctrl-C, SIGTERM or shutdown; a node that cannot start exits with
+    status 1 and one line that says why."""
+    name = getattr(node_class, '__name__', 'node')
+    problem = params_file_problem(list(sys.argv if args is None else args))
+    if problem:
+        print(f'[FATAL] [{name}]: {problem}', file=sys.stderr)
+        sys.exit(1)
+    try:
+        rclpy.init(args=args, signal_handler_options=rclpy.SignalHandlerOptions.NO)
+    except _rclpy.RCLError as error:   # an argument rcl refuses
+        print(f'[FATAL] [{name}]: {str(error).split(", at ")[0]}', file=sys.stderr)
+        sys.exit(1)
     stop = _stop_on_signals()
     node = None
     executor = None
@@ -60,27 +106,35 @@ def run(node_class, args=None):
         while rclpy.ok() and not stop:
             executor.spin_once(timeout_sec=SPIN_TIMEOUT)
     except IsoglideError as error:  # refuse to start with an invalid robot
-        rclpy.logging.get_logger(node_class.__name__).fatal(str(error))
+        rclpy.logging.get_logger(name).fatal(str(error))
         sys.exit(1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:  # noqa: BLE001
         if rclpy.ok() and not stop:
             raise
-        # a second Ctrl-C, or the context shut down by another hand, while a callback ran
+        # the context shut down by another hand while a callback ran
     finally:
         _stop(executor, node)
 
 
-def _stop(executor, node):
+def _ignore_signals() -> None:
+    """A SIGINT or SIGTERM during the teardown (launch's own after the terminal's) changes
+    nothing: the process is leaving."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
+
+
+def _stop(executor: Any, node: Any) -> None:
     """Tear down after a stop. The EventsExecutor keeps the node's handle in use, and
     destroy_node() would then spin forever without releasing the GIL: with it, the node is
-    left to the process exit. SIGALRM (its default action ends the process, no Python
-    needed) bounds whatever teardown remains to STOP_TIMEOUT."""
+    left to the process exit. SIGALRM bounds whatever teardown remains to STOP_TIMEOUT."""
     signal.alarm(int(STOP_TIMEOUT))
+    _ignore_signals()
     # the context first, as rclpy's own signal handler did: an EventsExecutor torn down
     # while its context lives hung past the alarm about once in a full test run
     rclpy.try_shutdown()
+    _ignore_signals()   # rclpy's shutdown puts back the handlers it found at init
     events = executor is not None and not isinstance(executor, SingleThreadedExecutor)
     if executor is not None:
         if node is not None:

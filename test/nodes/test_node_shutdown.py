@@ -7,6 +7,8 @@ destroyed) is caught here, three rounds at a time, rather than in a user's robot
 """
 
 import os
+import re
+import signal
 import time
 
 import pytest
@@ -19,7 +21,8 @@ STOP_WITHIN = 5.0  # s
 def test_sigint_stops_every_node_of_a_running_pipeline(node_graph, round_):
     namespace = f'/shutdown_{os.getpid()}_{round_}'
     for name in NODES:
-        node_graph.start(name, namespace=namespace, overrides={'duration': 2.0})
+        overrides = {'duration': 2.0} if name == 'trajectory_node' else {}
+        node_graph.start(name, namespace=namespace, overrides=overrides)
     time.sleep(3.0 + 0.4 * round_)   # start-up, then the move under way
     node_graph.check('starting up')
     codes = node_graph.stop(timeout=STOP_WITHIN)   # one SIGINT each, then wait
@@ -27,3 +30,40 @@ def test_sigint_stops_every_node_of_a_running_pipeline(node_graph, round_):
         process = node_graph[name]
         assert not process.killed, f'{name} still running {STOP_WITHIN} s after SIGINT'
         assert codes[name] == 0, f'{name} exited {codes[name]}:\n{process.output()[-2000:]}'
+
+
+@pytest.mark.parametrize('name', NODES)
+def test_many_sigints_stop_a_node_with_status_0_and_no_error(node_graph, name):
+    """Ctrl-C at `ros2 launch` reaches the process group, and launch sends its own SIGINT
+    on top (then SIGTERM after its timeout): a node gets several at once. launch itself is
+    not installable here, so the node's own handling is tested: three SIGINTs 10 ms apart
+    and a SIGTERM, the exit status 0 and nothing logged at ERROR or above."""
+    process = node_graph.start(name, namespace=f'/sigints_{os.getpid()}')
+    node_graph.wait_for_output(name, 'INFO', timeout=20.0)
+    time.sleep(0.5)
+    for sig in (signal.SIGINT, signal.SIGINT, signal.SIGINT, signal.SIGTERM):
+        os.killpg(process.pgid, sig)
+        time.sleep(0.01)
+    code = process.wait(timeout=STOP_WITHIN)
+    output = process.output()
+    assert code == 0, output[-2000:]
+    assert not re.search(r'\[(ERROR|FATAL)\]|Traceback', output), output[-2000:]
+
+
+@pytest.mark.parametrize('name', NODES)
+@pytest.mark.parametrize('content, message', [
+    (None, r'--params-file \S+missing\.yaml: No such file or directory'),
+    ('/**:\n  ros__parameters:\n    platform: {mass: 8.0\n', r'not YAML \(line 4\)'),
+    ('/**:\n  ros__parameters:\n    platfrom: {mass: 8.0}\n',
+     r'platfrom\.mass: unknown parameter \(did you mean platform\.mass\?\)'),
+])
+def test_a_bad_parameter_file_stops_the_node_in_one_line(node_graph, tmp_path, name, content,
+                                                         message):
+    path = tmp_path / 'missing.yaml'
+    if content is not None:
+        path.write_text(content)
+    process = node_graph.start(name, params_file=path)
+    code = process.wait(timeout=30)
+    lines = [line for line in process.output().splitlines() if line.strip()]
+    assert code == 1, lines
+    assert len(lines) == 1 and re.search(message, lines[0]), lines
