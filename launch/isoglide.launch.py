@@ -10,8 +10,10 @@ less) and the dynamics node is not started. Without the simulator, a drive subsc
 joint_feedforward instead.
 """
 
+import os
+
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.conditions import IfCondition, UnlessCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
@@ -19,6 +21,16 @@ from launch_ros.parameter_descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
 
 PACKAGE = 'isoglide_ros'
+
+
+def check_params_file(context):
+    """Stop the launch in one line if the parameter file cannot be read: every node would
+    otherwise warn and run the default robot (launch logs the exception and exits 1)."""
+    path = context.launch_configurations['params_file']
+    if not os.path.isfile(path) or not os.access(path, os.R_OK):
+        raise RuntimeError(f'params_file:={path}: no such readable file (give the path of '
+                           'a ROS 2 parameter file, e.g. config/isoglide_t3.yaml)')
+    return []
 
 
 def generate_launch_description():
@@ -45,6 +57,7 @@ def generate_launch_description():
             'publish_feedforward', default_value='false', choices=['true', 'false'],
             description='the trajectory node publishes joint_feedforward itself (exact, one '
             'process less) instead of the dynamics node'),
+        OpaqueFunction(function=check_params_file),
         node('trajectory_node', parameters=[
             {'publish_feedforward': ParameterValue(fused, value_type=bool)}]),
         node('dynamics_node', condition=UnlessCondition(fused)),

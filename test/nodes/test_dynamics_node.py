@@ -19,6 +19,7 @@ from isoglide_ros.nodes.convert import joint_state, stamp_ns, time_msg
 from isoglide_ros.nodes.dynamics_node import DIAGNOSTIC_NAME, INPUT_TOPICS, DynamicsNode
 from isoglide_ros.model.paper import DURATION, P1, P2, paper_move
 from isoglide_ros.model.params import RobotParams
+from isoglide_ros.reasons import Reason
 
 EPOCH = 1_700_000_000 * 10**9  # ns: stamps like ROS time, to exercise their precision
 Q_SINGULAR = [0.4, 0.5, 1.4227]  # m: arm a stretched, |sin phi2| = 0.081 < 0.1
@@ -612,3 +613,19 @@ def test_process_with_a_bad_parameter_exits_1_naming_it(node_graph):
     assert code == 1, output
     assert 'qos_overrides./joint_setpoints: depth must be >= 1' in output, output
     assert 'Traceback' not in output, output
+
+
+def test_a_truncated_message_is_a_counted_malformed_drop(start):
+    """The bytes of a JointState cut short (a broken bridge, a bad DDS gateway): dropped and
+    counted under its reason, 'malformed', not an internal error; the next setpoint gets its
+    force."""
+    from rclpy.serialization import serialize_message
+    h = start()
+    whole = serialize_message(setpoint(EPOCH, P1, [0.0] * 3))
+    h.send(h.setpoints, whole[:len(whole) - 12], expect=False)   # position cut in half
+    values = {v.key: v.value for v in h.status().values}
+    assert values['dropped malformed'] == '1'
+    assert values[f'refused {Reason.INTERNAL_ERROR}'] == '0'
+    assert 'malformed' in values['last error']
+    out = h.send(h.setpoints, setpoint(EPOCH + 1_000_000, P1, [0.0] * 3))
+    np.testing.assert_allclose(out.effort, gravity_forces(PARAMS, np.array(P1)), atol=1e-9)

@@ -19,7 +19,8 @@ LAUNCH_FILE = REPO / 'launch' / 'isoglide.launch.py'
 API = {
     'launch': {'LaunchDescription': ('initial_entities',)},
     'launch.actions': {'DeclareLaunchArgument': ('name', 'default_value', 'description',
-                                                 'choices')},
+                                                 'choices'),
+                       'OpaqueFunction': ('function', 'args', 'kwargs')},
     'launch.conditions': {'IfCondition': ('predicate_expression',),
                           'UnlessCondition': ('predicate_expression',)},
     'launch.substitutions': {'LaunchConfiguration': ('variable_name', 'default'),
@@ -132,6 +133,21 @@ def test_arguments_are_declared_and_described(description):
     assert declared['use_simulator']['default_value'] == 'true'
     assert declared['publish_feedforward']['default_value'] == 'false'
     assert declared['namespace']['default_value'] == ''
+
+
+def test_a_missing_params_file_stops_the_launch_before_any_node(description, tmp_path):
+    """ros2 launch ... params_file:=missing.yaml: launch (launch_service.py, Jazzy) logs an
+    exception raised by an OpaqueFunction as one line, 'Caught exception in launch ...',
+    shuts down and exits 1; the check comes before the nodes, which are not started."""
+    entities = description['initial_entities']
+    (check,) = of_type(description, 'OpaqueFunction')
+    assert entities.index(check) < min(entities.index(n) for n in of_type(description, 'Node'))
+    context = types.SimpleNamespace(launch_configurations={'params_file': str(
+        tmp_path / 'missing.yaml')})
+    with pytest.raises(RuntimeError, match=r'params_file:=\S+missing\.yaml: no such'):
+        check['function'](context)
+    context.launch_configurations['params_file'] = str(REPO / 'config' / 'isoglide_t3.yaml')
+    assert check['function'](context) == []
 
 
 def test_default_params_file_is_installed(description):
