@@ -19,6 +19,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from isoglide_ros.constants import NS_PER_S
 from isoglide_ros.errors import MessageError, TrajectoryError
+from isoglide_ros.io.cdr import read_stamp
 from isoglide_ros.model.joints import joint_indices, joint_permutation
 from isoglide_ros.planning.jtc import KINDS
 from isoglide_ros.planning.takeover import TrajectoryArrays
@@ -268,6 +269,21 @@ def joint_state(joint_names, stamp, position=(), velocity=(), effort=(), frame_i
     msg.velocity = _floats(velocity)
     msg.effort = _floats(effort)
     return msg
+
+
+def planned_stamp(msg):
+    """A setpoint's planned time [ns]: its header stamp, plus its first point's
+    time_from_start for a JointTrajectory; the serialized bytes of a JointState read
+    directly. None for a zero stamp (a setpoint for now) or bytes not in little-endian
+    CDR."""
+    if isinstance(msg, bytes):
+        sec, nanosec = read_stamp(msg)
+        return sec * NS_PER_S + nanosec if sec or nanosec else None
+    stamp = msg.header.stamp
+    if not stamp.sec and not stamp.nanosec:
+        return None
+    points = getattr(msg, 'points', None)
+    return stamp_ns(stamp) + (duration_ns(points[0].time_from_start) if points else 0)
 
 
 def stamp_ns(stamp):

@@ -24,9 +24,9 @@ from trajectory_msgs.msg import JointTrajectory
 
 from isoglide_ros.constants import NS_PER_S
 from isoglide_ros.errors import MessageError, StampError
-from isoglide_ros.io.cdr import JointStateReader, JointStateWriter, read_stamp
+from isoglide_ros.io.cdr import JointStateReader
 from isoglide_ros.nodes.convert import (
-    duration_ns, pick_joints, stamp_ns, trajectory_point_arrays)
+    pick_joints, planned_stamp, stamp_ns, trajectory_point_arrays)
 from isoglide_ros.nodes.diagnostics import Counters
 from isoglide_ros.nodes.draining import create_draining_subscription
 from isoglide_ros.nodes.feedforward_output import COUNTER_KEYS, FeedforwardOutput
@@ -37,7 +37,7 @@ from isoglide_ros.nodes.run import run
 from isoglide_ros.nodes.trajectory_annotator import TrajectoryAnnotator
 from isoglide_ros.planning.acceleration_estimator import (
     START_ASSUMED, START_TWO_POINT, AccelerationEstimator)
-from isoglide_ros.planning.feedforward import Feedforward, state_command
+from isoglide_ros.planning.feedforward import Feedforward
 from isoglide_ros.planning.stamp_filter import StampFilter
 from isoglide_ros.reasons import DROP_REASONS, OVERLOAD_REASONS, Reason
 from isoglide_ros.settings import DynamicsNodeSettings
@@ -87,7 +87,7 @@ class DynamicsNode(Node):
             self._reader = JointStateReader(params.joint_names)
         else:
             self._handle, msg_type, raw = self._setpoint_full, JointTrajectory, False
-        self._warm_up(params)
+        self.output.warm_up(self._reader)   # before the first setpoint waits for it
         with qos_parameters(self, self.input_topic):
             self._sub = create_draining_subscription(
                 self, msg_type, self.input_topic, self._on_batch, in_qos, batch=True,
@@ -102,20 +102,6 @@ class DynamicsNode(Node):
             f'{self.input_topic} -> {OUTPUT_TOPIC} ({self.qos_text}), model {s.model_terms}, '
             f'joints {list(params.joint_names)}; trajectory_in -> trajectory_out '
             f'(effort_tolerance {s.effort_tolerance:g} N)')
-
-    def _warm_up(self, params: Any) -> None:
-        """Run a setpoint's whole path once before subscribing: the first one pays for
-        numpy's and the model's first calls (tens of ms), and the setpoints queued behind it
-        meanwhile would be stale."""
-        names = params.joint_names
-        raw = JointStateWriter(names, effort=False).write(1, 0, (0.7, 0.8, 0.9), (0.0,) * 3)
-        fields = JointStateReader(names).fields(raw)
-        pick_joints(fields[2], (('position', fields[3]), ('velocity', fields[4])), names)
-        AccelerationEstimator(1.0).update(1, [0.0] * 3)
-        try:
-            state_command(self.output.model, [0.7, 0.8, 0.9], [0.0] * 3, [0.0] * 3)
-        except Exception:  # noqa: BLE001 (a robot on which the paper's P1 is out of reach)
-            pass
 
     # --- parameters -----------------------------------------------------------------
 
@@ -152,7 +138,7 @@ class DynamicsNode(Node):
         older ones are stale: published now, their force would reach the drive too late."""
         if len(msgs) == 1:
             return self._guarded(msgs[0], True)
-        planned = [_planned_ns(msg) for msg in msgs]
+        planned = [planned_stamp(msg) for msg in msgs]
         cutoff = self._stamps.stale_before(planned)
         for msg, t in zip(msgs, planned):
             self._guarded(msg, cutoff is None or t is None or t >= cutoff)
@@ -250,19 +236,6 @@ class DynamicsNode(Node):
     def destroy_node(self) -> None:
         self.trajectories.stop()   # a running annotation ends before its publisher goes
         super().destroy_node()
-
-
-def _planned_ns(msg: Any) -> Optional[int]:
-    """A setpoint's planned time [ns] for staleness; None for a zero stamp (it is for now)
-    or bytes not in little-endian CDR."""
-    if isinstance(msg, bytes):
-        sec, nanosec = read_stamp(msg)
-        return sec * NS_PER_S + nanosec if sec or nanosec else None
-    stamp = msg.header.stamp
-    if not stamp.sec and not stamp.nanosec:
-        return None
-    points = getattr(msg, 'points', None)
-    return stamp_ns(stamp) + (duration_ns(points[0].time_from_start) if points else 0)
 
 
 def main() -> None:

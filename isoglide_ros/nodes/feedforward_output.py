@@ -12,6 +12,8 @@ from isoglide_ros.errors import (
     DriveLimitError, ImplausibleStateError, IsoglideError, OutOfReachError, ParameterError,
     SingularityError)
 from isoglide_ros.constants import AXES, NS_PER_S
+from isoglide_ros.nodes.convert import pick_joints
+from isoglide_ros.planning.acceleration_estimator import AccelerationEstimator
 from isoglide_ros.planning.feedforward import state_command
 from isoglide_ros.io.cdr import JointStateWriter
 from isoglide_ros.reasons import FLAG_REASONS as FLAGS, REFUSE_REASONS, Reason
@@ -72,6 +74,22 @@ class FeedforwardOutput:
         self._pub.publish(self._writer.write(sec, nanosec, q, qd, force))
         self.last_state = (q, qd, qdd)
         return True
+
+    def warm_up(self, reader=None):
+        """Run a command's whole path once without publishing: the first setpoint pays for
+        numpy's and the model's first calls (tens of ms), and those queued behind it
+        meanwhile would be stale. `reader`: the JointStateReader of the input, if any."""
+        names = self.model.params.joint_names
+        q, zero = (0.7, 0.8, 0.9), (0.0, 0.0, 0.0)   # the paper's P1
+        raw = self._writer.write(1, 0, q, zero, zero)
+        if reader is not None:
+            fields = reader.fields(raw)
+            pick_joints(fields[2], (('position', fields[3]), ('velocity', fields[4])), names)
+        AccelerationEstimator(1.0).update(1, list(zero))
+        try:
+            state_command(self.model, list(q), list(zero), list(zero))
+        except IsoglideError:   # a robot on which P1 is out of reach: warm enough
+            pass
 
     def check(self, model):
         """Raise ParameterError if the last state would get no force under `model`."""

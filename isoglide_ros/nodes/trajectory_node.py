@@ -1,15 +1,11 @@
 """The trajectory node: goals in, a stream of joint setpoints out (``ros2 run isoglide_ros
 trajectory_node``).
 
-Every 1 / ``rate`` s it publishes the setpoint of planned time t_k on ``joint_setpoints``
-(JointState: position, velocity) and ``joint_setpoints_full`` (a one-point JointTrajectory
-with accelerations), evaluated on the current move (planning.setpoint_clock, .motion).
-Goals (``joint_goal``, ``cartesian_goal``) are planned from the current setpoint's state
-and checked as a whole (planning.planner); whole trajectories (``joint_trajectory``) take
-over as JTC's do (planning.takeover). Optionally it publishes the forces of each setpoint
-(``publish_feedforward``) and each move as one JointTrajectory
-(``publish_planned_trajectory``). doc/nodes.md describes the topics, ``~/status`` and the
-parameters (isoglide_ros.settings.TrajectoryNodeSettings).
+Every 1 / ``rate`` s it publishes the setpoint of planned time t_k (planning.setpoint_clock)
+on the current move, or where it holds (planning.motion), through nodes.setpoint_output.
+Goals are planned from the current setpoint's state and checked as a whole
+(planning.planner); whole trajectories take over as JTC's do (planning.takeover).
+doc/nodes.md describes its topics, ``~/status`` and parameters (settings.py).
 """
 
 from typing import Any
@@ -23,17 +19,16 @@ from trajectory_msgs.msg import JointTrajectory
 
 from isoglide_ros.constants import NS_PER_S, q_text
 from isoglide_ros.errors import IsoglideError, ParameterError
-from isoglide_ros.io.cdr import JointStateWriter, SetpointTrajectoryWriter
 from isoglide_ros.model.kinematics import inverse_geometry, passive_angles
 from isoglide_ros.nodes.convert import joint_state_arrays, stamp_ns, trajectory_arrays
 from isoglide_ros.nodes.diagnostics import Counters, StatusTopic, Throttle
 from isoglide_ros.nodes.draining import create_draining_subscription
 from isoglide_ros.nodes.feedforward_output import COUNTER_KEYS, FeedforwardOutput
-from isoglide_ros.nodes.parameters import (
-    declare_node_parameters, guard_robot, guard_settings, qos_overrides, qos_parameters)
+from isoglide_ros.nodes.parameters import declare_node_parameters, guard_robot, guard_settings
 from isoglide_ros.nodes.planned_trajectory import PlannedTrajectoryPublisher
 from isoglide_ros.nodes.reports import trajectory_report
 from isoglide_ros.nodes.run import run
+from isoglide_ros.nodes.setpoint_output import DEPTH, SetpointOutput
 from isoglide_ros.planning.feedforward import Feedforward, check_move
 from isoglide_ros.planning.motion import Motion
 from isoglide_ros.planning.planner import (
@@ -47,7 +42,6 @@ DIAGNOSTIC_NAME = 'isoglide_ros: trajectory_node'
 TRAJECTORY = 'joint_trajectory'   # the source, and the generator shown, of trajectory goals
 STATUS_KEYS = ('state', 'motion', 'reason', 'goal', 'start_time', 'duration', 'generator',
                'failing_time', 'failing_q', 'failing_axis', 'failing_value')
-SETPOINT_DEPTH = 1000   # a reliable reader may stall 1 s at 1 kHz and lose nothing
 
 
 class TrajectoryNode(Node):
@@ -55,9 +49,9 @@ class TrajectoryNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NAME, **kwargs)
-        self._robot, self._settings = declare_node_parameters(
+        self._robot, self.settings = declare_node_parameters(
             self, TrajectoryNodeSettings, kwargs.get('cli_args'))
-        s = self._settings
+        s = self.settings
         self._motion = Motion(self._reachable('initial_position', s.initial_position))
         goals = np.reshape(s.goals, (-1, 3))
         self._queue = [('start-up', goal) for goal in goals]
@@ -66,20 +60,13 @@ class TrajectoryNode(Node):
         guard_robot(self, self._set_robot, check=self._check_robot)
         guard_settings(self, TrajectoryNodeSettings, self._apply_settings)
 
-        with qos_parameters(self, 'joint_setpoints'):
-            self._setpoints = self.create_publisher(
-                JointState, 'joint_setpoints', SETPOINT_DEPTH,
-                qos_overriding_options=qos_overrides())
-            self._setpoints_full = self.create_publisher(
-                JointTrajectory, 'joint_setpoints_full', SETPOINT_DEPTH,
-                qos_overriding_options=qos_overrides())
-        self._writers: Any = None   # (names, JointState writer, JointTrajectory writer)
         self.counters = Counters(self.get_logger(), COUNTER_KEYS + (
             'ticks', 'skipped_ticks', 'feedforward_published'))
         self.output = None
         if s.publish_feedforward:
-            self.output = FeedforwardOutput(self, 'joint_feedforward', SETPOINT_DEPTH,
+            self.output = FeedforwardOutput(self, 'joint_feedforward', DEPTH,
                                             self._feedforward(self._robot), self.counters)
+        self._outputs = SetpointOutput(self, self.output)
         self.status = StatusTopic(self, STATUS_KEYS, warn_states=('refused',))
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         create_draining_subscription(self, JointState, 'joint_goal', self._on_joint_goal, 10)
@@ -99,10 +86,6 @@ class TrajectoryNode(Node):
             f'joint_setpoints, joint_setpoints_full{extra} at {s.rate:g} Hz, {s.generator}, '
             f'holding q={q_text(self._motion.hold)}, {len(self._queue)} start-up goal(s)')
 
-    @property
-    def settings(self) -> TrajectoryNodeSettings:
-        return self._settings
-
     # --- parameters -----------------------------------------------------------------
 
     def _reachable(self, name: str, q: Any) -> np.ndarray:
@@ -114,7 +97,7 @@ class TrajectoryNode(Node):
         return q
 
     def _apply_settings(self, settings: TrajectoryNodeSettings) -> None:
-        old, self._settings = self._settings, settings
+        old, self.settings = self.settings, settings
         if self.output is not None and settings.model_terms != old.model_terms:
             self.output.model = self._feedforward(self._robot)
         if settings.rate != old.rate:
@@ -132,7 +115,7 @@ class TrajectoryNode(Node):
 
     def _feedforward(self, params: Any) -> Feedforward:
         revision = 0 if self.output is None else self.output.model.revision + 1
-        return Feedforward.of(params, self._settings.model_terms, revision=revision)
+        return Feedforward.of(params, self.settings.model_terms, revision=revision)
 
     def _check_robot(self, params: Any) -> None:
         """Refuse a robot under which the current setpoint, or the rest of the current
@@ -170,7 +153,7 @@ class TrajectoryNode(Node):
 
     def _goal(self, source: str, goal: Any) -> None:
         """A user's goal replaces the start-up goals and whatever move runs."""
-        if source != TRAJECTORY and resends_goal(self._settings.generator, self._motion.move,
+        if source != TRAJECTORY and resends_goal(self.settings.generator, self._motion.move,
                                                  goal):
             return
         self._queue = [(source, goal)]
@@ -180,7 +163,7 @@ class TrajectoryNode(Node):
     def _start_next(self, start: int) -> None:
         """Plan the next queued goal from the state at planned time `start` [ns]."""
         source, goal = self._queue.pop(0)
-        state, s = self._motion.state_at(start), self._settings
+        state, s = self._motion.state_at(start), self.settings
         target = goal[0].positions[-1] if source == TRAJECTORY else goal
         generator, move_start = (TRAJECTORY if source == TRAJECTORY else s.generator), start
         try:
@@ -231,23 +214,8 @@ class TrajectoryNode(Node):
                                else {}), motion='at rest')
         if self._queue and self._motion.move is None:
             self._start_next(tick.t if start is None else start)
-        self._publish(tick.t, *self._motion.state_at(tick.t))
-
-    def _publish(self, t: int, q: Any, qd: Any, qdd: Any) -> None:
-        """The setpoint of planned time t [ns] on each output that has a subscriber, written
-        as the bytes DDS carries (io.cdr: rclpy's messages and serializer cost more)."""
-        names = self._robot.joint_names
-        if self._writers is None or self._writers[0] is not names:
-            self._writers = (names, JointStateWriter(names, effort=False),
-                             SetpointTrajectoryWriter(names))
-        _, setpoint, full = self._writers
-        sec, nanosec = divmod(t, NS_PER_S)
-        q, qd, qdd = q.tolist(), qd.tolist(), qdd.tolist()
-        if self._setpoints.get_subscription_count():
-            self._setpoints.publish(setpoint.write(sec, nanosec, q, qd))
-        if self._setpoints_full.get_subscription_count():
-            self._setpoints_full.publish(full.write(sec, nanosec, q, qd, qdd))
-        if self.output is not None and self.output.send(t, q, qd, qdd):
+        if self._outputs.send(self._robot.joint_names, tick.t,
+                              *self._motion.state_at(tick.t)):
             self.counters.count('feedforward_published')
 
     def _publish_diagnostics(self) -> None:

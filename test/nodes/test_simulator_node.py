@@ -1,7 +1,9 @@
 """The simulator node with real messages: braked start, commands in, joint_states out,
 refusal of bad states and bad commands, parameters, the node's clock, a real process."""
 
+import itertools
 import math
+import os
 import re
 
 import numpy as np
@@ -21,6 +23,7 @@ from isoglide_ros.model.paper import P1
 from isoglide_ros.model.params import RobotParams
 
 NAMES = ('q_a', 'q_b', 'q_c')
+RUNS = itertools.count()
 PARAMS = RobotParams()
 
 
@@ -28,9 +31,13 @@ class Rig:
     """The simulator, a command publisher and a joint_states recorder on one executor."""
 
     def __init__(self, ros_context, executor, **overrides):
-        self.sim = SimulatorNode(context=ros_context, parameter_overrides=[
-            Parameter(k, value=v) for k, v in overrides.items()])
-        self.io = Node('rig', context=ros_context)
+        # a namespace of its own: a node of an earlier test, or of another run, on the same
+        # topics would count as a second publisher (queue drops are counted with one only)
+        namespace = f'/sim_test_{os.getpid()}_{next(RUNS)}'
+        self.sim = SimulatorNode(context=ros_context, namespace=namespace,
+                                 parameter_overrides=[
+                                     Parameter(k, value=v) for k, v in overrides.items()])
+        self.io = Node('rig', namespace=namespace, context=ros_context)
         self.pub = self.io.create_publisher(JointState, 'joint_feedforward', 10)
         self.states = []
         self.io.create_subscription(JointState, 'joint_states', self.states.append, 10)
