@@ -4,7 +4,13 @@ Every error is a ``ValueError`` so that callers that only know the standard libr
 can still catch bad input; the subclasses say what was wrong.
 """
 
+from typing import TYPE_CHECKING
+
 from isoglide_ros.reasons import MESSAGE_REASONS, Reason
+
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
 
 
 class IsoglideError(ValueError):
@@ -41,7 +47,16 @@ class TrajectoryError(IsoglideError):
 
 
 class WorkspaceError(IsoglideError):
-    """A state the robot cannot be in, or must not be driven to."""
+    """A state the robot cannot be in, or must not be driven to.
+
+    Attributes (only where a path or a trajectory was checked):
+        time: the first failing sample's time [s]; q: its q (3,) [m].
+        point: the trajectory point where it lies (jtc.check_trajectory).
+    """
+
+    time: float
+    q: 'NDArray[np.float64]'
+    point: int
 
 
 class OutOfReachError(WorkspaceError):
@@ -64,9 +79,14 @@ class DriveLimitError(IsoglideError):
         index: the first failing state of a batch (None for one state).
         time: where a move is checked, its first failing time [s] (else None).
         q: the first failing state's q (3,) [m] (else None).
+        point: where a trajectory was checked, the point where it lies (else absent).
     """
 
-    def __init__(self, message, kind, axis, value, limit, index=None, time=None, q=None):
+    point: int
+
+    def __init__(self, message: str, kind: str, axis: int, value: float, limit: float,
+                 index: int | None = None, time: float | None = None,
+                 q: 'NDArray[np.float64] | None' = None) -> None:
         super().__init__(message)
         self.kind, self.axis, self.value, self.limit = kind, axis, value, limit
         self.index, self.time, self.q = index, time, q
@@ -86,7 +106,7 @@ class IdentificationError(IsoglideError):
     KINDS = ('input', 'data', 'samples', 'excitation')
     EXIT_STATUS = {'input': 3, 'data': 4, 'samples': 5, 'excitation': 6}
 
-    def __init__(self, kind, message):
+    def __init__(self, kind: str, message: str) -> None:
         super().__init__(message)
         self.kind = kind
 

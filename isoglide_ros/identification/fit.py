@@ -34,7 +34,7 @@ import yaml
 
 from isoglide_ros.model.dynamics import drive_forces
 from isoglide_ros.errors import IdentificationError, WorkspaceError
-from isoglide_ros.model.params import RobotParams, _merge, parameter_specs
+from isoglide_ros.model.params import RobotParams, deep_merge, parameter_specs
 from isoglide_ros.identification.physical_parameters import params_from_barycentric, physical_parameters, scales
 from isoglide_ros.identification.regressor import (
     PARAMETER_NAMES, barycentric, base_parameters, lagrange_columns, regressor)
@@ -443,7 +443,7 @@ def write_params_file(path, params, comment='', nominal_path=None):
             values = (section or {}).get('ros__parameters') if isinstance(section, dict) \
                 else None
             if isinstance(values, dict) and robot_keys & set(values):
-                own = RobotParams.from_dict(_merge(shared, values))
+                own = RobotParams.from_dict(deep_merge(shared, values))
                 values = {**{k: v for k, v in values.items() if k not in robot_keys},
                           **_robot_tree(own)}
                 section = {**section, 'ros__parameters': values}

@@ -11,11 +11,17 @@ of phi1 and phi1 + phi2 follow from rho and cos phi2 algebraically.
 """
 
 import math
-from typing import NamedTuple
+from collections.abc import Callable, Iterable, Sequence
+from typing import TYPE_CHECKING, NamedTuple, NoReturn
 
+from isoglide_ros.constants import AXES
 from isoglide_ros.errors import OutOfReachError, SingularityError
+from isoglide_ros.model.types import Coordinates, FloatArray, FloatOrArray
 
-ARM_NAMES = ('a', 'b', 'c')
+if TYPE_CHECKING:
+    from isoglide_ros.model.params import RobotParams
+
+ARM_NAMES = AXES            # arm j drives axis j: the arms are named after their axes
 # (e, u, w) coordinate indices of each arm's slider axis and in-plane basis.
 ARM_AXES = ((0, 1, 2), (1, 2, 0), (2, 0, 1))
 
@@ -48,22 +54,29 @@ class ArmConstants(NamedTuple):
 class ArmSolution(NamedTuple):
     """The fields of what `arm_solve` returns for one arm (floats or arrays)."""
 
-    cos1: float
-    sin1: float
-    cos12: float          # of phi1 + phi2
-    sin12: float
-    cos2: float
-    sin2: float
-    rate1: float          # phi1_dot, phi2_dot [rad/s]
-    rate2: float
-    acc1: float           # phi1_ddot, phi2_ddot [rad/s^2]
-    acc2: float
-    force_e: float        # the arm's share of the active forces along e, u, w [N]
-    force_u: float
-    force_w: float
+    cos1: FloatOrArray
+    sin1: FloatOrArray
+    cos12: FloatOrArray   # of phi1 + phi2
+    sin12: FloatOrArray
+    cos2: FloatOrArray
+    sin2: FloatOrArray
+    rate1: FloatOrArray   # phi1_dot, phi2_dot [rad/s]
+    rate2: FloatOrArray
+    acc1: FloatOrArray    # phi1_ddot, phi2_ddot [rad/s^2]
+    acc2: FloatOrArray
+    force_e: FloatOrArray  # the arm's share of the active forces along e, u, w [N]
+    force_u: FloatOrArray
+    force_w: FloatOrArray
 
 
-def arm_constants(params):
+# check(c, cos2): raises for a pose out of reach or inside the singularity margin, else
+# returns sin(phi2)^2 (see arm_solve)
+PoseCheck = Callable[[ArmConstants, FloatOrArray], FloatOrArray]
+# what arm_solve returns: the fields of ArmSolution, in its order
+ArmResult = tuple[FloatOrArray, ...]
+
+
+def arm_constants(params: 'RobotParams') -> tuple[ArmConstants, ...]:
     """The three arms' ArmConstants (cached on the frozen params as params.arm_constants)."""
     consts = []
     l4 = params.platform.offsets
@@ -86,7 +99,8 @@ def arm_constants(params):
     return tuple(consts)
 
 
-def arm_solve(c, q, qd, qdd, gravity, check):
+def arm_solve(c: ArmConstants, q: Coordinates, qd: Coordinates, qdd: Coordinates,
+              gravity: bool, check: PoseCheck) -> ArmResult:
     """Pose, passive rates and accelerations, and projected forces of arm c, as a tuple
     ordered as ArmSolution.
 
@@ -145,7 +159,8 @@ def arm_solve(c, q, qd, qdd, gravity, check):
             force_e, force_u, force_w)
 
 
-def arm_mass(c, arm, q):
+def arm_mass(c: ArmConstants, arm: Sequence[FloatOrArray], q: Coordinates
+             ) -> tuple[float, FloatOrArray, FloatOrArray, FloatOrArray]:
     """Arm c's share of the mass matrix M(q), from its arm_solve result `arm`.
 
     Returns (m_ee, m_uu, m_ww, m_uw): A0j along the slider, and P^T A P in the arm plane,
@@ -164,11 +179,11 @@ def arm_mass(c, arm, q):
     return c.a0, p11 * t11 + p21 * t21, p12 * t12 + p22 * t22, p11 * t12 + p21 * t22
 
 
-def single_check(params, q):
+def single_check(params: 'RobotParams', q: Sequence[float]) -> PoseCheck:
     """A `check` for arm_solve on one state q (floats): refuse it, or return sin(phi2)^2."""
     margin_sq = params.singularity_margin ** 2
 
-    def check(c, cos2):
+    def check(c: ArmConstants, cos2: FloatOrArray) -> FloatOrArray:
         sin2sq = 1.0 - cos2 * cos2
         if not sin2sq >= margin_sq:
             refuse(params, c, q, cos2)
@@ -176,7 +191,8 @@ def single_check(params, q):
     return check
 
 
-def refuse(params, c, q, cos2, index=None):
+def refuse(params: 'RobotParams', c: ArmConstants, q: Iterable[float] | FloatArray,
+           cos2: FloatOrArray, index: int | None = None) -> NoReturn:
     """Raise the error for arm c out of reach or inside the singularity margin at q."""
     where = f'q={tuple(round(float(v), 6) for v in q)}'
     if index is not None:

@@ -2,6 +2,8 @@
 
 import numpy as np
 
+from isoglide_ros.model.types import ArrayLike, FloatArray, State
+
 P1 = (0.7, 0.8, 0.9)        # m
 P2 = (0.95, 1.05, 0.65)     # m
 DURATION = 10.0             # s
@@ -15,7 +17,7 @@ PAPER_LEVELS = {
 }
 
 
-def paper_move(t):
+def paper_move(t: ArrayLike) -> State:
     """(q, qd, qdd) of the paper's rest-to-rest quintic P1 -> P2 at times t [s], (N, 3)."""
     s = np.clip(np.asarray(t, dtype=float) / DURATION, 0.0, 1.0)[:, None]
     stroke = np.subtract(P2, P1)
@@ -25,7 +27,7 @@ def paper_move(t):
     return q, qd, qdd
 
 
-def force_levels(forces):
+def force_levels(forces: FloatArray) -> dict[str, float]:
     """The same levels as PAPER_LEVELS, measured on forces of shape (N, 3)."""
     return {
         'F_Aa peak': float(np.max(forces[:, 0])),

@@ -12,18 +12,28 @@ import dataclasses
 import functools
 import math
 import numbers
+import os
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple, TypeVar
 
 import yaml
 
 from isoglide_ros.errors import ParameterError
 
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+
+    from isoglide_ros.model.arm import ArmConstants
+
+Section = TypeVar('Section', bound='DataclassInstance')
+
 # what an array parameter may arrive as: YAML lists, ROS messages' array.array, Python tuples
 _SEQUENCES = (list, tuple, array.array)
 
 
-def _spec(default, unit, description, rule, size=None, limits=None):
+def _spec(default: Any, unit: str, description: str, rule: str, size: int | None = None,
+          limits: tuple[float, float] | None = None) -> Any:
     """A schema field: `rule` is one of 'positive', 'nonnegative', 'finite', 'elbow',
     'names', 'fraction'; `size` is the length of an array field; `limits` the range shown
     in the ROS parameter descriptor (advisory: validation is done by `rule`)."""
@@ -46,7 +56,7 @@ class LinkParams:
     inertia: float = _spec(0.204, 'kg*m^2', 'moment of inertia about the joint axis direction '
                            'through the centre of mass', 'nonnegative', limits=(0.0, 1000.0))
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _validate(self)
 
 
@@ -55,10 +65,10 @@ class PlatformParams:
     """The end-effector platform 4 (pure translation)."""
 
     mass: float = _spec(5.66, 'kg', 'platform mass', 'positive', limits=(0.0, 1000.0))
-    offsets: tuple = _spec((0.2, 0.2, 0.2), 'm', 'l4 = (l4a, l4b, l4c): E = q - l4 (eq. 1)',
+    offsets: tuple[float, float, float] = _spec((0.2, 0.2, 0.2), 'm', 'l4 = (l4a, l4b, l4c): E = q - l4 (eq. 1)',
                            'finite', size=3)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _validate(self)
 
 
@@ -73,7 +83,7 @@ class DriveParams:
                                   'it is planned or given a force', 'positive',
                                   limits=(0.0, 100.0))
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _validate(self)
 
 
@@ -90,7 +100,7 @@ class FrictionParams:
                                  '(tanh smoothing: 76 % of coulomb at this speed)', 'positive',
                                  limits=(0.0, 10.0))
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _validate(self)
 
 
@@ -102,16 +112,17 @@ class ArmParams:
                                limits=(0.0, 1000.0))
     link2: LinkParams = field(default_factory=LinkParams)
     link3: LinkParams = field(default_factory=LinkParams)
-    rail_offset: tuple = _spec((0.0, 0.0), 'm', 'joint B_j in the arm plane (u, w)', 'finite',
-                               size=2)
-    joint_offset: tuple = _spec((0.0, 0.0), 'm', 'joint D_j minus E in the arm plane (u, w)',
-                                'finite', size=2)
+    rail_offset: tuple[float, float] = _spec((0.0, 0.0), 'm', 'joint B_j in the arm plane (u, w)',
+                                             'finite', size=2)
+    joint_offset: tuple[float, float] = _spec((0.0, 0.0), 'm',
+                                              'joint D_j minus E in the arm plane (u, w)',
+                                              'finite', size=2)
     elbow: int = _spec(1, '-', 'elbow branch: sign of phi2 (-1 or 1)', 'elbow',
                        limits=(-1, 1))
     drive: DriveParams = field(default_factory=DriveParams)
     friction: FrictionParams = field(default_factory=FrictionParams)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _validate(self)
 
 
@@ -119,10 +130,12 @@ class ArmParams:
 class RobotParams:
     """The whole robot. ``RobotParams()`` is the default robot of MODEL.md."""
 
-    gravity: tuple = _spec((0.0, 0.0, -9.81), 'm/s^2', 'gravity vector in the base frame',
-                           'finite', size=3)
-    joint_names: tuple = _spec(('q_a', 'q_b', 'q_c'), '-',
-                               'names of the active joints along X0, Y0, Z0', 'names', size=3)
+    gravity: tuple[float, float, float] = _spec((0.0, 0.0, -9.81), 'm/s^2',
+                                                'gravity vector in the base frame', 'finite',
+                                                size=3)
+    joint_names: tuple[str, str, str] = _spec(('q_a', 'q_b', 'q_c'), '-',
+                                              'names of the active joints along X0, Y0, Z0',
+                                              'names', size=3)
     platform: PlatformParams = field(default_factory=PlatformParams)
     arm_a: ArmParams = field(default_factory=lambda: ArmParams(elbow=-1))
     arm_b: ArmParams = field(default_factory=lambda: ArmParams(elbow=1))
@@ -131,39 +144,40 @@ class RobotParams:
         0.1, '-', 'smallest |sin phi2| accepted; closer to a stretched or folded arm a state '
         'is refused', 'fraction', limits=(0.0, 1.0))
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _validate(self)
 
     @property
-    def arms(self):
+    def arms(self) -> tuple[ArmParams, ArmParams, ArmParams]:
         """The arms in the order a, b, c."""
         return (self.arm_a, self.arm_b, self.arm_c)
 
     @functools.cached_property
-    def force_limits(self):
+    def force_limits(self) -> tuple[float, ...]:
         """Drive force limits of axes a, b, c [N]."""
         return tuple(arm.drive.force_limit for arm in self.arms)
 
     @functools.cached_property
-    def velocity_limits(self):
+    def velocity_limits(self) -> tuple[float, ...]:
         """Drive velocity limits of axes a, b, c [m/s]."""
         return tuple(arm.drive.velocity_limit for arm in self.arms)
 
     @functools.cached_property
-    def friction_constants(self):
+    def friction_constants(self) -> tuple[tuple[float, ...], tuple[float, ...],
+                                          tuple[float, ...]]:
         """(coulomb, viscous, velocity_band) of axes a, b, c, each a tuple of 3."""
         frictions = [arm.friction for arm in self.arms]
         return (tuple(f.coulomb for f in frictions), tuple(f.viscous for f in frictions),
                 tuple(f.velocity_band for f in frictions))
 
     @functools.cached_property
-    def arm_constants(self):
+    def arm_constants(self) -> tuple['ArmConstants', ...]:
         """Per-arm constants of the closed-form model, derived once (the params are frozen)."""
         from isoglide_ros.model.arm import arm_constants
         return arm_constants(self)
 
     @classmethod
-    def from_dict(cls, values, prefix=''):
+    def from_dict(cls, values: Mapping[str, Any], prefix: str = '') -> 'RobotParams':
         """Build from a nested dict shaped like the YAML's ``ros__parameters``.
 
         Keys outside the schema at the top level are ignored (they are other nodes'
@@ -172,10 +186,10 @@ class RobotParams:
         return _build(cls, values, prefix)
 
     @classmethod
-    def from_flat(cls, values):
+    def from_flat(cls, values: Mapping[str, Any]) -> 'RobotParams':
         """Build from dotted names (``{'arm_a.link2.mass': 6.17, ...}``), as ROS stores them;
         names missing from `values` keep their defaults."""
-        nested = {}
+        nested: dict[str, Any] = {}
         for name, value in values.items():
             node = nested
             *path, leaf = name.split('.')
@@ -185,7 +199,7 @@ class RobotParams:
         return cls.from_dict(nested)
 
     @classmethod
-    def from_yaml(cls, path, node=None):
+    def from_yaml(cls, path: str | os.PathLike[str], node: str | None = None) -> 'RobotParams':
         """Read a ROS 2 params file: the ``/**`` section, overlaid by `node`'s section.
 
         Args:
@@ -202,21 +216,22 @@ class RobotParams:
         sections = ['/**']
         if node:
             sections += [node.lstrip('/'), '/' + node.lstrip('/')]
-        values = {}
+        values: dict[str, Any] = {}
         for section in sections:
             if section in document:
                 body = document[section]
                 if not isinstance(body, dict) or 'ros__parameters' not in body:
                     raise ParameterError(f'{path}: section {section!r} has no ros__parameters')
-                values = _merge(values, body['ros__parameters'] or {})
+                values = deep_merge(values, body['ros__parameters'] or {})
         return cls.from_dict(values)
 
-    def to_flat(self):
+    def to_flat(self) -> dict[str, Any]:
         """The dotted-name dict, the inverse of :meth:`from_flat`."""
         return {spec.name: spec.get(self) for spec in parameter_specs()}
 
 
-def with_arms(params, **sections):
+def with_arms(params: RobotParams,
+              **sections: Mapping[str, Any] | Sequence[Mapping[str, Any]]) -> RobotParams:
     """`params` with sections of its arms replaced, e.g. with_arms(p, drive={'force_limit':
     300.0}) on every arm, or friction=[{...}, {...}, {...}] per arm (a, b, c). Each value is
     a dict of the section's fields; the rest of each arm is kept. Validated as any
@@ -225,7 +240,7 @@ def with_arms(params, **sections):
     for k, name in enumerate(('arm_a', 'arm_b', 'arm_c')):
         arm = getattr(params, name)
         for section, values in sections.items():
-            fields = values if isinstance(values, dict) else values[k]
+            fields = values if isinstance(values, Mapping) else values[k]
             arm = dataclasses.replace(arm, **{section: dataclasses.replace(
                 getattr(arm, section), **fields)})
         arms[name] = arm
@@ -240,24 +255,25 @@ class ParameterSpec(NamedTuple):
     unit: str
     description: str
     rule: str
-    size: Any
-    limits: Any
+    size: int | None
+    limits: tuple[float, float] | None
 
-    def get(self, params):
+    def get(self, params: RobotParams) -> Any:
         """This parameter's value in a RobotParams (a tuple becomes a list, as ROS has it)."""
-        value = params
+        value: Any = params
         for key in self.name.split('.'):
             value = getattr(value, key)
         return list(value) if isinstance(value, tuple) else value
 
 
-def parameter_specs(cls=RobotParams, prefix='', instance=None):
+def parameter_specs(cls: 'type[DataclassInstance]' = RobotParams, prefix: str = '',
+                    instance: 'DataclassInstance | None' = None) -> list[ParameterSpec]:
     """Every leaf parameter of the schema, with its default in the default robot."""
     instance = cls() if instance is None else instance
     specs = []
     for f in dataclasses.fields(cls):
         value = getattr(instance, f.name)
-        if dataclasses.is_dataclass(value):
+        if dataclasses.is_dataclass(value) and not isinstance(value, type):
             specs += parameter_specs(type(value), prefix + f.name + '.', value)
         else:
             meta = f.metadata
@@ -268,17 +284,20 @@ def parameter_specs(cls=RobotParams, prefix='', instance=None):
     return specs
 
 
-def _merge(base, overlay):
+def deep_merge(base: Mapping[str, Any], overlay: Mapping[str, Any]) -> dict[str, Any]:
+    """A copy of `base` with `overlay` on top: mappings in both are merged key by key
+    (as a node's section of a parameter file overlays the ``/**`` section), any other value
+    of `overlay` replaces `base`'s."""
     merged = dict(base)
     for key, value in overlay.items():
         if isinstance(value, dict) and isinstance(merged.get(key), dict):
-            merged[key] = _merge(merged[key], value)
+            merged[key] = deep_merge(merged[key], value)
         else:
             merged[key] = value
     return merged
 
 
-def _build(cls, values, prefix):
+def _build(cls: type[Section], values: object, prefix: str) -> Section:
     """Build dataclass `cls` from a nested dict, coercing and checking every leaf."""
     if not isinstance(values, dict):
         raise ParameterError(f'{prefix.rstrip(".") or "parameters"}: expected a mapping, '
@@ -290,18 +309,18 @@ def _build(cls, values, prefix):
             raise ParameterError(f'{prefix}{unknown[0]}: unknown parameter '
                                  f'(expected one of {", ".join(sorted(fields))})')
     defaults = cls()
-    kwargs = {}
+    kwargs: dict[str, Any] = {}
     for name, f in fields.items():
         default = getattr(defaults, name)
         if name not in values:
             kwargs[name] = default
-        elif dataclasses.is_dataclass(default):
+        elif dataclasses.is_dataclass(default) and not isinstance(default, type):
             section = values[name]
             if not isinstance(section, dict):
                 raise ParameterError(f'{prefix}{name}: expected a mapping, got {section!r}')
             # start from this section's own default (the arms differ by their elbow)
             kwargs[name] = _build(type(default),
-                                  _merge(dataclasses.asdict(default), section),
+                                  deep_merge(dataclasses.asdict(default), section),
                                   prefix + name + '.')
         else:
             kwargs[name] = _coerce(prefix + name, values[name], f.metadata)
@@ -309,7 +328,7 @@ def _build(cls, values, prefix):
     return cls(**kwargs)
 
 
-def _coerce(name, value, meta):
+def _coerce(name: str, value: object, meta: Mapping[str, Any]) -> Any:
     """Turn a YAML/ROS value into the schema's type, or raise naming the parameter."""
     size = meta['size']
     if meta['rule'] == 'names':
@@ -324,24 +343,25 @@ def _coerce(name, value, meta):
     if meta['rule'] == 'elbow':
         if isinstance(value, bool) or not isinstance(value, numbers.Real) or value not in (-1, 1):
             raise ParameterError(f'{name}: elbow must be -1 or 1, got {value!r}')
-        return int(value)
+        return 1 if float(value) > 0 else -1
     return _number(name, value)
 
 
-def _number(name, value):
+def _number(name: str, value: object) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ParameterError(f'{name}: expected a number, got {value!r}')
     return float(value)
 
 
-def _validate(obj):
+def _validate(obj: 'DataclassInstance') -> None:
     """Check one dataclass on construction (names read ``LinkParams.mass`` here; built from
     a file or ROS parameters, the names are the dotted parameter names)."""
     values = {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
     _check_fields(type(obj), values, type(obj).__name__ + '.')
 
 
-def _check_fields(cls, values, prefix):
+def _check_fields(cls: 'type[DataclassInstance]', values: Mapping[str, Any],
+                  prefix: str) -> None:
     for f in dataclasses.fields(cls):
         if 'rule' not in f.metadata:
             continue
@@ -351,7 +371,7 @@ def _check_fields(cls, values, prefix):
             raise ParameterError(f'{prefix}{f.name}: {reason}, got {value!r}')
 
 
-def _broken_rule(meta, value, values):
+def _broken_rule(meta: Mapping[str, Any], value: Any, values: Mapping[str, Any]) -> str | None:
     rule, size = meta['rule'], meta['size']
     if rule == 'names':
         if len(value) != size or len(set(value)) != size or not all(value):

@@ -28,17 +28,20 @@ Stamps are integer nanoseconds (ROS time is ~1.7e9 s: as float seconds it would 
 """
 
 import math
+from collections.abc import Iterable
 
 import numpy as np
 
+from isoglide_ros.constants import NS_PER_S, S_PER_NS
 from isoglide_ros.errors import StateError
+from isoglide_ros.model.types import ArrayLike, FloatArray, IntArray
 
 START_ASSUMED = 0    # Estimate.order: the first sample of a stream, qdd = 0 assumed
 START_TWO_POINT = 1  # the second sample, with qdd = 0 at the first
 THREE_POINT = 2      # the three-point backward difference
 
 
-def three_point_weights(h1, h2):
+def three_point_weights(h1: float, h2: float) -> tuple[float, float, float]:
     """Weights (w0, w1, w2) [1/s] of v_0, v_1, v_2 in the three-point backward difference
     at t_2, for spacings h1 = t_1 - t_0 and h2 = t_2 - t_1 [s] (both > 0)."""
     s = h1 + h2
@@ -54,22 +57,23 @@ class AccelerationEstimator:
         size: number of joints.
     """
 
-    def __init__(self, gap_timeout, size=3):
+    def __init__(self, gap_timeout: float, size: int = 3) -> None:
         if (isinstance(gap_timeout, bool) or not isinstance(gap_timeout, (int, float))
                 or not gap_timeout > 0):
             raise StateError(f'gap_timeout: must be a number > 0 s, got {gap_timeout!r}')
-        self.gap_timeout_ns = math.inf if math.isinf(gap_timeout) else round(gap_timeout * 1e9)
+        self.gap_timeout_ns = (math.inf if math.isinf(gap_timeout)
+                               else round(gap_timeout * NS_PER_S))
         self.size = size
         self.restarts = 0   # history restarts after the first sample (gap or stamp backwards)
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         """Forget the history: the next sample starts a stream."""
-        self._stamps = []
-        self._velocities = []
-        self._before = None
+        self._stamps: list[int] = []
+        self._velocities: list[list[float]] = []
+        self._before: tuple[list[int], list[list[float]], int] | None = None
 
-    def undo(self):
+    def undo(self) -> None:
         """Take back the last update, as if its sample had never come (a sample refused
         after its acceleration was seen must not become history)."""
         if self._before is not None:
@@ -77,11 +81,11 @@ class AccelerationEstimator:
             self._before = None
 
     @property
-    def last_stamp(self):
+    def last_stamp(self) -> int | None:
         """Stamp of the newest sample [ns], or None at the start of a stream."""
         return self._stamps[-1] if self._stamps else None
 
-    def update(self, stamp_ns, velocity):
+    def update(self, stamp_ns: int, velocity: Iterable[float]) -> tuple[list[float], int]:
         """Add one sample and return the acceleration at its stamp.
 
         Args:
@@ -96,9 +100,9 @@ class AccelerationEstimator:
             StateError: the stamp repeats the last one (no time to differentiate over), or
                 the velocity has the wrong size or is not finite. The history is unchanged.
         """
-        velocity = [float(v) for v in velocity]
-        if len(velocity) != self.size or not all(map(math.isfinite, velocity)):
-            raise StateError(f'velocity: expected {self.size} finite numbers, got {velocity}')
+        values = [float(v) for v in velocity]
+        if len(values) != self.size or not all(map(math.isfinite, values)):
+            raise StateError(f'velocity: expected {self.size} finite numbers, got {values}')
         last = self.last_stamp
         before = (self._stamps[:], self._velocities[:], self.restarts)
         if last is not None:
@@ -111,21 +115,22 @@ class AccelerationEstimator:
         self._before = before
         stamps, velocities = self._stamps, self._velocities
         stamps.append(stamp_ns)
-        velocities.append(velocity)
+        velocities.append(values)
         if len(stamps) > 3:
             del stamps[0], velocities[0]
         if len(stamps) == 1:
             return [0.0] * self.size, START_ASSUMED
         if len(stamps) == 2:
-            k = 2.0e9 / (stamps[1] - stamps[0])
+            k = 2.0 * NS_PER_S / (stamps[1] - stamps[0])
             return [k * (b - a) for a, b in zip(*velocities)], START_TWO_POINT
-        w0, w1, w2 = three_point_weights((stamps[1] - stamps[0]) * 1e-9,
-                                         (stamps[2] - stamps[1]) * 1e-9)
+        w0, w1, w2 = three_point_weights((stamps[1] - stamps[0]) * S_PER_NS,
+                                         (stamps[2] - stamps[1]) * S_PER_NS)
         v0, v1, v2 = velocities
         return [w0 * a + w1 * b + w2 * c for a, b, c in zip(v0, v1, v2)], THREE_POINT
 
 
-def differentiate(stamps_ns, velocities, gap_timeout=math.inf):
+def differentiate(stamps_ns: ArrayLike, velocities: ArrayLike,
+                  gap_timeout: float = math.inf) -> tuple[FloatArray, IntArray]:
     """Run an AccelerationEstimator over a whole stream (for tests and offline use).
 
     Args:
@@ -136,10 +141,10 @@ def differentiate(stamps_ns, velocities, gap_timeout=math.inf):
     Returns:
         (qdd, orders): accelerations [m/s^2] of shape (N, size) and the order of each sample.
     """
-    velocities = np.asarray(velocities, dtype=float)
-    estimator = AccelerationEstimator(gap_timeout, velocities.shape[1])
-    qdd = np.empty_like(velocities)
-    orders = np.empty(len(velocities), dtype=int)
-    for i, (stamp, velocity) in enumerate(zip(stamps_ns, velocities)):
+    values = np.asarray(velocities, dtype=float)
+    estimator = AccelerationEstimator(gap_timeout, values.shape[1])
+    qdd = np.empty_like(values)
+    orders = np.empty(len(values), dtype=int)
+    for i, (stamp, velocity) in enumerate(zip(np.asarray(stamps_ns), values)):
         qdd[i], orders[i] = estimator.update(int(stamp), velocity)
     return qdd, orders

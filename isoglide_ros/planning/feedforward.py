@@ -15,22 +15,31 @@ move before it is accepted:
   sample over a rating, refused as a whole.
 """
 
-from typing import NamedTuple
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from isoglide_ros.model.dynamics import drive_forces, gravity_forces, inverse_dynamics, state_forces
+from isoglide_ros.constants import AXES
 from isoglide_ros.errors import (
     DriveLimitError, ImplausibleStateError, ParameterError, WorkspaceError)
+from isoglide_ros.model.dynamics import (
+    drive_forces, gravity_forces, inverse_dynamics, state_forces)
+from isoglide_ros.model.types import ArrayLike, FloatArray
+from isoglide_ros.planning.move import Move
+
+if TYPE_CHECKING:
+    from isoglide_ros.model.params import RobotParams
+    from isoglide_ros.planning.trajectory import QuinticTrajectory
 
 MODEL_TERMS = ('full', 'rigid_body', 'gravity_only')
 IMPLAUSIBLE_FACTOR = 2.0    # a force beyond this many ratings: no real stream, a glitch
 LIMIT_TOLERANCE = 1e-9      # relative: rounding of a value planned exactly at a limit
-AXES = 'abc'
 _REST = [0.0, 0.0, 0.0]
 
 
-def model_forces(params, terms, q, qd, qdd):
+def model_forces(params: 'RobotParams', terms: str, q: ArrayLike, qd: ArrayLike,
+                 qdd: ArrayLike) -> FloatArray:
     """The forces of `terms` [N] for (3,) or (N, 3) states, as the dynamics functions."""
     if terms == 'full':
         return drive_forces(params, q, qd, qdd)
@@ -59,13 +68,14 @@ class Feedforward(NamedTuple):
     rating, no drive could have produced the motion.
     """
 
-    params: object
+    params: 'RobotParams'
     terms: str
     max_acceleration: float
     revision: int = 0
 
     @classmethod
-    def of(cls, params, terms, max_acceleration=0.0, revision=0):
+    def of(cls, params: 'RobotParams', terms: str, max_acceleration: float = 0.0,
+           revision: int = 0) -> 'Feedforward':
         """A Feedforward (max_acceleration 0: no cap on |qdd| before the model)."""
         if terms not in MODEL_TERMS:
             raise ParameterError(f'model_terms: expected one of {", ".join(MODEL_TERMS)}, '
@@ -73,12 +83,13 @@ class Feedforward(NamedTuple):
         return cls(params, terms, float(max_acceleration), revision)
 
     @property
-    def implausible_forces(self):
+    def implausible_forces(self) -> tuple[float, ...]:
         """The forces [N] per axis beyond which a state is implausible."""
         return tuple(IMPLAUSIBLE_FACTOR * f for f in self.params.force_limits)
 
 
-def state_command(feedforward, q, qd, qdd):
+def state_command(feedforward: Feedforward, q: Sequence[float], qd: Sequence[float],
+                  qdd: Sequence[float]) -> tuple[list[float], tuple[int, ...]]:
     """The drive forces for one state, within the drives' force_limit.
 
     Args:
@@ -113,7 +124,7 @@ def state_command(feedforward, q, qd, qdd):
         forces = state_forces(params, q, _REST, _REST)
     else:
         forces = state_forces(params, q, qd, qdd, friction=terms == 'full')
-    saturated = ()
+    saturated: tuple[int, ...] = ()
     for j, limit in enumerate(params.force_limits):
         f = forces[j]
         if f > limit or f < -limit:
@@ -131,7 +142,9 @@ def state_command(feedforward, q, qd, qdd):
     return forces, saturated
 
 
-def check_drive_limits(params, qd, forces, times=None, q=None, tolerance=LIMIT_TOLERANCE):
+def check_drive_limits(params: 'RobotParams', qd: ArrayLike, forces: ArrayLike,
+                       times: ArrayLike | None = None, q: ArrayLike | None = None,
+                       tolerance: float = LIMIT_TOLERANCE) -> None:
     """Refuse a batch whose velocities or forces break a drive's rating.
 
     Args:
@@ -158,18 +171,20 @@ def check_drive_limits(params, qd, forces, times=None, q=None, tolerance=LIMIT_T
     axis = int(np.argmax(over[i]))
     value, limit = float(values[i, axis]), float(limits[axis])
     where = f'sample {i}'
-    if times is not None:
-        where = f't={float(times[i]):.4f} s'
+    stamps = None if times is None else np.asarray(times, dtype=float)
+    if stamps is not None:
+        where = f't={float(stamps[i]):.4f} s'
     state = None if q is None else np.asarray(q)[i].copy()
     if state is not None:
         where += f', q={tuple(round(float(v), 6) for v in state)}'
     raise DriveLimitError(
         f'{kind} limit at {where}: axis {AXES[axis]} needs {value:.6g} {unit}, beyond the '
         f'drive\'s {kind}_limit {limit:g} {unit}', kind, axis, value, limit, index=i,
-        time=None if times is None else float(times[i]), q=state)
+        time=None if stamps is None else float(stamps[i]), q=state)
 
 
-def check_move(params, trajectory, terms='full', spacing=None):
+def check_move(params: 'RobotParams', trajectory: Move, terms: str = 'full',
+               spacing: float | None = None) -> tuple[FloatArray, FloatArray]:
     """A whole move against the workspace and the drives' ratings, in one batch.
 
     The path is sampled as trajectory.check_path samples it (at least every path_spacing);
@@ -184,7 +199,8 @@ def check_move(params, trajectory, terms='full', spacing=None):
         DriveLimitError: the first sample over a rating (message names the time, axis and
             force; the error carries .time, .q, .axis, .value, .limit).
     """
-    from isoglide_ros.planning.trajectory import raise_path_failure, sample_path   # imports ruckig
+    # (trajectory.py imports ruckig: not needed for a setpoint stream)
+    from isoglide_ros.planning.trajectory import raise_path_failure, sample_path
 
     times, q, qd, qdd = sample_path(params, trajectory, spacing)
     try:   # the model refuses the poses check_path refuses (the same kernel and check)
@@ -200,7 +216,8 @@ def check_move(params, trajectory, terms='full', spacing=None):
     return times, forces
 
 
-def shortest_quintic(params, start, goal, terms='full', tolerance=1e-4):
+def shortest_quintic(params: 'RobotParams', start: ArrayLike, goal: ArrayLike,
+                     terms: str = 'full', tolerance: float = 1e-4) -> 'QuinticTrajectory':
     """The shortest rest-to-rest quintic from `start` to `goal` whose drive forces and
     velocities stay within the ratings (check_move), by bisection on its duration.
 
@@ -219,7 +236,7 @@ def shortest_quintic(params, start, goal, terms='full', tolerance=1e-4):
 
     rest = np.zeros(3)
 
-    def fits(duration):
+    def fits(duration: float) -> bool:
         try:
             check_move(params, plan_quintic(start, rest, rest, goal, duration), terms)
             return True

@@ -25,27 +25,34 @@ order a, b, c, SI units.
 
 import bisect
 import math
-from typing import NamedTuple
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
+
 # np.unique (union1d, isin) imports numpy.ma at its first call: 12 ms, in the first goal
 # callback of a node streaming setpoints, unless it is imported with the module
 import numpy.ma  # noqa: F401
-
-from isoglide_ros.errors import (
-    DriveLimitError, MessageError, StateError, TrajectoryError, WorkspaceError)
+from isoglide_ros.constants import AXES, S_PER_NS
+from isoglide_ros.errors import DriveLimitError, StateError, TrajectoryError, WorkspaceError
 from isoglide_ros.model.joints import joint_permutation  # noqa: F401 (re-exported)
+from isoglide_ros.model.types import ArrayLike, BoolArray, FloatArray, IntArray, State
 from isoglide_ros.planning.feedforward import check_drive_limits, model_forces
+from isoglide_ros.planning.move import Move
+
+if TYPE_CHECKING:
+    from isoglide_ros.model.params import RobotParams
 
 KINDS = ('linear', 'cubic', 'quintic')   # by the fields every point carries
-NS = 1e-9                     # s: time_from_start is integer nanoseconds
 SAMPLES = 16                  # sub-intervals of each interval checked for the tolerance
 CURVATURE_SAFETY = 2.0        # |F''| between samples: at most this times the sampled maximum
 MAX_POINTS = 200_000          # refinement gives up beyond this many points
 JUMP_WINDOW = 1e-3            # s: where a force jump at a point is bridged
 
 
-def _segment_coefficients(kind, duration, qa, va, aa, qb, vb, ab):
+def _segment_coefficients(kind: str, duration: FloatArray, qa: FloatArray, va: FloatArray,
+                          aa: FloatArray, qb: FloatArray, vb: FloatArray,
+                          ab: FloatArray) -> FloatArray:
     """Power coefficients (S, 6, 3) in local time of JTC's segments (trajectory.cpp's
     formulas: linear in positions, cubic Hermite, quintic Hermite)."""
     T = duration[:, None]
@@ -73,13 +80,13 @@ _TO_BERNSTEIN = np.array([[math.comb(j, k) / math.comb(4, k) if k <= j else 0.0
                            for k in range(5)] for j in range(5)])
 
 
-def _finite(name, value, shape):
+def _finite(name: str, value: ArrayLike, shape: tuple[int, ...]) -> FloatArray:
     array = np.asarray(value, dtype=float)
     if array.shape != shape:
         raise StateError(f'{name}: expected shape {shape}, got {array.shape}')
     if not np.isfinite(array).all():
         index = np.argwhere(~np.isfinite(array))[0]
-        where = f'point {index[0]}' if array.ndim == 2 else f'axis {"abc"[index[0]]}'
+        where = f'point {index[0]}' if array.ndim == 2 else f'axis {AXES[index[0]]}'
         raise StateError(f'{name} of {where} is {array[tuple(index)]}: not finite')
     return array
 
@@ -109,13 +116,15 @@ class JointTrajectorySpline:
         knots: segment boundaries (S + 1,) [s] (the join's 0 first where joined).
     """
 
-    def __init__(self, times, positions, velocities=None, accelerations=None, start=None):
-        times = np.asarray(times, dtype=float)
-        if times.ndim != 1 or times.size == 0:
+    def __init__(self, times: ArrayLike, positions: ArrayLike,
+                 velocities: ArrayLike | None = None, accelerations: ArrayLike | None = None,
+                 start: Sequence[ArrayLike] | None = None) -> None:
+        given = np.asarray(times, dtype=float)
+        if given.ndim != 1 or given.size == 0:
             raise TrajectoryError(f'times: expected a non-empty 1-D array, got shape '
-                                  f'{times.shape}')
-        n = times.size
-        times = _finite('times', times, (n,))
+                                  f'{given.shape}')
+        n = given.size
+        times = _finite('times', given, (n,))
         if times[0] < 0:
             raise TrajectoryError(f'time_from_start of point 0 is {times[0]:g} s: must be >= 0')
         steps = np.diff(times)
@@ -123,39 +132,39 @@ class JointTrajectorySpline:
             k = int(np.argmax(steps <= 0))
             raise TrajectoryError(f'times must increase strictly: point {k} at {times[k]:.9g} s,'
                                   f' point {k + 1} at {times[k + 1]:.9g} s')
-        positions = _finite('positions', positions, (n, 3))
+        points = _finite('positions', positions, (n, 3))
         if accelerations is not None and velocities is None:
             raise TrajectoryError('accelerations without velocities: JTC has no segment for '
                                   'them and would command zero positions; give velocities too')
-        velocities = None if velocities is None else _finite('velocities', velocities, (n, 3))
-        accelerations = (None if accelerations is None
-                         else _finite('accelerations', accelerations, (n, 3)))
-        self.kind = KINDS[(velocities is not None) + (accelerations is not None)]
-        self.times, self.positions = times, positions
-        self.velocities, self.accelerations = velocities, accelerations
+        rates = None if velocities is None else _finite('velocities', velocities, (n, 3))
+        accels = (None if accelerations is None
+                  else _finite('accelerations', accelerations, (n, 3)))
+        self.kind = KINDS[(rates is not None) + (accels is not None)]
+        self.times, self.positions = times, points
+        self.velocities, self.accelerations = rates, accels
         self.duration = float(times[-1])
-        self.goal = positions[-1].copy()
+        self.goal = points[-1].copy()
         zeros = np.zeros((n, 3))
-        vel = zeros if velocities is None else velocities
-        acc = zeros if accelerations is None else accelerations
-        self._hold = (positions[-1].copy(), vel[-1].copy(), acc[-1].copy())
+        vel = zeros if rates is None else rates
+        acc = zeros if accels is None else accels
+        self._hold = (points[-1].copy(), vel[-1].copy(), acc[-1].copy())
         self.start_jump = 0.0
         self.joined = False
-        qa, va, aa = positions[:-1], vel[:-1], acc[:-1]
-        qb, vb, ab = positions[1:], vel[1:], acc[1:]
+        qa, va, aa = points[:-1], vel[:-1], acc[:-1]
+        qb, vb, ab = points[1:], vel[1:], acc[1:]
         knots = times
         if start is not None:
-            start = tuple(_finite(name, value, (3,)) for name, value in
-                          zip(('start q', 'start qd', 'start qdd'), start))
+            q0, qd0, qdd0 = (_finite(name, value, (3,)) for name, value in
+                             zip(('start q', 'start qd', 'start qdd'), start))
             if times[0] > 0:
                 self.joined = True
                 knots = np.concatenate([[0.0], times])
-                qa = np.vstack([start[0], qa])
-                va, aa = np.vstack([start[1], va]), np.vstack([start[2], aa])
-                qb = np.vstack([positions[0], qb])
+                qa = np.vstack([q0, qa])
+                va, aa = np.vstack([qd0, va]), np.vstack([qdd0, aa])
+                qb = np.vstack([points[0], qb])
                 vb, ab = np.vstack([vel[0], vb]), np.vstack([acc[0], ab])
             else:
-                self.start_jump = float(np.abs(start[0] - positions[0]).max())
+                self.start_jump = float(np.abs(q0 - points[0]).max())
         self.knots = knots
         self._coef = _segment_coefficients(self.kind, np.diff(knots), qa, va, aa, qb, vb, ab)
         self._d1 = self._coef[:, 1:] * np.arange(1, 6)[None, :, None]        # (S, 5, 3)
@@ -166,34 +175,36 @@ class JointTrajectorySpline:
                                 self._d2.transpose(0, 2, 1))]
         self.start = self.at(0.0)
 
-    def as_points(self):
+    def as_points(self) -> 'JointTrajectorySpline':
         """The same motion as a spline of points only (no start state): points of this kind
         at the knots, the join's start included. JTC's spline through them is this one: each
         segment is the Hermite interpolant of its own end values."""
         if not self.joined:
             return self
-        fields = self.at(self.knots)[:KINDS.index(self.kind) + 1]
-        return JointTrajectorySpline(self.knots, *fields)
+        q, qd, qdd = self.at(self.knots)
+        kind = KINDS.index(self.kind)
+        return JointTrajectorySpline(self.knots, q, qd if kind > 0 else None,
+                                     qdd if kind > 1 else None)
 
     @property
-    def segments(self):
+    def segments(self) -> int:
         """Number of polynomial segments (the join included)."""
         return len(self._coef)
 
-    def segment_of(self, t):
+    def segment_of(self, t: ArrayLike) -> IntArray:
         """Index of the segment JTC samples at times t (its start <= t < its end), (M,)."""
         seg = np.searchsorted(self.knots, np.asarray(t, dtype=float), side='right') - 1
         return np.clip(seg, 0, max(self.segments - 1, 0))
 
-    def at(self, t):
+    def at(self, t: ArrayLike) -> State:
         """(q, qd, qdd) at time t [s]: shapes (3,) for a scalar t, (..., 3) for an array.
 
         Right-continuous, as JTC samples: at a point's time, the segment that starts there.
         """
         if isinstance(t, (int, float)):
             return self._at_scalar(float(t))
-        t = np.asarray(t, dtype=float)
-        flat = t.reshape(-1)
+        times = np.asarray(t, dtype=float)
+        flat = times.reshape(-1)
         q = np.empty((flat.size, 3))
         qd, qdd = np.empty_like(q), np.empty_like(q)
         after = flat >= self.duration
@@ -208,26 +219,27 @@ class JointTrajectorySpline:
             seg = self.segment_of(flat[inside])
             q[inside], qd[inside], qdd[inside] = self.evaluate(seg, flat[inside] -
                                                                self.knots[seg])
-        shape = t.shape + (3,)
+        shape = times.shape + (3,)
         return q.reshape(shape), qd.reshape(shape), qdd.reshape(shape)
 
-    def evaluate(self, segment, tau):
+    def evaluate(self, segment: IntArray, tau: ArrayLike) -> State:
         """(q, qd, qdd) of given segments (M,) at local times tau (M,) [s] (no clipping: tau
         at the segment's duration gives the left limit at its end)."""
-        tau = np.asarray(tau, dtype=float)[:, None]
+        local = np.asarray(tau, dtype=float)[:, None]
         out = []
         for coef in (self._coef, self._d1, self._d2):
             c = coef[segment]
             value = c[:, -1]
             for k in range(c.shape[1] - 2, -1, -1):
-                value = value * tau + c[:, k]
+                value = value * local + c[:, k]
             out.append(value)
-        return tuple(out)
+        return out[0], out[1], out[2]
 
-    def _at_scalar(self, t):
+    def _at_scalar(self, t: float) -> State:
         """at(t) on Python floats: bisection over the knots, Horner per axis (1 kHz path)."""
         if not t < self.duration or not self._coef_lists:
-            return tuple(h.copy() for h in self._hold)
+            q, qd, qdd = self._hold
+            return q.copy(), qd.copy(), qdd.copy()
         knots = self._knot_list
         if t < knots[0]:
             t = knots[0]
@@ -242,10 +254,10 @@ class JointTrajectorySpline:
                     value = value * tau + ci
                 values.append(value)
             out.append(np.array(values))
-        return tuple(out)
+        return out[0], out[1], out[2]
 
     @property
-    def speed_bound(self):
+    def speed_bound(self) -> float:
         """An upper bound of |qd| over the spline [m/s]: per axis the largest Bernstein
         coefficient of qd on each segment (the convex-hull property), then the norm."""
         if not self.segments:
@@ -278,24 +290,25 @@ class AnnotatedTrajectory(NamedTuple):
     """
 
     kind: str
-    times: np.ndarray
-    positions: np.ndarray
-    velocities: object
-    accelerations: object
-    efforts: np.ndarray
-    inserted: np.ndarray
-    tolerance: object = None
-    bound: object = None
-    sampled_error: object = None
-    jumps: tuple = ()
+    times: FloatArray
+    positions: FloatArray
+    velocities: FloatArray | None
+    accelerations: FloatArray | None
+    efforts: FloatArray
+    inserted: BoolArray
+    tolerance: float | None = None
+    bound: float | None = None
+    sampled_error: float | None = None
+    jumps: tuple[tuple[int, float, float], ...] = ()
 
     @property
-    def added(self):
+    def added(self) -> int:
         """How many points were inserted."""
         return int(self.inserted.sum())
 
 
-def check_trajectory(params, spline, terms='full', spacing=None):
+def check_trajectory(params: 'RobotParams', spline: JointTrajectorySpline, terms: str = 'full',
+                     spacing: float | None = None) -> tuple[FloatArray, FloatArray]:
     """The whole spline against the workspace and the drives, refused at its first failure.
 
     The states checked: every point, and the path between at least every
@@ -324,11 +337,13 @@ def check_trajectory(params, spline, terms='full', spacing=None):
     try:
         check_drive_limits(params, qd, forces, times, q)
     except DriveLimitError as error:
+        assert error.time is not None and error.q is not None   # (times and q were given)
         raise _at_point(error, spline, error.time, error.q, str(error)) from None
     return times, forces
 
 
-def _at_point(error, spline, time, q, reason):
+def _at_point(error: WorkspaceError | DriveLimitError, spline: JointTrajectorySpline,
+              time: float, q: ArrayLike, reason: str) -> WorkspaceError | DriveLimitError:
     """The error of a failing sample, naming the trajectory point where it lies."""
     index = int(np.searchsorted(spline.times, time, side='right')) - 1
     if index < 0 and not spline.joined:
@@ -345,8 +360,9 @@ def _at_point(error, spline, time, q, reason):
     return failure
 
 
-def annotate_trajectory(params, spline, terms='full', effort_tolerance=None,
-                        jump_window=JUMP_WINDOW):
+def annotate_trajectory(params: 'RobotParams', spline: JointTrajectorySpline,
+                        terms: str = 'full', effort_tolerance: float | None = None,
+                        jump_window: float = JUMP_WINDOW) -> AnnotatedTrajectory:
     """The drive forces of a trajectory's points; with a tolerance, the points JTC needs.
 
     The whole spline is first checked (:func:`check_trajectory`): one failing state refuses
@@ -401,7 +417,8 @@ def annotate_trajectory(params, spline, terms='full', effort_tolerance=None,
         tolerance=tolerance, bound=bound, sampled_error=sampled, jumps=tuple(jumps))
 
 
-def _points(params, terms, spline, knots, inserted):
+def _points(params: 'RobotParams', terms: str, spline: JointTrajectorySpline,
+            knots: FloatArray, inserted: BoolArray) -> AnnotatedTrajectory:
     q, qd, qdd = spline.at(knots)
     efforts = model_forces(params, terms, q, qd, qdd)
     check_drive_limits(params, qd, efforts, knots, q)
@@ -410,11 +427,14 @@ def _points(params, terms, spline, knots, inserted):
         qdd if spline.kind == 'quintic' else None, efforts, inserted)
 
 
-def _bridge_jumps(params, terms, spline, tolerance, window):
+def _bridge_jumps(params: 'RobotParams', terms: str, spline: JointTrajectorySpline,
+                  tolerance: float, window: float
+                  ) -> tuple[FloatArray, set[float], list[tuple[int, float, float]]]:
     """Points before the force jumps of linear and cubic splines: (knots, exempt interval
     starts, jumps)."""
     times = spline.times
-    exempt, jumps = set(), []
+    exempt: set[float] = set()
+    jumps: list[tuple[int, float, float]] = []
     if spline.kind == 'quintic' or len(times) < 2:
         return times, exempt, jumps
     first = int(spline.joined)                       # the segment that ends at point 1
@@ -437,11 +457,14 @@ def _bridge_jumps(params, terms, spline, tolerance, window):
     return np.union1d(times, bridges), exempt, jumps
 
 
-def _on_grid(t):
-    return round(t / NS) * NS
+def _on_grid(t: float) -> float:
+    """t [s] rounded to the nanosecond grid of time_from_start."""
+    return round(t / S_PER_NS) * S_PER_NS
 
 
-def _refine(params, terms, spline, knots, exempt, tolerance):
+def _refine(params: 'RobotParams', terms: str, spline: JointTrajectorySpline,
+            knots: FloatArray, exempt: set[float], tolerance: float
+            ) -> tuple[FloatArray, float, float]:
     """Insert knots until every non-exempt interval meets the tolerance (see
     annotate_trajectory): (knots, bound, largest sampled error)."""
     steps = np.arange(SAMPLES + 1) / SAMPLES
@@ -469,7 +492,7 @@ def _refine(params, terms, spline, knots, exempt, tolerance):
         if ok.any():
             accepted_bound = max(accepted_bound, float(bound[ok].max()))
             sampled = max(sampled, float(np.abs(error[ok]).max()))
-        new = []
+        cuts_of_all: list[float] = []
         for a, b, value in zip(starts[~ok], ends[~ok], bound[~ok]):
             parts = int(min(SAMPLES, max(2, math.ceil(math.sqrt(value / (0.8 * tolerance))))))
             cuts = [_on_grid(a + (b - a) * k / parts) for k in range(1, parts)]
@@ -478,10 +501,10 @@ def _refine(params, terms, spline, knots, exempt, tolerance):
                 raise TrajectoryError(
                     f'effort_tolerance {tolerance:g} N cannot be met at t={a:.9f} s: the '
                     f'force varies by {value:.3g} N within one nanosecond')
-            new += cuts
-        if not new:
+            cuts_of_all += cuts
+        if not cuts_of_all:
             break
-        new = np.array(new)
+        new = np.array(cuts_of_all)
         if len(knots) + len(new) > MAX_POINTS:
             raise TrajectoryError(f'effort_tolerance {tolerance:g} N needs more than '
                                   f'{MAX_POINTS} points: raise it')
@@ -495,25 +518,17 @@ def _refine(params, terms, spline, knots, exempt, tolerance):
     return knots, accepted_bound, sampled
 
 
-def _move_breakpoints(move):
+def _move_breakpoints(move: Move) -> FloatArray:
     """Times where a move is not smooth (Ruckig's phase switches), as far as known."""
     points = getattr(move, 'breakpoints', None)
     if points is not None:
         return np.asarray(points, dtype=float)
-    inner = getattr(move, '_trajectory', None)
-    profiles = getattr(inner, 'profiles', None)
-    if not profiles:
-        return np.zeros(0)
-    out = []
-    for profile in profiles[0]:
-        brake = np.cumsum(profile.brake.t)
-        out += brake.tolist()
-        out += (profile.brake.duration + np.cumsum(profile.t)).tolist()
-    return np.array(out)
+    return np.zeros(0)
 
 
-def move_trajectory(params, move, terms='full', effort_tolerance=0.01,
-                    position_tolerance=1e-7, max_spacing=None):
+def move_trajectory(params: 'RobotParams', move: Move, terms: str = 'full',
+                    effort_tolerance: float | None = 0.01, position_tolerance: float = 1e-7,
+                    max_spacing: float | None = None) -> AnnotatedTrajectory:
     """A planned move as JointTrajectory point arrays that a JTC can run by itself.
 
     The points carry positions, velocities and accelerations (JTC runs quintic segments).
@@ -554,7 +569,7 @@ def move_trajectory(params, move, terms='full', effort_tolerance=0.01,
     times = np.linspace(0.0, duration, count)
     inner = _move_breakpoints(move)
     inner = inner[(inner > 0) & (inner < duration)]
-    times = np.unique(np.round(np.concatenate([times, inner]) / NS) * NS)
+    times = np.unique(np.round(np.concatenate([times, inner]) / S_PER_NS) * S_PER_NS)
     times[-1] = duration
     steps = np.arange(1, SAMPLES) / SAMPLES
     for _ in range(60):
@@ -566,7 +581,7 @@ def move_trajectory(params, move, terms='full', effort_tolerance=0.01,
         bad = worst > position_tolerance
         if not bad.any():
             break
-        mids = np.round((starts[bad] + 0.5 * spans[bad]) / NS) * NS
+        mids = np.round((starts[bad] + 0.5 * spans[bad]) / S_PER_NS) * S_PER_NS
         mids = mids[(mids > starts[bad]) & (mids < times[1:][bad])]
         if not mids.size:
             raise TrajectoryError(f'position_tolerance {position_tolerance:g} m cannot be met:'

@@ -27,12 +27,18 @@ at any speed, from the end it knows and the end it computes (`Line.prepare`).
 """
 
 import math
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from isoglide_ros.model.dynamics import inverse_dynamics
+from isoglide_ros.constants import AXES
 from isoglide_ros.errors import TrajectoryError, WorkspaceError
-from isoglide_ros.planning.trajectory import first_workspace_failure
+from isoglide_ros.model.dynamics import inverse_dynamics
+from isoglide_ros.model.types import BoolArray, FloatArray, IntArray
+from isoglide_ros.planning.trajectory import first_workspace_failure, path_spacing
+
+if TYPE_CHECKING:
+    from isoglide_ros.model.params import RobotParams
 
 REL_MARGIN = 1e-7           # taken off every force limit: rounding of the planned forces
 CHORD_SAFETY = 4.0          # factor on the estimated force deviation inside a segment
@@ -41,11 +47,38 @@ END_NODES = 6               # extra nodes in the first and in the last segment
 END_RATIO = 1.0 / 3.0       # each of them that much closer to the end than the one before
 _TOL = 1e-9                 # relative slack of the checks of a profile
 _RANGE = 1e-12              # relative slack on the range of x of friction lines (rounding)
-AXES = 'abc'
+
+# a pass's profile: (s, x, u) with nodes s (n + 1,), x = s_dot^2 (n + 1,), s_ddot u (n,)
+Timing = tuple[FloatArray, FloatArray, FloatArray]
+# where a line first fails: (node, the error to raise)
+Failure = tuple[int, Exception]
+# per segment the range of x where a table's friction lines hold: (floors, ceilings)
+Ranges = tuple[list[float], list[float]]
 
 
 class OutOfRange(Exception):
     """A pass left the range of x where its friction lines hold, at segment `args[0]`."""
+
+
+class LineLimits:
+    """The limits a line is timed within (one set per plan).
+
+    Attributes:
+        params: RobotParams; vmax: per-axis velocity limits (3,) [m/s]; amax: per-axis
+            acceleration limits (3,) [m/s^2] or None; force: the drives' force_limit (3,)
+            [N]; coulomb, viscous, band: the sliders' friction (3,) each; spacing: the
+            path step of trajectory.path_spacing [m].
+    """
+
+    def __init__(self, params: 'RobotParams', vmax: FloatArray,
+                 amax: FloatArray | None) -> None:
+        self.params = params
+        self.vmax = vmax
+        self.amax = amax
+        self.force = np.array(params.force_limits, dtype=float)
+        self.coulomb, self.viscous, self.band = (np.array(c, dtype=float)
+                                                 for c in params.friction_constants)
+        self.spacing = path_spacing(params)
 
 
 class Line:
@@ -57,13 +90,13 @@ class Line:
     not risen yet, and short end segments keep that stretch short.
 
     Args:
-        limits: the plan's limits (time_optimal._Limits: params, force, vmax, amax,
-            coulomb, viscous, band).
+        limits: the plan's LineLimits.
         q0: start (3,) [m]; delta: the line (3,) [m]; count: number of equal segments.
         name: what the messages call the line.
     """
 
-    def __init__(self, limits, q0, delta, count, name='straight path'):
+    def __init__(self, limits: LineLimits, q0: FloatArray, delta: FloatArray, count: int,
+                 name: str = 'straight path') -> None:
         self.limits, self.q0, self.delta, self.name = limits, q0, delta, name
         base = np.linspace(0.0, 1.0, count + 1)
         ends = base[1] * END_RATIO ** np.arange(END_NODES, 0, -1)    # ascending
@@ -71,12 +104,14 @@ class Line:
         indices = np.arange(count + 1) + END_NODES                   # base nodes in s
         indices[0], indices[-1] = 0, len(s) - 1
         self._grid(s, indices)
-        self.workspace_error = None
-        self.a, self.b, self.c = self._coefficients()
-        if self.a is not None:
+        self.workspace_error: Failure | None = None
+        coefficients = self._coefficients()
+        # a, b, c only on a line inside the workspace (else workspace_error says where not)
+        if coefficients is not None:
+            self.a, self.b, self.c = coefficients
             self.margin = self._chord_margin()
 
-    def _grid(self, s, base):
+    def _grid(self, s: FloatArray, base: IntArray) -> None:
         """Set the nodes s, the equal-step ones among them (indices `base`) and what depends
         on the line and its grid only."""
         limits, delta = self.limits, self.delta
@@ -100,10 +135,13 @@ class Line:
         self.floor = np.zeros(count)             # the range of x the fitted friction lines
         self.ceiling = np.full(count, self.xv)   # hold in (refine_friction)
         self.refined = False
-        self.tables = None
-        self._built = {}            # (kind, braking): (table, range, band) of prepare
+        self.tables: list[_Table] = []
+        self._ranges: list[Ranges] = []
+        self._bands: list[Ranges] = []
+        # (kind, braking): (table, range, band) of prepare
+        self._built: dict[tuple[str, bool], tuple[_Table, Ranges, Ranges]] = {}
 
-    def coarse(self, every):
+    def coarse(self, every: int) -> 'Line | None':
         """The same line on every `every`-th equal-step node and the last (None if that
         leaves fewer than 20 segments): a cheap first estimate of the speeds, not checked
         against the limits between its nodes."""
@@ -118,11 +156,11 @@ class Line:
         line._grid(self.s[base], np.arange(len(base)))
         line.workspace_error = None
         line.a, line.b, line.c = self.a[base], self.b[base], self.c[base]
-        line.margin = tuple(m[base] for m in self.margin)     # the fine line's
+        line.margin = (self.margin[0][base], self.margin[1][base])     # the fine line's
         return line
 
-    def _coefficients(self):
-        """a, b, c (count + 1, 3) from one inverse_dynamics batch, or Nones and
+    def _coefficients(self) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+        """a, b, c (count + 1, 3) from one inverse_dynamics batch, or None and
         self.workspace_error = (node, error) if a node is outside the workspace.
 
         a and b are taken along the unit direction and scaled by |delta| and |delta|^2 (a
@@ -147,15 +185,15 @@ class Line:
                 f's={self.s[first]:.6g}: {reason}')
             failure.q = self.q[first].copy()
             self.workspace_error = (int(first), failure)
-            return None, None, None
+            return None
         c = forces[:n]
         return (forces[n:2 * n] - c) * length, (forces[2 * n:] - c) * (length * length), c
 
-    def first_infeasible(self, nodes=None):
+    def first_infeasible(self, nodes: int | None = None) -> Failure | None:
         """(node, error) of the first node outside the workspace or where the drives cannot
         hold the robot still (and overcome Coulomb friction, inside), or whose segment has
         no admissible speed (after prepare); None if none among the first `nodes` nodes."""
-        found = []
+        found: list[Failure] = []
         if self.workspace_error is not None:
             found.append(self.workspace_error)
         else:
@@ -177,13 +215,13 @@ class Line:
                 found.append((i, TrajectoryError(
                     f'{what} on axis {AXES[j]}, beyond the drive\'s force_limit '
                     f'{self.limits.force[j]:g} N')))
-        for table in self.tables or ():
+        for table in self.tables:
             if table.empty is not None:
                 found.append(table.empty)
         found = [f for f in found if nodes is None or f[0] < nodes]
         return min(found, key=lambda f: f[0]) if found else None
 
-    def _static_need(self):
+    def _static_need(self) -> tuple[FloatArray, FloatArray]:
         """The force each drive needs, per node, to hold the robot still and, inside the
         line, to move on slowly (count + 1, 3) [N]; and the Coulomb force on the drive there
         (count + 1, 3) [N], coulomb sign(delta) (0 at the ends, at rest).
@@ -199,13 +237,13 @@ class Line:
         rubbing[[0, -1]] = 0.0                                   # at rest: no friction yet
         return np.maximum(np.abs(self.c), np.abs(self.c + rubbing)), rubbing
 
-    def require_feasible(self, nodes):
+    def require_feasible(self, nodes: int) -> None:
         """Raise the first problem among the first `nodes` nodes (see first_infeasible)."""
         bad = self.first_infeasible(nodes)
         if bad is not None:
             raise bad[1]
 
-    def _chord_margin(self):
+    def _chord_margin(self) -> tuple[FloatArray, FloatArray]:
         """Per node and axis: how far the force can leave its chord next to the node, as
         m0 + m1 x ([N], [N per unit of x], (count + 1, 3) each).
 
@@ -223,7 +261,7 @@ class Line:
         u_bound = min(float(np.max(np.min(reach, axis=1))), self.ua)
         second = [np.abs(v[:-2] - 2 * v[1:-1] + v[2:]) for v in (a, b, c)]
         first = np.abs(b[2:] - b[:-2]) / 2
-        margins = []
+        margins: list[FloatArray] = []
         for inner in ((second[0] * u_bound + 4 * first * u_bound * self.step + second[2]) / 8,
                       second[1] / 8):
             per_node = np.vstack([inner[:1], inner[:1], inner, inner[-1:], inner[-1:]])
@@ -234,9 +272,10 @@ class Line:
             margin[-END_NODES - 1:] = np.maximum(base[-1], base[-2])
             margin[self.base] = base
             margins.append(CHORD_SAFETY * margin)
-        return tuple(margins)
+        return margins[0], margins[1]
 
-    def prepare(self, braking=False, fallback=False, slow_only=False):
+    def prepare(self, braking: bool = False, fallback: bool = False,
+                slow_only: bool = False) -> None:
         """Build the tables of rows, each for friction lines that hold in a range of x per
         segment; lines for the braking pass if `braking`, else for the backward and forward
         passes.
@@ -256,7 +295,7 @@ class Line:
         if fallback or slow_only or not kinds:
             kinds.append('anywhere')
         self.strict = not (fallback or slow_only or not self.friction)
-        built = []
+        built: list[tuple[_Table, Ranges, Ranges]] = []
         for kind in kinds:
             # a table is built once per set of friction lines (guess_speeds and
             # refine_friction start a new set): a fallback reuses the first pass's
@@ -277,22 +316,24 @@ class Line:
                                     ((floor * (1 - _RANGE)).tolist(),
                                      (ceiling * (1 + _RANGE)).tolist()))
             built.append(self._built[key])
-        self.tables, self._ranges, self._bands = (list(v) for v in zip(*built))
+        self.tables = [table for table, _, _ in built]
+        self._ranges = [ranges for _, ranges, _ in built]
+        self._bands = [band for _, _, band in built]
 
-    def _slowest(self):
+    def _slowest(self) -> float:
         """The smallest |u| the drives allow anywhere on the line at rest (every axis, every
         node, Coulomb friction at its worst: see _static_need), >= 0."""
         reach = ((self.limits.force - self._static_need()[0])
                  / np.maximum(np.abs(self.a), 1e-300))
         return max(float(np.min(reach)), 0.0)
 
-    def _near_rest(self):
+    def _near_rest(self) -> FloatArray:
         """Per segment, half the x it would have at the slowest acceleration from rest at
         either end (2 u s): where a move from or to rest cannot be faster (an estimate for
         the first floors: a pass that goes slower raises OutOfRange)."""
         return self._slowest() * np.minimum(self.s[:-1], 1.0 - self.s[1:])
 
-    def guess_speeds(self, x0, braking):
+    def guess_speeds(self, x0: float, braking: bool) -> None:
         """First viscous tangents from a guess of x: from x0 at the slowest acceleration up
         and, for a move, down to rest at the end; a braking from x0 down to a tenth of it at
         the end of its line. The tangent at the guessed speed: its excess at rest (viscous
@@ -306,10 +347,10 @@ class Line:
         self.tangent = np.sqrt(x)
         self._built = {}
 
-    def backward(self):
+    def backward(self) -> tuple[FloatArray, list[int]]:
         """The largest x at each node from which the line's end is reached at rest,
         (count + 1,), and the table used on each segment (count,)."""
-        bound = [0.0] * (self.count + 1)
+        bounds = [0.0] * (self.count + 1)
         used = [0] * self.count
         tables = [(t.x_high.tolist(), *t.back, *r, *band)
                   for t, r, band in zip(self.tables, self._ranges, self._bands)]
@@ -331,9 +372,9 @@ class Line:
                         raise OutOfRange(i)
                     break
             X = best
-            bound[i] = X
+            bounds[i] = X
             used[i] = k
-        bound = np.array(bound)
+        bound = np.array(bounds)
         if (bound < 0).any():
             i = int(np.flatnonzero(bound < 0)[-1])
             raise TrajectoryError(f'the {self.name} cannot be timed within the drive '
@@ -341,13 +382,13 @@ class Line:
                                   f'q={_round(self.q[i])}')
         return bound, used
 
-    def forward(self, x0, bound):
+    def forward(self, x0: float, bound: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Accelerate as hard as the rows allow from x0, within `bound`: x (count + 1,),
         u (count,) (checked)."""
         steps = (2 * self.ds).tolist()
         tables = [(*t.ahead, *band) for t, band in zip(self.tables, self._bands)]
         last, strict = len(tables) - 1, self.strict
-        x, used = [x0], []
+        nodes, used = [x0], []
         X = x0
         for i, (target, ds2) in enumerate(zip(bound.tolist()[1:], steps)):
             for k, (lines, extra, lows, tops) in enumerate(tables):
@@ -364,9 +405,9 @@ class Line:
                         raise OutOfRange(i)
                     break
             X = following if following > 0.0 else 0.0
-            x.append(X)
+            nodes.append(X)
             used.append(k)
-        x = np.array(x)
+        x = np.array(nodes)
         x[-1] = 0.0
         stall = np.flatnonzero(x[1:-1] <= 0.0)
         if len(stall):
@@ -376,7 +417,7 @@ class Line:
                                   f'q={_round(self.q[i])}')
         return x, self.checked(x, np.diff(x) / (2 * self.ds), used)
 
-    def brake(self, x0):
+    def brake(self, x0: float) -> Timing | None:
         """Decelerate as hard as the rows allow from x0 to rest.
 
         Returns (s, x, u) up to the stop (the last segment cut where x reaches 0; u
@@ -385,7 +426,7 @@ class Line:
         tables = [(*t.behind, (t.x_high * (1 + _TOL)).tolist(), *band)
                   for t, band in zip(self.tables, self._bands)]
         last, strict = len(tables) - 1, self.strict
-        x, used = [x0], []
+        nodes, used = [x0], []
         X = x0
         for i, ds2 in enumerate(steps):
             for k, (lines, extra, highs, lows, tops) in enumerate(tables):
@@ -412,21 +453,21 @@ class Line:
             used.append(k)
             if following <= 0.0:
                 s = np.append(self.s[:i + 1], self.s[i] + X / (-2 * best))
-                x.append(0.0)
-                x = np.array(x)
+                nodes.append(0.0)
+                x = np.array(nodes)
                 u = np.append(np.diff(x[:-1]) / (2 * self.ds[:i]), best)
                 return s, x, self.checked(x, u, used)
             X = following
-            x.append(X)
+            nodes.append(X)
         return None
 
-    def checked(self, x, u, used):
+    def checked(self, x: FloatArray, u: FloatArray, used: list[int]) -> FloatArray:
         """u, after checking the profile (x (n + 1,), u (n,)) against every row of the table
         each segment used, and that each segment kept in the range of x where the friction
         lines of its table hold."""
         n = len(u)
-        used = np.array(used)
-        rows = [np.where(used[:, None] == k, getattr(self.tables[k], name)[:n], 0.0)
+        tables = np.array(used)
+        rows = [np.where(tables[:, None] == k, getattr(self.tables[k], name)[:n], 0.0)
                 for k in range(len(self.tables)) for name in ('A', 'B', 'E')]
         A, B, E = (sum(rows[m::3]) for m in range(3))
         slack = A * u[:, None] + B * x[:n, None] - E
@@ -435,7 +476,7 @@ class Line:
         low, high = np.minimum(x[:-1], x[1:]), np.maximum(x[:-1], x[1:])
         slow = np.zeros(n, bool)
         for k, (floor, ceiling) in enumerate(self._ranges):
-            slow |= (used == k) & ((low < np.array(floor[:n]) * (1 - 2 * _RANGE))
+            slow |= (tables == k) & ((low < np.array(floor[:n]) * (1 - 2 * _RANGE))
                                    | (high > np.array(ceiling[:n]) * (1 + 2 * _RANGE)))
         if bad.any() or slow.any():
             i = int(np.argmax(bad.any(axis=1) | slow))
@@ -444,7 +485,7 @@ class Line:
                 f'fails its check at s={self.s[i]:.6g}, q={_round(self.q[i])}')
         return u
 
-    def refine_friction(self, x, s=None):
+    def refine_friction(self, x: FloatArray, s: FloatArray | None = None) -> None:
         """Fit the friction lines to profile x (on nodes s, default this line's): tangents
         at each segment's mean speed, its range of x to [half, twice] its own."""
         if s is not None:                   # a profile on another grid: x linear in s
@@ -467,11 +508,19 @@ class _Table:
         back, ahead or behind: the passes' lines (see `_envelope`).
     """
 
-    def __init__(self, line, floor, ceiling, braking):
+    # the lines of the passes: per segment (slope0, offset0, slope1, offset1), and the
+    # segments where more lines count ({segment: (slopes, offsets)})
+    back: tuple[list[list[float]], dict[int, tuple[list[float], list[float]]]]
+    ahead: tuple[list[list[float]], dict[int, tuple[list[float], list[float]]]]
+    behind: tuple[list[list[float]], dict[int, tuple[list[float], list[float]]]]
+
+    def __init__(self, line: Line, floor: FloatArray, ceiling: FloatArray,
+                 braking: bool) -> None:
         ds, a, b, c = line.ds[:, None], line.a, line.b, line.c
         m0, m1 = line.margin                                         # (count + 1, 3) each
         h = line.limits.force * (1 - REL_MARGIN) - m0
-        sides = []      # the upper (sign +1) and the lower (-1) force limits: (A, B, E)
+        # the upper (sign +1) and the lower (-1) force limits: (A, B, E)
+        sides: list[tuple[FloatArray, FloatArray, FloatArray]] = []
         for sign, f0, f1 in zip((1.0, -1.0), *_friction_lines(line, floor, ceiling)):
             # sign (a u + (b + f1) x + c + f0) + m1 x <= h at both ends, x_{i+1} = x + 2 ds u
             slope0 = sign * (b[:-1] + f1) + m1[:-1]
@@ -481,13 +530,13 @@ class _Table:
                           np.hstack([h[:-1] - sign * (c[:-1] + f0),
                                      h[1:] - sign * (c[1:] + f0)])))
         (pa, pb, pe), (ma, mb, me) = sides
-        rows = (np.hstack([pa, ma]), np.hstack([pb, mb]), np.hstack([pe, me]))
+        A, B, E = np.hstack([pa, ma]), np.hstack([pb, mb]), np.hstack([pe, me])
         ones = np.ones((line.count, 1))
         accel = math.isfinite(line.ua)
         if accel:
-            rows = tuple(np.hstack([r, ones * v, ones * w]) for r, v, w in
-                         zip(rows, (1.0, 0.0, line.ua), (-1.0, 0.0, line.ua)))
-        self.A, self.B, self.E = A, B, E = rows
+            A, B, E = (np.hstack([r, ones * v, ones * w]) for r, v, w in
+                       zip((A, B, E), (1.0, 0.0, line.ua), (-1.0, 0.0, line.ua)))
+        self.A, self.B, self.E = A, B, E
         # rows bounding u from above (A > 0) and from below (A < 0); rows without u bound x
         plus = pa > 0
         if np.all(plus == (ma < 0)) and np.all(plus | (pa < 0)):   # one of each, always
@@ -506,12 +555,12 @@ class _Table:
             behind, behind_extra = _envelope(lb / la, -le / la, top)
         behind = -behind    # (r0, p0, r1, p1) of the two lines whose max is the lower bound
         self.x_high, x_low, never = self._admissible(line, ahead, behind, A, B, E, ds)
-        rows = sorted(set(ahead_extra) | set(behind_extra))
-        if rows:                            # more than two lines: every pair
-            self.x_high[rows], x_low[rows], never[rows] = self._admissible_rows(
-                line, rows, up, low, A, B, E)
+        extra = sorted(set(ahead_extra) | set(behind_extra))
+        if extra:                           # more than two lines: every pair
+            self.x_high[extra], x_low[extra], never[extra] = self._admissible_rows(
+                line, extra, up, low, A, B, E)
         never |= x_low > self.x_high * (1 + _TOL)
-        self.empty = None
+        self.empty: Failure | None = None
         if never.any():
             i = int(np.argmax(never))
             self.empty = (i, TrajectoryError(
@@ -532,7 +581,9 @@ class _Table:
         self.ahead = (ahead.tolist(), _lines(-ub / ua, ue / ua, ahead_extra))
 
     @staticmethod
-    def _admissible(line, ahead, behind, A, B, E, ds):
+    def _admissible(line: Line, ahead: FloatArray, behind: FloatArray, A: FloatArray,
+                    B: FloatArray, E: FloatArray, ds: FloatArray
+                    ) -> tuple[FloatArray, FloatArray, BoolArray]:
         """The range of x_i in which some u_i is admissible, per segment: (x_high, x_low,
         never) from the two lines of the upper and of the lower bound of u (each pair
         gamma x <= delta), the rows without u, and x_{i+1} >= 0 against the upper lines."""
@@ -546,20 +597,23 @@ class _Table:
         return _range(gam, dlt, line.xv)
 
     @staticmethod
-    def _admissible_rows(line, rows, up, low, A, B, E):
+    def _admissible_rows(line: Line, rows: list[int], up: list[FloatArray],
+                         low: list[FloatArray], A: FloatArray, B: FloatArray, E: FloatArray
+                         ) -> tuple[FloatArray, FloatArray, BoolArray]:
         """_admissible for some segments from every (lower, upper) pair of their rows."""
         (ua, ub, ue), (la, lb, le) = ((v[rows] for v in side) for side in (up, low))
-        A, B, E, ds = A[rows], B[rows], E[rows], line.ds[rows, None]
+        a, b, e, ds = A[rows], B[rows], E[rows], line.ds[rows, None]
         gam = (lb[:, :, None] * ua[:, None, :] - ub[:, None, :] * la[:, :, None])
         dlt = (le[:, :, None] * ua[:, None, :] - ue[:, None, :] * la[:, :, None])
-        flat = A == 0
-        gam = np.hstack([gam.reshape(len(rows), -1), np.where(flat, B, 0.0),
+        flat = a == 0
+        gam = np.hstack([gam.reshape(len(rows), -1), np.where(flat, b, 0.0),
                          2 * ds * ub - ua])
-        dlt = np.hstack([dlt.reshape(len(rows), -1), np.where(flat, E, 0.0), 2 * ds * ue])
+        dlt = np.hstack([dlt.reshape(len(rows), -1), np.where(flat, e, 0.0), 2 * ds * ue])
         return _range(gam, dlt, line.xv)
 
 
-def _range(gam, dlt, xv):
+def _range(gam: FloatArray, dlt: FloatArray, xv: float
+           ) -> tuple[FloatArray, FloatArray, BoolArray]:
     """Per row of gamma x <= delta (rows, k): the largest x (at most xv), the smallest x (at
     least 0) and whether some inequality holds for no x."""
     with np.errstate(divide='ignore', invalid='ignore'):
@@ -569,7 +623,8 @@ def _range(gam, dlt, xv):
     return high, low, ((gam == 0) & (dlt < 0)).any(axis=1)
 
 
-def _friction_lines(line, floor, ceiling):
+def _friction_lines(line: Line, floor: FloatArray, ceiling: FloatArray
+                    ) -> tuple[tuple[FloatArray, FloatArray], tuple[FloatArray, FloatArray]]:
     """Lines in x that bound each segment's friction force where floor <= x <= ceiling
     ((count,) each):
     ((up0, low0), (up1, low1)), each (count, 3): friction <= up0 + up1 x and
@@ -597,18 +652,20 @@ def _friction_lines(line, floor, ceiling):
     return (up0, low0), (up1, low1)
 
 
-def _rows(A, B, E, mask, sign):
+def _rows(A: FloatArray, B: FloatArray, E: FloatArray, mask: BoolArray, sign: float
+          ) -> list[FloatArray]:
     """The rows of A u + B x <= E where `mask`, gathered to the left of each segment's row
     and padded with sign u <= inf (rows that bound nothing): three (count, width) arrays."""
     width = max(int(mask.sum(axis=1).max()), 1)
     order = np.argsort(~mask, axis=1, kind='stable')[:, :width]
     kept = np.take_along_axis(mask, order, axis=1)
-    return (np.where(kept, np.take_along_axis(A, order, axis=1), sign),
+    return [np.where(kept, np.take_along_axis(A, order, axis=1), sign),
             np.where(kept, np.take_along_axis(B, order, axis=1), 0.0),
-            np.where(kept, np.take_along_axis(E, order, axis=1), np.inf))
+            np.where(kept, np.take_along_axis(E, order, axis=1), np.inf)]
 
 
-def _envelope(slopes, offsets, high):
+def _envelope(slopes: FloatArray, offsets: FloatArray, high: FloatArray
+              ) -> tuple[FloatArray, list[int]]:
     """The lines y = offset + slope t (a row per segment) whose minimum over t in
     [0, high[row]] matters.
 
@@ -633,13 +690,14 @@ def _envelope(slopes, offsets, high):
     return np.stack([s0, o0, s1, o1], axis=1), np.flatnonzero(bad).tolist()
 
 
-def _lines(slopes, offsets, rows):
+def _lines(slopes: FloatArray, offsets: FloatArray, rows: list[int]
+           ) -> dict[int, tuple[list[float], list[float]]]:
     """{row: (slopes, offsets)} of the given rows, as lists (for the passes)."""
     if not rows:
         return {}
     return dict(zip(rows, zip(slopes[rows].tolist(), offsets[rows].tolist())))
 
 
-def _round(q):
+def _round(q: FloatArray) -> list[float]:
     """q as a short list for messages."""
     return [round(float(v), 6) for v in q]

@@ -31,13 +31,20 @@ No ROS import. States are (3,) arrays in the order a, b, c, SI units.
 
 import bisect
 import math
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from isoglide_ros.model.dynamics import inverse_dynamics
+from isoglide_ros.constants import AXES
 from isoglide_ros.errors import TrajectoryError
-from isoglide_ros.planning.line_timing import Line, OutOfRange
-from isoglide_ros.planning.trajectory import _limits, _vector, path_spacing
+from isoglide_ros.model.dynamics import inverse_dynamics
+from isoglide_ros.model.types import ArrayLike, FloatArray, State
+from isoglide_ros.planning.line_timing import Line, LineLimits, OutOfRange, Timing
+from isoglide_ros.planning.trajectory import as_vector, axis_limits
+
+if TYPE_CHECKING:
+    from isoglide_ros.model.params import RobotParams
 
 MIN_SEGMENTS = 200          # segments of s on any line (accuracy of the timing)
 MAX_SEGMENTS = 4000         # a line longer than this many path_spacing steps: coarser steps
@@ -46,7 +53,6 @@ COLLINEAR = 1e-9            # relative: a start velocity this close to the line 
 MIN_LENGTH = 1e-12          # m: a goal this close to the start is reached in no time
 REST = 1e-12                # relative to the velocity limit: a start this slow is at rest
 _TOL = 1e-9                 # relative slack on the start velocity and the stop
-AXES = 'abc'
 
 
 class TimeOptimalTrajectory:
@@ -66,7 +72,8 @@ class TimeOptimalTrajectory:
         times: segment boundaries [s], (M + 1,).
     """
 
-    def __init__(self, start, goal, times, q, v, a, braking=0.0):
+    def __init__(self, start: State, goal: FloatArray, times: FloatArray, q: FloatArray,
+                 v: FloatArray, a: FloatArray, braking: float = 0.0) -> None:
         self.start = start
         self.goal = goal
         self.times = times
@@ -81,15 +88,15 @@ class TimeOptimalTrajectory:
         self._first = (start[0].copy(), start[1].copy(),
                        a[0].copy() if len(a) else np.zeros(3))
 
-    def at(self, t):
+    def at(self, t: ArrayLike) -> State:
         """(q, qd, qdd) at time t [s]: shapes (3,) for a scalar t, (N, 3) for N times.
 
         Before 0 the start state, from the duration on the goal at rest (exactly)."""
         if isinstance(t, (int, float)):
             return self._at_scalar(float(t))
-        t = np.asarray(t, dtype=float)
-        flat = t.reshape(-1)
-        shape = t.shape + (3,)
+        times = np.asarray(t, dtype=float)
+        flat = times.reshape(-1)
+        shape = times.shape + (3,)
         if not self._rows:
             return (np.broadcast_to(self.goal, shape).copy(), np.zeros(shape), np.zeros(shape))
         k = np.clip(np.searchsorted(self.times, flat, side='right') - 1, 0, len(self._q) - 1)
@@ -103,12 +110,13 @@ class TimeOptimalTrajectory:
         q[after], qd[after], qdd[after] = self.goal, 0.0, 0.0
         return q.reshape(shape), qd.reshape(shape), qdd.reshape(shape)
 
-    def _at_scalar(self, t):
+    def _at_scalar(self, t: float) -> State:
         """at(t) for one time on Python floats (a setpoint stream's hot path)."""
         if not t < self.duration:
             return self.goal.copy(), np.zeros(3), np.zeros(3)
         if not t > 0:
-            return tuple(x.copy() for x in self._first)
+            q, qd, qdd = self._first
+            return q.copy(), qd.copy(), qdd.copy()
         k = bisect.bisect_right(self._times, t) - 1
         tau = t - self._times[k]
         q0, q1, q2, v0, v1, v2, a0, a1, a2 = self._rows[k]
@@ -119,8 +127,10 @@ class TimeOptimalTrajectory:
                 np.array([a0, a1, a2]))
 
 
-def plan_time_optimal(params, start_q, start_qd, start_qdd, goal, max_velocity=None,
-                      max_acceleration=None):
+def plan_time_optimal(params: 'RobotParams', start_q: ArrayLike, start_qd: ArrayLike,
+                      start_qdd: ArrayLike, goal: ArrayLike,
+                      max_velocity: ArrayLike | None = None,
+                      max_acceleration: ArrayLike | None = None) -> TimeOptimalTrajectory:
     """The shortest timing of the straight path to `goal`, within every limit.
 
     Limits: each drive's force_limit (on the forces of the full model, friction included)
@@ -150,54 +160,43 @@ def plan_time_optimal(params, start_q, start_qd, start_qdd, goal, max_velocity=N
             path between them is for trajectory.check_path (feedforward.check_move).
         StateError: a state or the goal is not finite.
     """
-    q0, qd0, qdd0 = (_vector(n, v) for n, v in zip(
+    q0, qd0, qdd0 = (as_vector(n, v) for n, v in zip(
         ('start_q', 'start_qd', 'start_qdd'), (start_q, start_qd, start_qdd)))
-    goal = _vector('goal', goal)
+    end = as_vector('goal', goal)
     vmax = np.array(params.velocity_limits, dtype=float)
     if max_velocity is not None:
-        vmax = np.minimum(vmax, _limits('max_velocity', max_velocity))
-    amax = None if max_acceleration is None else _limits('max_acceleration', max_acceleration)
+        vmax = np.minimum(vmax, axis_limits('max_velocity', max_velocity))
+    amax = (None if max_acceleration is None
+            else axis_limits('max_acceleration', max_acceleration))
     over = np.abs(qd0) > vmax * (1 + _TOL)
     if over.any():
         j = int(np.argmax(over))
         raise TrajectoryError(f'start velocity of axis {AXES[j]} {qd0[j]:.6g} m/s is beyond '
                               f'its limit {vmax[j]:g} m/s')
     start = (q0, qd0, qdd0)
-    limits = _Limits(params, vmax, amax)
+    limits = LineLimits(params, vmax, amax)
     if np.all(np.abs(qd0) <= REST * vmax):      # (its norm could underflow to 0)
-        return _assemble(start, goal, [_move(limits, q0, goal, 0.0)])
-    delta = goal - q0
+        return _assemble(start, end, [_require(_move(limits, q0, end, 0.0))])
+    delta = end - q0
     speed = float(np.linalg.norm(qd0))
     along = float(qd0 @ delta)
     distance = float(np.linalg.norm(delta))
     if along > 0 and np.linalg.norm(qd0 * distance ** 2 - delta * along) <= \
             COLLINEAR * speed * distance ** 2:
-        piece = _move(limits, q0, goal, along / distance ** 2, can_fail=True)
+        piece = _move(limits, q0, end, along / distance ** 2, can_fail=True)
         if piece is not None:
-            return _assemble(start, goal, [piece])
+            return _assemble(start, end, [piece])
     brake = _brake(limits, q0, qd0)
     stop = brake.end
-    return _assemble(start, goal, [brake, _move(limits, stop, goal, 0.0)],
+    return _assemble(start, end, [brake, _require(_move(limits, stop, end, 0.0))],
                      braking=brake.duration)
-
-
-class _Limits:
-    """The limits of a plan: params, per-axis velocity (3,) and acceleration (3,) or None."""
-
-    def __init__(self, params, vmax, amax):
-        self.params = params
-        self.vmax = vmax
-        self.amax = amax
-        self.force = np.array(params.force_limits, dtype=float)
-        self.coulomb, self.viscous, self.band = (np.array(c, dtype=float)
-                                                 for c in params.friction_constants)
-        self.spacing = path_spacing(params)
 
 
 class _Piece:
     """A timed piece of a line q0 + s delta: nodes s (n,), x = s_dot^2 (n,), u (n - 1,)."""
 
-    def __init__(self, q0, delta, s, x, u):
+    def __init__(self, q0: FloatArray, delta: FloatArray, s: FloatArray, x: FloatArray,
+                 u: FloatArray) -> None:
         self.q0, self.delta, self.s, self.x, self.u = q0, delta, s, x, u
         self.sd = np.sqrt(x)
         self.dt = 2 * np.diff(s) / (self.sd[1:] + self.sd[:-1])   # x > 0 inside (forward)
@@ -205,7 +204,14 @@ class _Piece:
         self.end = q0 + s[-1] * delta
 
 
-def _assemble(start, goal, pieces, braking=0.0):
+def _require(piece: _Piece | None) -> _Piece:
+    """The piece of a _move without can_fail (which raises rather than return None)."""
+    assert piece is not None
+    return piece
+
+
+def _assemble(start: State, goal: FloatArray, pieces: Sequence[_Piece],
+              braking: float = 0.0) -> TimeOptimalTrajectory:
     """One TimeOptimalTrajectory of pieces in a row (each ends at rest, the last at goal)."""
     times, qs, vs, accs = [np.zeros(1)], [], [], []
     for piece in pieces:
@@ -222,13 +228,14 @@ def _assemble(start, goal, pieces, braking=0.0):
                                  np.vstack(vs), np.vstack(accs), braking)
 
 
-def _segments(limits, length):
+def _segments(limits: LineLimits, length: float) -> int:
     """Number of segments for a line of `length` [m]: at least MIN_SEGMENTS, and steps of at
     most path_spacing (so that the grid checks the workspace as check_path does)."""
     return int(min(MAX_SEGMENTS, max(MIN_SEGMENTS, math.ceil(length / limits.spacing))))
 
 
-def _move(limits, q0, goal, sd0, can_fail=False, name='straight path'):
+def _move(limits: LineLimits, q0: FloatArray, goal: FloatArray, sd0: float,
+          can_fail: bool = False, name: str = 'straight path') -> _Piece | None:
     """The time-optimal piece from q0 (s_dot = sd0 along goal - q0) to goal at rest.
 
     A goal within MIN_LENGTH of q0 is reached from rest in no time (a step of at most 1e-12
@@ -245,7 +252,7 @@ def _move(limits, q0, goal, sd0, can_fail=False, name='straight path'):
     line.require_feasible(line.count + 1)
     x0 = sd0 * sd0
 
-    def run(line, estimate=False):
+    def run(line: Line, estimate: bool = False) -> Timing | None:
         line.require_feasible(line.count)
         bound, _ = line.backward()
         if x0 > bound[0] * (1 + _TOL) and not estimate:
@@ -260,7 +267,7 @@ def _move(limits, q0, goal, sd0, can_fail=False, name='straight path'):
     return _Piece(q0, delta, *timing)
 
 
-def _brake(limits, q0, qd0):
+def _brake(limits: LineLimits, q0: FloatArray, qd0: FloatArray) -> _Piece:
     """Time-optimal braking to rest along the start velocity's line.
 
     The line is taken longer than the braking needs (and doubled until it is long enough);
@@ -269,7 +276,7 @@ def _brake(limits, q0, qd0):
     speed = float(np.linalg.norm(qd0))
     direction = qd0 / speed
     length = _braking_guess(limits, q0, direction, speed)
-    cut_error = None
+    cut_error: Exception | None = None
     for _ in range(40):
         line = Line(limits, q0, direction * length, _segments(limits, length),
                     'braking line')
@@ -282,8 +289,11 @@ def _brake(limits, q0, qd0):
             length *= line.s[node - 1]
             continue
         x0 = (speed / length) ** 2
-        timing = _best_timing(line, lambda line, estimate=False: line.brake(x0), x0,
-                              braking=True)
+
+        def brake(line: Line, estimate: bool = False, x0: float = x0) -> Timing | None:
+            return line.brake(x0)
+
+        timing = _best_timing(line, brake, x0, braking=True)
         if timing is not None:
             return _Piece(line.q0, line.delta, *timing)
         if cut_error is not None:
@@ -293,7 +303,11 @@ def _brake(limits, q0, qd0):
                           f'm/s within the limits')
 
 
-def _best_timing(line, run, x0, braking=False):
+# a pass on a prepared line: run(line, estimate) -> (s, x, u), or None for no timing
+Run = Callable[[Line, bool], 'Timing | None']
+
+
+def _best_timing(line: Line, run: Run, x0: float, braking: bool = False) -> Timing | None:
     """(s, x, u) of `run(line)`, a pass on the prepared line from x0 (None: no timing).
 
     With friction, a first pass on a coarse grid (every COARSE-th node) estimates the
@@ -312,7 +326,7 @@ def _best_timing(line, run, x0, braking=False):
     return _pass(line, run, braking)
 
 
-def _pass(line, run, braking, estimate=False):
+def _pass(line: Line, run: Run, braking: bool, estimate: bool = False) -> Timing | None:
     """run(line) on its table; with friction, if the pass leaves the range of speeds its
     friction lines hold in (or fails), again with the fallback tables, and if that fails,
     without friction's help. For an `estimate` of the speeds, a move from a start too fast
@@ -332,13 +346,14 @@ def _pass(line, run, braking, estimate=False):
     return run(line, estimate)
 
 
-def _duration(s, x):
+def _duration(s: FloatArray, x: FloatArray) -> float:
     """Time [s] of a profile x = s_dot^2 (n,) on nodes s (n,), constant s_ddot between."""
     sd = np.sqrt(x)
     return float(np.sum(2 * np.diff(s) / (sd[1:] + sd[:-1])))
 
 
-def _braking_guess(limits, q0, direction, speed):
+def _braking_guess(limits: LineLimits, q0: FloatArray, direction: FloatArray,
+                   speed: float) -> float:
     """A first braking length [m]: the deceleration the drives allow at the start (friction
     helping), held, and half again (the line is doubled if it is too short)."""
     params = limits.params

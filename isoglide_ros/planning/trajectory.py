@@ -22,12 +22,19 @@ States are arrays of shape (3,) in the order a, b, c, SI units. No ROS import.
 """
 
 import math
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import ruckig
 
+from isoglide_ros.constants import AXES
 from isoglide_ros.errors import StateError, TrajectoryError, WorkspaceError
 from isoglide_ros.model.kinematics import as_states, passive_angles
+from isoglide_ros.model.types import ArrayLike, FloatArray, State
+from isoglide_ros.planning.move import Move
+
+if TYPE_CHECKING:
+    from isoglide_ros.model.params import RobotParams
 
 RUCKIG_MAX_DURATION = 7e3   # s, the longest trajectory Ruckig computes
 QUINTIC_MAX_DURATION = 7e3  # s, the longest quintic the shortest-duration search tries
@@ -49,19 +56,21 @@ _PAPER_V = 15.0 / 8.0                       # peak of b1' (at s = 1/2)
 _PAPER_A = 10.0 / math.sqrt(3.0)            # peak of |b1''| (at s = 1/2 -+ sqrt(3)/6)
 
 
-def _vector(name, value):
-    """A finite (3,) float array, or StateError naming `name`."""
+def as_vector(name: str, value: ArrayLike) -> FloatArray:
+    """`value` as a finite (3,) float array (one state, a goal), or StateError naming
+    `name`."""
     array = as_states(name, value)
     if array.shape != (3,):
         raise StateError(f'{name}: expected 3 values (axes a, b, c), got shape '
-                              f'{array.shape}')
+                         f'{array.shape}')
     return array
 
 
-def _limits(name, value):
-    """Per-axis limits: 3 finite values > 0 (a scalar applies to every axis)."""
+def axis_limits(name: str, value: ArrayLike) -> FloatArray:
+    """Per-axis limits (3,): 3 finite values > 0, or a scalar for every axis; else
+    TrajectoryError (StateError for a wrong shape or a NaN) naming `name`."""
     array = np.broadcast_to(np.asarray(value, dtype=float), (3,)).copy() \
-        if np.ndim(value) == 0 else _vector(name, value)
+        if np.ndim(value) == 0 else as_vector(name, value)
     if not (np.isfinite(array).all() and (array > 0).all()):
         raise TrajectoryError(f'{name}: every axis limit must be finite and > 0, got '
                               f'{array.tolist()}')
@@ -77,10 +86,10 @@ class QuinticTrajectory:
         goal: q at t = T, (3,) [m] (velocity and acceleration 0).
     """
 
-    def __init__(self, start_q, start_qd, start_qdd, goal, duration):
-        self.start = tuple(_vector(n, v) for n, v in zip(
-            ('start_q', 'start_qd', 'start_qdd'), (start_q, start_qd, start_qdd)))
-        self.goal = _vector('goal', goal)
+    def __init__(self, start_q: ArrayLike, start_qd: ArrayLike, start_qdd: ArrayLike,
+                 goal: ArrayLike, duration: float) -> None:
+        self.start: State = _start_state(start_q, start_qd, start_qdd)
+        self.goal = as_vector('goal', goal)
         duration = float(duration)
         if not (math.isfinite(duration) and duration >= 0):
             raise TrajectoryError(f'duration must be finite and >= 0, got {duration!r} s')
@@ -93,19 +102,20 @@ class QuinticTrajectory:
         self._weights = np.stack([self.goal - q0, qd0 * duration, qdd0 * duration ** 2])
         self._poly = [self._weights.T @ b for b in (_BASIS, _D1, _D2)]  # (3 axes, deg+1)
         self._lists = [p.tolist() for p in self._poly]
-        self._scales = (1.0, 1.0 / duration, 1.0 / duration ** 2) if duration else ()
+        self._scales: tuple[float, ...] = ((1.0, 1.0 / duration, 1.0 / duration ** 2)
+                                           if duration else ())
 
-    def at(self, t):
+    def at(self, t: ArrayLike) -> State:
         """(q, qd, qdd) at time t [s]: shapes (3,) for a scalar t, (N, 3) for N times."""
         if isinstance(t, (int, float)):
             return self._at_scalar(float(t))
-        t = np.asarray(t, dtype=float)
+        times = np.asarray(t, dtype=float)
         q0, qd0, qdd0 = self.start
         if self.duration == 0:
-            shape = t.shape + (3,)
+            shape = times.shape + (3,)
             return (np.broadcast_to(self.goal, shape).copy(), np.zeros(shape),
                     np.zeros(shape))
-        s = np.clip(t / self.duration, 0.0, 1.0)[..., None]
+        s = np.clip(times / self.duration, 0.0, 1.0)[..., None]
         q = q0 + _horner(self._poly[0], s)
         qd = _horner(self._poly[1], s) * self._scales[1]
         qdd = _horner(self._poly[2], s) * self._scales[2]
@@ -115,12 +125,13 @@ class QuinticTrajectory:
         q[end], qd[end], qdd[end] = self.goal, 0.0, 0.0
         return q, qd, qdd
 
-    def _at_scalar(self, t):
+    def _at_scalar(self, t: float) -> State:
         """at(t) for one time on Python floats (a setpoint stream's hot path)."""
         if not t < self.duration:
             return self.goal.copy(), np.zeros(3), np.zeros(3)
         if not t > 0:
-            return tuple(a.copy() for a in self.start)
+            q0, qd0, qdd0 = self.start
+            return q0.copy(), qd0.copy(), qdd0.copy()
         s = t / self.duration
         out = []
         for coeffs, scale in zip(self._lists, self._scales):
@@ -134,26 +145,32 @@ class QuinticTrajectory:
         return self.start[0] + out[0], np.array(out[1]), np.array(out[2])
 
     @property
-    def peak_velocity(self):
+    def peak_velocity(self) -> FloatArray:
         """Largest |qd| of each axis over the move, exact (3,) [m/s]."""
         if self.duration == 0:
             return np.zeros(3)
         return _abs_max(self._poly[1]) / self.duration
 
     @property
-    def peak_acceleration(self):
+    def peak_acceleration(self) -> FloatArray:
         """Largest |qdd| of each axis over the move, exact (3,) [m/s^2]."""
         if self.duration == 0:
             return np.zeros(3)
         return _abs_max(self._poly[2]) / self.duration ** 2
 
     @property
-    def speed_bound(self):
+    def speed_bound(self) -> float:
         """An upper bound of the joint-space speed |qd| over the move [m/s]."""
         return float(np.linalg.norm(self.peak_velocity))
 
 
-def _horner(coeffs, s):
+def _start_state(start_q: ArrayLike, start_qd: ArrayLike, start_qdd: ArrayLike) -> State:
+    """A start state of 3 finite (3,) arrays, or StateError naming the bad one."""
+    return (as_vector('start_q', start_q), as_vector('start_qd', start_qd),
+            as_vector('start_qdd', start_qdd))
+
+
+def _horner(coeffs: FloatArray, s: FloatArray) -> FloatArray:
     """Per-axis polynomials (3, n) (low first) at s (..., 1) -> (..., 3)."""
     out = np.zeros(s.shape[:-1] + (3,)) + coeffs[:, -1]
     for c in coeffs[:, -2::-1].T:
@@ -161,14 +178,14 @@ def _horner(coeffs, s):
     return out
 
 
-def _abs_max(coeffs):
+def _abs_max(coeffs: FloatArray) -> FloatArray:
     """max over s in [0, 1] of |p(s)| for each axis's polynomial (3, n) (low first),
     exactly: at the ends and at the real roots of p' inside (eigenvalues of companion
     matrices, all axes in one call)."""
     if coeffs.shape[1] == 1:
         return np.abs(coeffs[:, 0])
     derivative = coeffs[:, 1:] * np.arange(1, coeffs.shape[1])     # (3, n - 1)
-    candidates = [np.zeros((3, 1)), np.ones((3, 1))]
+    candidates: list[Any] = [np.zeros((3, 1)), np.ones((3, 1))]
     lead = derivative[:, -1]
     regular = np.abs(lead) > 1e-12 * np.abs(derivative).max(1)
     if derivative.shape[1] > 1 and regular.all():
@@ -191,8 +208,10 @@ def _abs_max(coeffs):
     return np.abs(values).max(1)
 
 
-def plan_quintic(start_q, start_qd, start_qdd, goal, duration=None, max_velocity=None,
-                 max_acceleration=None):
+def plan_quintic(start_q: ArrayLike, start_qd: ArrayLike, start_qdd: ArrayLike,
+                 goal: ArrayLike, duration: float | None = None,
+                 max_velocity: ArrayLike | None = None,
+                 max_acceleration: ArrayLike | None = None) -> 'QuinticTrajectory':
     """A quintic move from a start state to `goal` at rest.
 
     Args:
@@ -210,27 +229,27 @@ def plan_quintic(start_q, start_qd, start_qdd, goal, duration=None, max_velocity
             duration keeps the move within the limits (a start beyond them).
         StateError: a state or the goal is not finite.
     """
-    q0, qd0, qdd0 = (_vector(n, v) for n, v in zip(
-        ('start_q', 'start_qd', 'start_qdd'), (start_q, start_qd, start_qdd)))
-    goal = _vector('goal', goal)
-    limited = max_velocity is not None or max_acceleration is not None
-    if limited and (max_velocity is None or max_acceleration is None):
+    q0, qd0, qdd0 = _start_state(start_q, start_qd, start_qdd)
+    end = as_vector('goal', goal)
+    if (max_velocity is None) != (max_acceleration is None):
         raise TrajectoryError('give both max_velocity and max_acceleration, or neither')
-    if limited:
-        vmax = _limits('max_velocity', max_velocity)
-        amax = _limits('max_acceleration', max_acceleration)
+    limits = None
+    if max_velocity is not None and max_acceleration is not None:
+        limits = (axis_limits('max_velocity', max_velocity),
+                  axis_limits('max_acceleration', max_acceleration))
     if duration is not None and duration != 0:
-        trajectory = QuinticTrajectory(q0, qd0, qdd0, goal, duration)
-        if limited:
-            _check_quintic_limits(trajectory, vmax, amax)
+        trajectory = QuinticTrajectory(q0, qd0, qdd0, end, duration)
+        if limits is not None:
+            _check_quintic_limits(trajectory, *limits)
         return trajectory
-    if not limited:
+    if limits is None:
         raise TrajectoryError('the shortest quintic needs max_velocity and max_acceleration')
-    return QuinticTrajectory(q0, qd0, qdd0, goal,
-                             _shortest_quintic(q0, qd0, qdd0, goal, vmax, amax))
+    return QuinticTrajectory(q0, qd0, qdd0, end,
+                             _shortest_quintic(q0, qd0, qdd0, end, *limits))
 
 
-def _check_quintic_limits(trajectory, vmax, amax):
+def _check_quintic_limits(trajectory: 'QuinticTrajectory', vmax: FloatArray,
+                          amax: FloatArray) -> None:
     for name, peak, limit, unit in (
             ('velocity', trajectory.peak_velocity, vmax, 'm/s'),
             ('acceleration', trajectory.peak_acceleration, amax, 'm/s^2')):
@@ -239,16 +258,18 @@ def _check_quintic_limits(trajectory, vmax, amax):
             k = int(np.argmax(over))
             raise TrajectoryError(
                 f'a {trajectory.duration:g} s quintic breaks the {name} limit of axis '
-                f'{"abc"[k]}: peak {peak[k]:.6g} > {limit[k]:.6g} {unit}')
+                f'{AXES[k]}: peak {peak[k]:.6g} > {limit[k]:.6g} {unit}')
 
 
-def _fits(q0, qd0, qdd0, goal, duration, vmax, amax):
+def _fits(q0: FloatArray, qd0: FloatArray, qdd0: FloatArray, goal: FloatArray,
+          duration: float, vmax: FloatArray, amax: FloatArray) -> bool:
     trajectory = QuinticTrajectory(q0, qd0, qdd0, goal, duration)
-    return (np.all(trajectory.peak_velocity <= vmax * (1 + _REL))
-            and np.all(trajectory.peak_acceleration <= amax * (1 + _REL)))
+    return bool(np.all(trajectory.peak_velocity <= vmax * (1 + _REL))
+                and np.all(trajectory.peak_acceleration <= amax * (1 + _REL)))
 
 
-def _shortest_quintic(q0, qd0, qdd0, goal, vmax, amax):
+def _shortest_quintic(q0: FloatArray, qd0: FloatArray, qdd0: FloatArray, goal: FloatArray,
+                      vmax: FloatArray, amax: FloatArray) -> float:
     """The shortest T [s] that keeps every axis within vmax and amax.
 
     From rest the peaks are closed-form (15/8 |dq| / T and 10/sqrt(3) |dq| / T^2). From a
@@ -303,8 +324,9 @@ class RuckigTrajectory:
         max_velocity, max_acceleration, max_jerk: the limits it was planned with, (3,).
     """
 
-    def __init__(self, trajectory, start, goal, max_velocity, max_acceleration, max_jerk):
-        self._trajectory = trajectory
+    def __init__(self, trajectory: Any, start: State, goal: FloatArray, max_velocity: FloatArray,
+                 max_acceleration: FloatArray, max_jerk: FloatArray) -> None:
+        self._trajectory = trajectory   # a ruckig.Trajectory
         self.duration = float(trajectory.duration)
         self.start = start
         self.goal = goal
@@ -312,26 +334,40 @@ class RuckigTrajectory:
         self.max_acceleration = max_acceleration
         self.max_jerk = max_jerk
 
-    def at(self, t):
+    def at(self, t: ArrayLike) -> State:
         """(q, qd, qdd) at time t [s]: shapes (3,) for a scalar t, (N, 3) for N times."""
         if isinstance(t, (int, float)):
             if not t < self.duration:
                 return self.goal.copy(), np.zeros(3), np.zeros(3)
             q, qd, qdd = self._trajectory.at_time(max(float(t), 0.0))
             return np.array(q), np.array(qd), np.array(qdd)
-        t = np.asarray(t, dtype=float)
-        flat = np.clip(t.reshape(-1), 0.0, self.duration)  # Ruckig extrapolates before 0
+        times = np.asarray(t, dtype=float)
+        flat = np.clip(times.reshape(-1), 0.0, self.duration)  # Ruckig extrapolates before 0
         out = np.empty((3, flat.size, 3))
         at_time = self._trajectory.at_time
         for i, ti in enumerate(flat.tolist()):
             out[:, i] = at_time(ti)
         end = flat >= self.duration  # exactly the goal at rest, not its rounding
         out[0, end], out[1:, end] = self.goal, 0.0
-        shape = t.shape + (3,)
-        return tuple(o.reshape(shape) for o in out)
+        shape = times.shape + (3,)
+        return out[0].reshape(shape), out[1].reshape(shape), out[2].reshape(shape)
 
     @property
-    def speed_bound(self):
+    def breakpoints(self) -> FloatArray:
+        """The times [s] where the move is not smooth: the switches of Ruckig's phases
+        (where the jerk steps), of its braking phase first if it has one."""
+        profiles = getattr(self._trajectory, 'profiles', None)
+        if not profiles:
+            return np.zeros(0)
+        out: list[float] = []
+        for profile in profiles[0]:
+            brake = np.cumsum(profile.brake.t)
+            out += brake.tolist()
+            out += (profile.brake.duration + np.cumsum(profile.t)).tolist()
+        return np.array(out)
+
+    @property
+    def speed_bound(self) -> float:
         """An upper bound of the joint-space speed |qd| over the move [m/s].
 
         Within the limits each axis stays below its max velocity; a start beyond them is
@@ -343,8 +379,9 @@ class RuckigTrajectory:
         return float(np.linalg.norm(per_axis))
 
 
-def plan_ruckig(start_q, start_qd, start_qdd, goal, max_velocity, max_acceleration,
-                max_jerk):
+def plan_ruckig(start_q: ArrayLike, start_qd: ArrayLike, start_qdd: ArrayLike,
+                goal: ArrayLike, max_velocity: ArrayLike, max_acceleration: ArrayLike,
+                max_jerk: ArrayLike) -> RuckigTrajectory:
     """A time-optimal, jerk-limited move from a start state to `goal` at rest.
 
     The axes are synchronized: they all end together. From rest the move is the
@@ -368,18 +405,17 @@ def plan_ruckig(start_q, start_qd, start_qdd, goal, max_velocity, max_accelerati
             the move would last longer than Ruckig's 7e3 s.
         StateError: a state or the goal is not finite.
     """
-    start = tuple(_vector(n, v) for n, v in zip(
-        ('start_q', 'start_qd', 'start_qdd'), (start_q, start_qd, start_qdd)))
-    goal = _vector('goal', goal)
-    limits = [_limits(n, v) for n, v in zip(
+    start = _start_state(start_q, start_qd, start_qdd)
+    end = as_vector('goal', goal)
+    limits = [axis_limits(n, v) for n, v in zip(
         ('max_velocity', 'max_acceleration', 'max_jerk'),
         (max_velocity, max_acceleration, max_jerk))]
     if not start[1].any() and not start[2].any():
-        limits = [_along_line(goal - start[0], limit) for limit in limits]
+        limits = [_along_line(end - start[0], limit) for limit in limits]
     inp = ruckig.InputParameter(3)
     inp.current_position, inp.current_velocity, inp.current_acceleration = (
         s.tolist() for s in start)
-    inp.target_position = goal.tolist()
+    inp.target_position = end.tolist()
     inp.target_velocity = [0.0, 0.0, 0.0]
     inp.target_acceleration = [0.0, 0.0, 0.0]
     inp.max_velocity, inp.max_acceleration, inp.max_jerk = (v.tolist() for v in limits)
@@ -392,7 +428,7 @@ def plan_ruckig(start_q, start_qd, start_qdd, goal, max_velocity, max_accelerati
         step = step.removesuffix(' input').rstrip(' ,:')
         raise TrajectoryError(
             f'ruckig refused the move ({step}) from q={start[0].tolist()}, '
-            f'qd={start[1].tolist()}, qdd={start[2].tolist()} to {goal.tolist()} with '
+            f'qd={start[1].tolist()}, qdd={start[2].tolist()} to {end.tolist()} with '
             f'max velocity {limits[0].tolist()}, acceleration {limits[1].tolist()}, '
             f'jerk {limits[2].tolist()}') from None
     except ValueError as error:  # the binding cannot map Ruckig's error -101 to Result
@@ -400,13 +436,13 @@ def plan_ruckig(start_q, start_qd, start_qdd, goal, max_velocity, max_accelerati
             raise TrajectoryError(f'ruckig failed: {error}') from None
         raise TrajectoryError(f'the move would last longer than Ruckig\'s '
                               f'{RUCKIG_MAX_DURATION:g} s (limits too low for the '
-                              f'distance {np.abs(goal - start[0]).tolist()} m)') from None
+                              f'distance {np.abs(end - start[0]).tolist()} m)') from None
     if result not in (ruckig.Result.Working, ruckig.Result.Finished):
         raise TrajectoryError(f'ruckig failed: {result!r}')
-    return RuckigTrajectory(trajectory, start, goal, *limits)
+    return RuckigTrajectory(trajectory, start, end, *limits)
 
 
-def _along_line(delta, limit):
+def _along_line(delta: FloatArray, limit: FloatArray) -> FloatArray:
     """Per-axis limits proportional to |delta|, the largest within `limit`: the limits of a
     straight line q0 + lambda delta (lambda_dot <= min_i limit_i / |delta_i|, and so on).
 
@@ -426,30 +462,32 @@ class Remainder:
     """The rest of a move from its time `t0` [s] on, as a move of its own (time from 0):
     what a check of the rest of a running move samples."""
 
-    def __init__(self, move, t0):
+    def __init__(self, move: Move, t0: float) -> None:
         self._move = move
         self._t0 = min(max(float(t0), 0.0), move.duration)
         self.duration = move.duration - self._t0
         self.goal = move.goal
         self.start = move.at(self._t0)
 
-    def at(self, t):
+    def at(self, t: ArrayLike) -> State:
+        """The move's (q, qd, qdd) at its time t0 + t (see Move.at)."""
         if isinstance(t, (int, float)):
             return self._move.at(self._t0 + t)
         return self._move.at(self._t0 + np.asarray(t, dtype=float))
 
     @property
-    def speed_bound(self):
+    def speed_bound(self) -> float:
+        """The whole move's bound (the rest of a move is no faster)."""
         return self._move.speed_bound
 
 
-def holding(q):
+def holding(q: ArrayLike) -> QuinticTrajectory:
     """A move of duration 0 that holds q at rest (for the checks of a held position)."""
-    q = _vector('q', q)
-    return QuinticTrajectory(q, np.zeros(3), np.zeros(3), q, 0.0)
+    position = as_vector('q', q)
+    return QuinticTrajectory(position, np.zeros(3), np.zeros(3), position, 0.0)
 
 
-def path_spacing(params):
+def path_spacing(params: 'RobotParams') -> float:
     """The largest path step [m] that check_path may take for this robot.
 
     An arm's distance rho from B_j to D_j changes no faster than q (rho is the in-plane
@@ -471,7 +509,8 @@ def path_spacing(params):
     return min(DEFAULT_SPACING, 0.5 * min(bands))
 
 
-def check_path(params, trajectory, spacing=None):
+def check_path(params: 'RobotParams', trajectory: Move,
+               spacing: float | None = None) -> FloatArray:
     """Check the whole path against the workspace, in one vectorized model call.
 
     The path is sampled in time at a step that bounds the distance travelled between two
@@ -479,7 +518,7 @@ def check_path(params, trajectory, spacing=None):
 
     Args:
         params: RobotParams.
-        trajectory: a QuinticTrajectory or RuckigTrajectory.
+        trajectory: a Move (QuinticTrajectory, RuckigTrajectory, ...).
         spacing: the largest path step [m]; default :func:`path_spacing` (why: see there).
 
     Returns:
@@ -494,7 +533,8 @@ def check_path(params, trajectory, spacing=None):
     return times
 
 
-def sample_path(params, trajectory, spacing=None, times=()):
+def sample_path(params: 'RobotParams', trajectory: Move, spacing: float | None = None,
+                times: ArrayLike = ()) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """The states at which a whole path is checked: at a step in time that bounds the
     distance travelled between two samples by `spacing` (default :func:`path_spacing`),
     ends included, and at the given `times` [s] too, in time order.
@@ -502,17 +542,19 @@ def sample_path(params, trajectory, spacing=None, times=()):
     Returns:
         (times [s] (N,), q, qd, qdd (N, 3)).
     """
-    spacing = path_spacing(params) if spacing is None else float(spacing)
-    if not spacing > 0:
-        raise TrajectoryError(f'spacing must be > 0, got {spacing!r} m')
-    count = int(math.ceil(trajectory.duration * trajectory.speed_bound / spacing)) + 1
+    step = path_spacing(params) if spacing is None else float(spacing)
+    if not step > 0:
+        raise TrajectoryError(f'spacing must be > 0, got {step!r} m')
+    count = int(math.ceil(trajectory.duration * trajectory.speed_bound / step)) + 1
     grid = np.linspace(0.0, trajectory.duration, max(count, 2))
-    if len(times):
+    if np.size(times):
         grid = np.union1d(grid, times)
-    return (grid,) + tuple(trajectory.at(grid))
+    q, qd, qdd = trajectory.at(grid)
+    return grid, q, qd, qdd
 
 
-def raise_path_failure(params, trajectory, times, q):
+def raise_path_failure(params: 'RobotParams', trajectory: Move, times: FloatArray,
+                       q: FloatArray) -> None:
     """Raise check_path's error for the first sample (times [s], q (N, 3)) outside the
     workspace; return if there is none."""
     failing = first_workspace_failure(params, q)
@@ -526,7 +568,8 @@ def raise_path_failure(params, trajectory, times, q):
     raise failure from None
 
 
-def first_workspace_failure(params, q):
+def first_workspace_failure(params: 'RobotParams', q: FloatArray
+                            ) -> tuple[int, WorkspaceError, str] | None:
     """None if every state of q (N, 3) is in the workspace, else (index, the model's
     WorkspaceError for that state, its reason without the batch's 'state 0')."""
     try:
@@ -541,7 +584,7 @@ def first_workspace_failure(params, q):
     raise AssertionError('a failing batch whose first failing state passes')
 
 
-def _first_failing(params, q):
+def _first_failing(params: 'RobotParams', q: FloatArray) -> int:
     """Index of the first state of q (N, 3) that the model refuses, q as a whole failing:
     bisection on prefixes, as a batch names the first failure of one arm, not of the
     batch."""
