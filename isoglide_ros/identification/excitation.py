@@ -19,16 +19,25 @@ No ROS import.
 """
 
 import math
+import os
+from collections.abc import Iterable, Mapping
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import scipy.linalg
 import scipy.optimize
 import yaml
 
-from isoglide_ros.model.arm import arm_solve
+from isoglide_ros.constants import AXES, NS_PER_S
 from isoglide_ros.errors import TrajectoryError
-from isoglide_ros.planning.feedforward import check_move
 from isoglide_ros.identification.regressor import base_parameters, columns, lenient_check
+from isoglide_ros.model.arm import ArmConstants, arm_solve
+from isoglide_ros.model.types import ArrayLike, FloatArray, FloatOrArray, State
+from isoglide_ros.planning.feedforward import check_move
+from isoglide_ros.planning.move import Move
+
+if TYPE_CHECKING:
+    from isoglide_ros.model.params import RobotParams
 
 PERIOD = 15.0           # s, base period (4 periods: the 60 s run)
 PERIODS = 4
@@ -58,42 +67,44 @@ class FourierExcitation:
         period: [s]; alpha, beta: (3, H) coefficients [m] of sin(k w t) and 1 - cos(k w t).
     """
 
-    def __init__(self, q0, alpha, beta, period=PERIOD, periods=PERIODS):
-        q0 = np.asarray(q0, dtype=float).reshape(3)
-        alpha = np.asarray(alpha, dtype=float)
-        beta = np.asarray(beta, dtype=float)
-        if alpha.shape != beta.shape or alpha.ndim != 2 or alpha.shape[0] != 3:
+    def __init__(self, q0: ArrayLike, alpha: ArrayLike, beta: ArrayLike,
+                 period: float = PERIOD, periods: int = PERIODS) -> None:
+        start = np.asarray(q0, dtype=float).reshape(3)
+        sines = np.asarray(alpha, dtype=float)
+        cosines = np.asarray(beta, dtype=float)
+        if sines.shape != cosines.shape or sines.ndim != 2 or sines.shape[0] != 3:
             raise TrajectoryError(f'alpha and beta: expected two (3, H) arrays, got '
-                                  f'{alpha.shape} and {beta.shape}')
-        values = np.concatenate([q0, alpha.ravel(), beta.ravel(), [period]])
+                                  f'{sines.shape} and {cosines.shape}')
+        values = np.concatenate([start, sines.ravel(), cosines.ravel(), [period]])
         if not np.isfinite(values).all() or not period > 0 or int(periods) != periods \
                 or periods < 1:
             raise TrajectoryError(f'excitation: finite coefficients, period > 0 and a whole '
                                   f'number of periods >= 1 needed (period {period!r}, '
                                   f'periods {periods!r})')
-        k = np.arange(1, alpha.shape[1] + 1)
-        rest = np.abs(np.stack([alpha @ k, beta @ k ** 2])).max()
+        k = np.arange(1, sines.shape[1] + 1)
+        rest = np.abs(np.stack([sines @ k, cosines @ k ** 2])).max()
         if rest > 1e-9 * max(1.0, np.abs(values).max()):
             raise TrajectoryError('excitation: sum k alpha_k and sum k^2 beta_k must be 0 '
                                   'on every axis (start and end at rest)')
-        self.start = (q0, np.zeros(3), np.zeros(3))
-        self.goal = q0.copy()
-        self.alpha, self.beta = alpha, beta
+        self.start: State = (start, np.zeros(3), np.zeros(3))
+        self.goal = start.copy()
+        self.alpha, self.beta = sines, cosines
         self.period = float(period)
         self.periods = int(periods)
         self.duration = self.period * self.periods
         self._omega = 2.0 * math.pi / self.period * k          # (H,) rad/s
 
     @property
-    def harmonics(self):
-        return self.alpha.shape[1]
+    def harmonics(self) -> int:
+        """H, the number of harmonics per axis."""
+        return int(self.alpha.shape[1])
 
-    def at(self, t):
+    def at(self, t: ArrayLike) -> State:
         """(q, qd, qdd) at time t [s]: shapes (3,) for a scalar t, (N, 3) for N times;
         outside [0, duration] the start at rest."""
         scalar = np.ndim(t) == 0
-        t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.duration)
-        phase = t[:, None] * self._omega                        # (N, H)
+        times = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.duration)
+        phase = times[:, None] * self._omega                    # (N, H)
         sin, cos = np.sin(phase), np.cos(phase)
         w, w2 = self._omega, self._omega ** 2
         q = self.start[0] + sin @ self.alpha.T + (1.0 - cos) @ self.beta.T
@@ -104,34 +115,35 @@ class FourierExcitation:
         return q, qd, qdd
 
     @property
-    def peak_velocity(self):
+    def peak_velocity(self) -> FloatArray:
         """An upper bound of |qd| per axis (3,) [m/s]."""
         return np.hypot(self.alpha, self.beta) @ self._omega
 
     @property
-    def speed_bound(self):
+    def speed_bound(self) -> float:
         """An upper bound of the joint-space speed |qd| over the move [m/s]."""
         return float(np.linalg.norm(self.peak_velocity))
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """The coefficients as plain lists (for a YAML or JSON file)."""
         return {'start': self.start[0].tolist(), 'period': self.period,
                 'periods': self.periods, 'alpha': self.alpha.tolist(),
                 'beta': self.beta.tolist()}
 
     @classmethod
-    def from_dict(cls, values):
+    def from_dict(cls, values: Mapping[str, Any]) -> 'FourierExcitation':
+        """The excitation of a to_dict mapping."""
         return cls(values['start'], values['alpha'], values['beta'], values['period'],
                    values['periods'])
 
 
-def _rest_basis(harmonics):
+def _rest_basis(harmonics: int) -> tuple[FloatArray, FloatArray]:
     """Null-space bases (H, H - 1) of sum k alpha_k = 0 and sum k^2 beta_k = 0."""
     k = np.arange(1, harmonics + 1, dtype=float)
     return scipy.linalg.null_space(k[None]), scipy.linalg.null_space((k ** 2)[None])
 
 
-def _design_matrices(harmonics, period, times):
+def _design_matrices(harmonics: int, period: float, times: FloatArray) -> State:
     """Linear maps from (alpha_j, beta_j) (2H,) to q - q0, qd, qdd at `times`: (3, N, 2H)."""
     w = 2.0 * math.pi / period * np.arange(1, harmonics + 1)
     phase = times[:, None] * w
@@ -140,13 +152,13 @@ def _design_matrices(harmonics, period, times):
             np.hstack([-sin * w ** 2, cos * w ** 2]))
 
 
-def arm_cosines(params, q):
+def arm_cosines(params: 'RobotParams', q: FloatArray) -> FloatArray:
     """cos phi2 of each arm at q (N, 3), from the kernel, for any q: (N, 3)."""
     out = np.empty_like(q)
     coordinates = np.ascontiguousarray(q.T)
     zero = np.zeros_like(coordinates)
 
-    def capture(c, cos2):
+    def capture(c: ArmConstants, cos2: FloatOrArray) -> FloatOrArray:
         out[:, ARM_INDEX[c.name]] = cos2
         return np.ones_like(cos2)       # no pose check here: only cos phi2 is wanted
 
@@ -156,14 +168,15 @@ def arm_cosines(params, q):
     return out
 
 
-ARM_INDEX = {'a': 0, 'b': 1, 'c': 2}
+ARM_INDEX = {name: j for j, name in enumerate(AXES)}
 
 
 class _Problem:
     """The optimization: variables x = per axis the free coordinates of alpha and beta."""
 
-    def __init__(self, params, q0, period, harmonics, max_velocity, max_acceleration,
-                 max_excursion, clearance):
+    def __init__(self, params: 'RobotParams', q0: ArrayLike, period: float, harmonics: int,
+                 max_velocity: ArrayLike, max_acceleration: ArrayLike, max_excursion: ArrayLike,
+                 clearance: float) -> None:
         self.params = params
         self.q0 = np.asarray(q0, dtype=float)
         self.period, self.harmonics = period, harmonics
@@ -183,19 +196,19 @@ class _Problem:
         qd, qdd = rng.uniform(-0.5, 0.5, (200, 3)), rng.uniform(-2, 2, (200, 3))
         self.base = base_parameters(columns(params, q, qd, qdd, lenient_check(params)))
 
-    def coefficients(self, x):
+    def coefficients(self, x: FloatArray) -> tuple[FloatArray, FloatArray]:
         """alpha, beta (3, H) of the variables x."""
         x = x.reshape(3, self.free)
         h = self.harmonics - 1
         return x[:, :h] @ self.basis_alpha.T, x[:, h:] @ self.basis_beta.T
 
-    def states(self, x, maps):
+    def states(self, x: FloatArray, maps: State) -> State:
         alpha, beta = self.coefficients(x)
         ab = np.hstack([alpha, beta])                              # (3, 2H)
         q, qd, qdd = (m @ ab.T for m in maps)
         return self.q0 + q, qd, qdd
 
-    def objective(self, x):
+    def objective(self, x: FloatArray) -> float:
         """log10 of the condition number of the unit-column base regressor."""
         q, qd, qdd = self.states(x, self.objective_maps)
         Y = columns(self.params, q, qd, qdd, lenient_check(self.params))
@@ -206,9 +219,10 @@ class _Problem:
         s = np.linalg.svd(Yb / norms, compute_uv=False)
         return float(np.log10(s[0] / max(s[-1], 1e-300)))
 
-    def linear_constraints(self):
+    def linear_constraints(self) -> tuple[FloatArray, FloatArray]:
         """A x <= b for the excursion, velocity and acceleration limits."""
-        rows, bounds = [], []
+        rows: list[FloatArray] = []
+        bounds: list[FloatArray] = []
         lift = scipy.linalg.block_diag(self.basis_alpha, self.basis_beta)   # (2H, free)
         for m, limit in zip(self.constraint_maps, self.limits):
             per_axis = m @ lift                                             # (N, free)
@@ -219,7 +233,7 @@ class _Problem:
                 bounds += [np.full(len(per_axis), limit[j])] * 2
         return np.vstack(rows), np.concatenate(bounds)
 
-    def peak_ratio(self, x):
+    def peak_ratio(self, x: FloatArray) -> float:
         """An upper bound of the largest |q - q0|, |qd|, |qdd| over their limits, over the
         whole period (the constraints hold only at CONSTRAINT_SAMPLES).
 
@@ -241,7 +255,7 @@ class _Problem:
             ratio = max(ratio, float((peak / limit).max()))
         return ratio * (1.0 + 1e-12)   # the rounding of the bound itself
 
-    def fine_clearance(self, x):
+    def fine_clearance(self, x: FloatArray) -> float:
         """The smallest sin^2 phi2 - (margin + clearance)^2 over arms on the fine sampling,
         less CLEARANCE_SLACK (what a sin^2 phi2 can dip between two fine samples)."""
         fine = np.arange(FINE_SAMPLES) * self.period / FINE_SAMPLES
@@ -249,13 +263,13 @@ class _Problem:
         cos2 = arm_cosines(self.params, q)
         return float((1.0 - cos2 ** 2 - self.min_sin_sq).min()) - CLEARANCE_SLACK
 
-    def workspace(self, x):
+    def workspace(self, x: FloatArray) -> FloatArray:
         """sin^2 phi2 - (margin + clearance)^2 >= 0 at every fine sample and arm."""
         q = self.states(x, self.constraint_maps)[0]
         cos2 = arm_cosines(self.params, q)
         return (1.0 - cos2 ** 2 - self.min_sin_sq).ravel()
 
-    def workspace_jacobian(self, x):
+    def workspace_jacobian(self, x: FloatArray) -> FloatArray:
         q = self.states(x, self.constraint_maps)[0]
         cos2 = arm_cosines(self.params, q)                          # (N, 3 arms)
         lift = scipy.linalg.block_diag(self.basis_alpha, self.basis_beta)
@@ -271,10 +285,13 @@ class _Problem:
         return jac.reshape(n * 3, -1)
 
 
-def design_excitation(params, q0, period=PERIOD, periods=PERIODS, harmonics=HARMONICS,
-                      max_velocity=MAX_VELOCITY, max_acceleration=MAX_ACCELERATION,
-                      max_excursion=MAX_EXCURSION, clearance=CLEARANCE, iterations=ITERATIONS,
-                      seed=0):
+def design_excitation(params: 'RobotParams', q0: ArrayLike, period: float = PERIOD,
+                      periods: int = PERIODS, harmonics: int = HARMONICS,
+                      max_velocity: ArrayLike = MAX_VELOCITY,
+                      max_acceleration: ArrayLike = MAX_ACCELERATION,
+                      max_excursion: ArrayLike = MAX_EXCURSION, clearance: float = CLEARANCE,
+                      iterations: int = ITERATIONS,
+                      seed: int = 0) -> tuple['FourierExcitation', float]:
     """An excitation for `params` from rest at q0, optimized for the regressor's condition.
 
     Args:
@@ -303,9 +320,8 @@ def design_excitation(params, q0, period=PERIOD, periods=PERIODS, harmonics=HARM
                         ('max_excursion', max_excursion), ('period', period)):
         if not (np.all(np.isfinite(value)) and np.all(np.asarray(value) > 0)):
             raise TrajectoryError(f'{name}: expected values > 0, got {value!r}')
-    max_velocity = np.minimum(np.asarray(max_velocity, float) * np.ones(3),
-                              params.velocity_limits)
-    problem = _Problem(params, q0, float(period), int(harmonics), max_velocity,
+    speeds = np.minimum(np.asarray(max_velocity, float) * np.ones(3), params.velocity_limits)
+    problem = _Problem(params, q0, float(period), int(harmonics), speeds,
                        max_acceleration, max_excursion, float(clearance))
     if problem.workspace(np.zeros(3 * problem.free)).min() < 0:
         raise TrajectoryError(f'start q0={problem.q0.tolist()}: an arm is within the '
@@ -330,7 +346,7 @@ def design_excitation(params, q0, period=PERIOD, periods=PERIODS, harmonics=HARM
     return excitation, 10.0 ** problem.objective(x)
 
 
-def _keep_clearance(problem, x):
+def _keep_clearance(problem: _Problem, x: FloatArray) -> FloatArray:
     """x, or x scaled down (towards q0, which has the clearance) until the fine sampling
     keeps the clearance too."""
     if problem.fine_clearance(x) >= 0:
@@ -345,23 +361,26 @@ def _keep_clearance(problem, x):
     return low * x
 
 
-def _feasible_start(problem, A, b, rng):
+def _feasible_start(problem: _Problem, A: FloatArray, b: FloatArray,
+                    rng: np.random.Generator) -> FloatArray:
     """Random coefficients scaled to 90 % of the kinematic limits (within the workspace)."""
     x = rng.normal(size=3 * problem.free)
     return _largest_scale(problem, A, b, x, fraction=0.9) * x
 
 
-def _shrink_into(problem, A, b, x):
+def _shrink_into(problem: _Problem, A: FloatArray, b: FloatArray, x: FloatArray) -> FloatArray:
     """x, or x scaled down until every constraint holds."""
     return x if _feasible(problem, A, b, x) else _largest_scale(problem, A, b, x) * x
 
 
-def _feasible(problem, A, b, x, fraction=1.0):
-    return ((A @ x <= fraction * b + 1e-12).all()
-            and problem.workspace(x).min() >= 0)
+def _feasible(problem: _Problem, A: FloatArray, b: FloatArray, x: FloatArray,
+              fraction: float = 1.0) -> bool:
+    return bool((A @ x <= fraction * b + 1e-12).all()
+                and problem.workspace(x).min() >= 0)
 
 
-def _largest_scale(problem, A, b, x, fraction=1.0):
+def _largest_scale(problem: _Problem, A: FloatArray, b: FloatArray, x: FloatArray,
+                   fraction: float = 1.0) -> float:
     """The largest scale s (to 1e-12 relative) with s x within every constraint."""
     low, high = 0.0, 1.0
     while _feasible(problem, A, b, high * x, fraction) and high < 1e6:
@@ -376,7 +395,8 @@ def _largest_scale(problem, A, b, x, fraction=1.0):
     return low
 
 
-def joint_trajectory(excitation, joint_names, spacing=SPACING):
+def joint_trajectory(excitation: Move, joint_names: Iterable[str],
+                     spacing: float = SPACING) -> dict[str, Any]:
     """The excitation as a trajectory_msgs/JointTrajectory (nested dict, as ``ros2 topic pub``
     and `nodes.convert.fill_message` take it): a point every `spacing` [s] from 0 to the
     duration (the last point at the duration), with positions [m], velocities [m/s] and
@@ -390,16 +410,15 @@ def joint_trajectory(excitation, joint_names, spacing=SPACING):
     points = []
     for t, p, v, a in zip(times.tolist(), np.round(q, 7).tolist(), np.round(qd, 7).tolist(),
                           np.round(qdd, 6).tolist()):
-        ns = int(round(t * 1e9))
+        ns = int(round(t * NS_PER_S))
         points.append({'positions': p, 'velocities': [x + 0.0 for x in v],
                        'accelerations': [x + 0.0 for x in a],
-                       'time_from_start': {'sec': ns // 1_000_000_000,
-                                           'nanosec': ns % 1_000_000_000}})
+                       'time_from_start': {'sec': ns // NS_PER_S, 'nanosec': ns % NS_PER_S}})
     return {'header': {'stamp': {'sec': 0, 'nanosec': 0}, 'frame_id': ''},
             'joint_names': list(joint_names), 'points': points}
 
 
-def _flow(value):
+def _flow(value: object) -> str:
     """A YAML flow-style rendering of a point (numbers as Python writes them, floats with a
     '.': YAML 1.1, which PyYAML and so `ros2 topic pub` read, takes 9e-05 for a string)."""
     if isinstance(value, dict):
@@ -413,7 +432,7 @@ def _flow(value):
     return text
 
 
-def joint_trajectory_yaml(message, comment=''):
+def joint_trajectory_yaml(message: Mapping[str, Any], comment: str = '') -> str:
     """YAML text of a JointTrajectory dict, one line per point, `comment` on top."""
     header = ''.join(f'# {line}'.rstrip() + '\n' for line in comment.splitlines())
     names = ', '.join(yaml.safe_dump(n).strip().removesuffix('...').strip()
@@ -424,7 +443,9 @@ def joint_trajectory_yaml(message, comment=''):
     return header + '\n'.join(lines) + '\n'
 
 
-def write_joint_trajectory(path, excitation, joint_names, spacing=SPACING, comment=''):
+def write_joint_trajectory(path: str | os.PathLike[str], excitation: Move,
+                           joint_names: Iterable[str], spacing: float = SPACING,
+                           comment: str = '') -> int:
     """Write the JointTrajectory YAML of `excitation` to `path`; returns its size [bytes].
 
     `ros2 topic pub --once /topic trajectory_msgs/msg/JointTrajectory "$(cat path)"` sends it;

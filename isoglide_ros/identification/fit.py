@@ -26,18 +26,21 @@ cut-off), :func:`write_params_file`.
 """
 
 import math
-from typing import NamedTuple
+import os
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 import scipy.signal
 import yaml
 
-from isoglide_ros.model.dynamics import drive_forces
 from isoglide_ros.errors import IdentificationError, WorkspaceError
-from isoglide_ros.model.params import RobotParams, deep_merge, parameter_specs
-from isoglide_ros.identification.physical_parameters import params_from_barycentric, physical_parameters, scales
+from isoglide_ros.identification.physical_parameters import (
+    params_from_barycentric, physical_parameters, scales)
 from isoglide_ros.identification.regressor import (
-    PARAMETER_NAMES, barycentric, base_parameters, lagrange_columns, regressor)
+    PARAMETER_NAMES, BaseParameters, barycentric, base_parameters, lagrange_columns, regressor)
+from isoglide_ros.model.dynamics import drive_forces
+from isoglide_ros.model.params import RobotParams, deep_merge, parameter_specs
+from isoglide_ros.model.types import FloatArray
 
 CUTOFF = 10.0            # Hz: the default cut-off of the filter (-6 dB after two passes)
 FILTER_ORDER = 4         # Butterworth order of one pass
@@ -54,6 +57,26 @@ BIAS_RESOLUTION = 1e-6   # relative: a smaller move is no bias (exact data have 
 CHECK_STATES = 2000      # states on which the written file's forces are checked
 
 
+class RecordedRun(Protocol):
+    """The joint states of a run that an identification reads (io.bags.RunData is one).
+
+    Attributes:
+        t: sample times [s], (N,); q, qd, effort: (N, 3) [m, m/s, N], in the robot's joint
+            order; source: where the data came from (for messages and reports).
+    """
+
+    @property
+    def t(self) -> FloatArray: ...
+    @property
+    def q(self) -> FloatArray: ...
+    @property
+    def qd(self) -> FloatArray: ...
+    @property
+    def effort(self) -> FloatArray: ...
+    @property
+    def source(self) -> str: ...
+
+
 class Samples(NamedTuple):
     """The filtered equations of a run: L[effort] = Phi pi at every kept sample.
 
@@ -68,12 +91,12 @@ class Samples(NamedTuple):
             interpolated onto a uniform grid.
     """
 
-    t: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
-    effort: np.ndarray
-    Phi: np.ndarray
+    t: FloatArray
+    q: FloatArray
+    qd: FloatArray
+    qdd: FloatArray
+    effort: FloatArray
+    Phi: FloatArray
     rate: float
     cutoff: float
     order: int
@@ -86,12 +109,12 @@ class Samples(NamedTuple):
 class Segment(NamedTuple):
     """A gap-free piece of a run on a uniform grid, with its unfiltered Lagrange columns."""
 
-    t: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    effort: np.ndarray
-    momentum: np.ndarray
-    rest: np.ndarray
+    t: FloatArray
+    q: FloatArray
+    qd: FloatArray
+    effort: FloatArray
+    momentum: FloatArray
+    rest: FloatArray
 
 
 class Fit(NamedTuple):
@@ -104,13 +127,14 @@ class Fit(NamedTuple):
         condition: of the weighted base regressor with unit-norm columns.
     """
 
-    theta: np.ndarray
-    covariance: np.ndarray
-    sigma: np.ndarray
+    theta: FloatArray
+    covariance: FloatArray
+    sigma: FloatArray
     condition: float
 
     @property
-    def std(self):
+    def std(self) -> FloatArray:
+        """(r,) standard deviations of theta."""
         return np.sqrt(np.diag(self.covariance))
 
 
@@ -136,26 +160,27 @@ class Identification(NamedTuple):
 
     params: RobotParams
     nominal: RobotParams
-    base: object
-    theta_nominal: np.ndarray
-    theta: np.ndarray
+    base: BaseParameters
+    theta_nominal: FloatArray
+    theta: FloatArray
     fit: Fit
     samples: Samples
-    rms_nominal: np.ndarray
-    rms_identified: np.ndarray
-    predicted_nominal: np.ndarray
-    predicted_identified: np.ndarray
+    rms_nominal: FloatArray
+    rms_identified: FloatArray
+    predicted_nominal: FloatArray
+    predicted_identified: FloatArray
     constraints: str
     bias_cutoff: float
     bias_shift: float
     reproduction: float
-    warnings: tuple
+    warnings: tuple[str, ...]
     source: str
 
 
 # --- 1. the samples -------------------------------------------------------------------------
 
-def segments(nominal, run):
+def segments(nominal: RobotParams, run: RecordedRun
+             ) -> tuple[list[Segment], float, bool]:
     """The run cut at its gaps, each piece on a uniform grid, with its Lagrange columns.
 
     Samples are sorted by time (a repeated stamp keeps its first sample); a step longer
@@ -202,12 +227,14 @@ def segments(nominal, run):
     return out, 1.0 / step, resampled
 
 
-def prepare(nominal, run, cutoff=CUTOFF, order=FILTER_ORDER, pieces=None):
+def prepare(nominal: RobotParams, run: RecordedRun, cutoff: float = CUTOFF,
+            order: int = FILTER_ORDER,
+            pieces: tuple[list[Segment], float, bool] | None = None) -> Samples:
     """The filtered equations of a run (see the module docstring and Samples).
 
     Args:
         nominal: RobotParams (geometry, gravity, friction bands).
-        run: runlog.RunData.
+        run: a RecordedRun (io.bags.RunData).
         cutoff: the low-pass cut-off [Hz] (-6 dB after the two passes), below half the
             sampling rate.
         order: the Butterworth order of one pass.
@@ -220,7 +247,7 @@ def prepare(nominal, run, cutoff=CUTOFF, order=FILTER_ORDER, pieces=None):
         IdentificationError: 'samples' (too few samples left, a cut-off at or beyond half
             the sampling rate), 'data' (see segments).
     """
-    pieces, rate, resampled = pieces or segments(nominal, run)
+    parts, rate, resampled = pieces or segments(nominal, run)
     if not 0 < cutoff < 0.5 * rate:
         raise IdentificationError('samples', f'cut-off {cutoff} Hz: must be below half the '
                                   f'sampling rate ({rate:.6g} Hz)')
@@ -229,12 +256,12 @@ def prepare(nominal, run, cutoff=CUTOFF, order=FILTER_ORDER, pieces=None):
     margin = int(math.ceil(trim * rate)) + 2
     step = 1.0 / rate
     out = []
-    for piece in pieces:
+    for piece in parts:
         n = len(piece.t)
         if n <= 2 * margin + 10:
             continue
 
-        def low_pass(x, n=n):
+        def low_pass(x: FloatArray, n: int = n) -> FloatArray:
             return scipy.signal.sosfiltfilt(sos, x.reshape(n, -1), axis=0).reshape(x.shape)
 
         qd = low_pass(piece.qd)
@@ -248,20 +275,20 @@ def prepare(nominal, run, cutoff=CUTOFF, order=FILTER_ORDER, pieces=None):
     if total < MIN_SAMPLES:
         raise IdentificationError('samples', f'{run.source}: {total} samples left after '
                                   f'trimming {trim:.3g} s of filter start-up at each end of '
-                                  f'{len(pieces)} segment(s), at least {MIN_SAMPLES} needed')
-    arrays = [np.concatenate(a) for a in zip(*out)]
-    return Samples(*arrays, rate, float(cutoff), int(order), _noise_gain(sos, rate), trim,
-                   len(out), resampled)
+                                  f'{len(parts)} segment(s), at least {MIN_SAMPLES} needed')
+    t, q, qd, qdd, effort, Phi = (np.concatenate(a) for a in zip(*out))
+    return Samples(t, q, qd, qdd, effort, Phi, rate, float(cutoff), int(order),
+                   _noise_gain(sos, rate), trim, len(out), resampled)
 
 
-def _noise_gain(sos, rate):
+def _noise_gain(sos: FloatArray, rate: float) -> float:
     """Variance of white noise after sosfiltfilt over its variance before: the mean of
     |H|^4 over [0, rate / 2]."""
     _, response = scipy.signal.sosfreqz(sos, worN=16384, fs=rate)
     return float(np.mean(np.abs(response) ** 4))
 
 
-def _derivative(x, step):
+def _derivative(x: FloatArray, step: float) -> FloatArray:
     """d/dt of uniformly sampled rows x (N, k): fourth-order central differences (error
     step^4 / 30 times the fifth derivative), first order at the two first and last rows."""
     out = np.empty_like(x)
@@ -273,7 +300,7 @@ def _derivative(x, step):
 
 # --- 2. the fit -------------------------------------------------------------------------------
 
-def fit(Yb, effort, noise_gain=1.0):
+def fit(Yb: FloatArray, effort: FloatArray, noise_gain: float = 1.0) -> Fit:
     """Weighted least squares of effort = Yb theta.
 
     Args:
@@ -306,7 +333,8 @@ def fit(Yb, effort, noise_gain=1.0):
                float(singular[0] / singular[-1]))
 
 
-def _solve(A, y):
+def _solve(A: FloatArray, y: FloatArray
+           ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Least squares with unit-norm columns: (x, singular values, V^T, column norms)."""
     norms = np.linalg.norm(A, axis=0)
     u, singular, vt = np.linalg.svd(A / norms, full_matrices=False)
@@ -316,13 +344,14 @@ def _solve(A, y):
 
 # --- 3. all of it ------------------------------------------------------------------------------
 
-def identify(nominal, run, cutoff=CUTOFF, order=FILTER_ORDER, bias_check=True):
+def identify(nominal: RobotParams, run: RecordedRun, cutoff: float = CUTOFF,
+             order: int = FILTER_ORDER, bias_check: bool = True) -> Identification:
     """Identify the base parameters from a run and build the identified robot.
 
     Args:
         nominal: RobotParams of the nominal parameter file: the geometry, the friction
             velocity bands and whatever the data cannot identify come from it.
-        run: runlog.RunData.
+        run: a RecordedRun (io.bags.RunData).
         cutoff, order: the filter (see prepare).
         bias_check: refit with twice the cut-off (at most 0.45 times the sampling rate) and
             report how far the base parameters move, in standard deviations.
@@ -372,11 +401,12 @@ def identify(nominal, run, cutoff=CUTOFF, order=FILTER_ORDER, bias_check=True):
         run.source)
 
 
-def _rms(residual):
+def _rms(residual: FloatArray) -> FloatArray:
     return np.sqrt(np.mean(residual ** 2, axis=0))
 
 
-def _reproduction(params, base, theta, samples):
+def _reproduction(params: RobotParams, base: BaseParameters, theta: FloatArray,
+                  samples: Samples) -> float:
     """Largest |drive_forces(params) - Y_b theta| [N] on states of the data: the model code
     with the identified parameters gives the fitted forces."""
     rows = np.linspace(0, len(samples.t) - 1, min(CHECK_STATES, len(samples.t))).astype(int)
@@ -385,22 +415,25 @@ def _reproduction(params, base, theta, samples):
     return float(np.abs(drive_forces(params, q, qd, qdd) - Yb @ theta).max())
 
 
-def relative_std(result, base, theta_nominal):
+def relative_std(result: Fit, base: BaseParameters, theta_nominal: FloatArray) -> FloatArray:
     """std / max(|theta|, |theta_nominal|, floor) per base parameter (r,); the floor (the
     physical.FLOORS of its parameters) keeps a parameter that is 0 (no friction) from
     counting as unknown."""
     return result.std / _sizes(result, base, theta_nominal=theta_nominal)
 
 
-def _sizes(result, base, nominal=None, theta_nominal=None):
+def _sizes(result: Fit, base: BaseParameters, nominal: RobotParams | None = None,
+           theta_nominal: FloatArray | None = None) -> FloatArray:
     """max(|theta|, |theta_nominal|, floor) per base parameter."""
     if theta_nominal is None:
+        assert nominal is not None, 'the nominal robot or its base parameters'
         theta_nominal = base.B @ barycentric(nominal)
     floors = np.abs(base.B) @ scales(np.zeros(len(PARAMETER_NAMES)))
     return np.maximum.reduce([np.abs(result.theta), np.abs(theta_nominal), floors])
 
 
-def _warnings(result, base, theta_nominal, constraints, shift, bias_cutoff, cutoff):
+def _warnings(result: Fit, base: BaseParameters, theta_nominal: FloatArray, constraints: str,
+              shift: float, bias_cutoff: float, cutoff: float) -> list[str]:
     out = []
     if result.condition > WARN_CONDITION:
         out.append(f'poor excitation: condition number {result.condition:.3g} > '
@@ -416,7 +449,8 @@ def _warnings(result, base, theta_nominal, constraints, shift, bias_cutoff, cuto
     return out
 
 
-def write_params_file(path, params, comment='', nominal_path=None):
+def write_params_file(path: str | os.PathLike[str], params: RobotParams, comment: str = '',
+                      nominal_path: str | os.PathLike[str] | None = None) -> None:
     """Write `params` as a complete parameter file of the package's schema: the robot under
     ``/**: ros__parameters:``, every parameter spelt out, readable by RobotParams.from_yaml
     and by every node.
@@ -429,7 +463,7 @@ def write_params_file(path, params, comment='', nominal_path=None):
     Raises:
         ParameterError: such a section breaks the schema.
     """
-    document = {'/**': {'ros__parameters': _robot_tree(params)}}
+    document: dict[str, Any] = {'/**': {'ros__parameters': _robot_tree(params)}}
     if nominal_path:
         with open(nominal_path, encoding='utf-8') as stream:
             nominal = yaml.safe_load(stream) or {}
@@ -454,9 +488,9 @@ def write_params_file(path, params, comment='', nominal_path=None):
         yaml.safe_dump(document, stream, sort_keys=False, default_flow_style=None, width=99)
 
 
-def _robot_tree(params):
+def _robot_tree(params: RobotParams) -> dict[str, Any]:
     """Every robot parameter of `params` as the nested mapping of a parameter file."""
-    robot = {}
+    robot: dict[str, Any] = {}
     for spec in parameter_specs():
         node = robot
         *sections, leaf = spec.name.split('.')

@@ -18,13 +18,19 @@ put on the rule (_polish). The rules are convex in pi, so the constrained proble
 """
 
 import dataclasses
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import scipy.optimize
 
 from isoglide_ros.errors import IdentificationError
 from isoglide_ros.identification.regressor import (
-    FIRST_ARM, FIRST_FRICTION, PARAMETER_NAMES, PLATFORM, barycentric)
+    FIRST_ARM, FIRST_FRICTION, PARAMETER_NAMES, PLATFORM, BaseParameters, barycentric)
+from isoglide_ros.model.types import FloatArray, FloatOrArray
+
+if TYPE_CHECKING:
+    from isoglide_ros.model.params import LinkParams, RobotParams
 
 MIN_MASS = 1e-3          # kg, the smallest mass the constrained fit may give a body
 # scale of each kind of parameter where the nominal value is 0 (for relative changes)
@@ -32,14 +38,14 @@ FLOORS = {'mass': 0.1, 'first_moment': 0.01, 'joint_inertia': 0.01, 'coulomb': 1
           'viscous': 1.0}
 
 
-def scales(nominal_pi):
+def scales(nominal_pi: FloatArray) -> FloatArray:
     """Per-parameter scale for relative changes: |nominal|, or a floor where it is 0."""
     floors = np.array([FLOORS['mass' if n.endswith('mass') else n.rsplit('.', 1)[-1]]
                        for n in PARAMETER_NAMES])
     return np.maximum(np.abs(nominal_pi), floors)
 
 
-def _links(params):
+def _links(params: 'RobotParams') -> list[tuple[int, int, int, float]]:
     """(mass, first moment, joint inertia) indices and length of each link."""
     out = []
     for j, arm in enumerate(params.arms):
@@ -49,11 +55,12 @@ def _links(params):
     return out
 
 
-def _masses():
+def _masses() -> list[int]:
     return [PLATFORM] + [FIRST_ARM + 7 * j + k for j in range(3) for k in (0, 1, 4)]
 
 
-def physical_violations(params, pi, tolerance=1e-12):
+def physical_violations(params: 'RobotParams', pi: FloatArray,
+                        tolerance: float = 1e-12) -> list[str]:
     """The schema rules that pi breaks, as readable strings (empty: none).
 
     A rule counts as broken when obeying it would move a parameter by more than
@@ -88,7 +95,8 @@ def physical_violations(params, pi, tolerance=1e-12):
     return broken
 
 
-def physical_parameters(nominal, base, theta, covariance):
+def physical_parameters(nominal: 'RobotParams', base: BaseParameters, theta: FloatArray,
+                        covariance: FloatArray) -> tuple[FloatArray, str]:
     """A pi that obeys the schema, as close as possible to the fit and to the nominal robot.
 
     Args:
@@ -132,7 +140,7 @@ def physical_parameters(nominal, base, theta, covariance):
     weight = np.linalg.inv(covariance)
     weight /= np.abs(weight).max()
 
-    def misfit(z):
+    def misfit(z: FloatArray) -> tuple[FloatOrArray, FloatArray]:
         d = BD @ z - (theta - base.B @ pi0)
         return d @ weight @ d + 1e-10 * (z @ z), 2.0 * (BD.T @ (weight @ d)) + 2e-10 * z
 
@@ -150,15 +158,18 @@ def physical_parameters(nominal, base, theta, covariance):
                 f'constraints (SLSQP); base parameters moved by up to {moved:.2f} std')
 
 
-def _theta_scale(base, scale):
+def _theta_scale(base: BaseParameters, scale: FloatArray) -> FloatArray:
     return np.maximum(np.abs(base.B) @ scale, 1e-12)
 
 
-def _constraints(params, pi0, scale):
+def _constraints(params: 'RobotParams', pi0: FloatArray, scale: FloatArray
+                 ) -> list[dict[str, Any]]:
     """The schema's rules as SLSQP inequalities g(z) >= 0, z = (pi - pi0) / scale."""
-    rows, offsets = [], []
+    rows: list[FloatArray] = []
+    offsets: list[float] = []
 
-    def linear(coefficients, offset):   # sum c_k pi_k - offset >= 0
+    def linear(coefficients: dict[int, float], offset: float) -> None:
+        # sum c_k pi_k - offset >= 0
         row = np.zeros(len(pi0))
         for k, c in coefficients.items():
             row[k] = c
@@ -184,17 +195,17 @@ def _constraints(params, pi0, scale):
     mi, si, Ji = (np.array(k) for k in zip(*[(m, s, J) for m, s, J, _ in links]))
     cross = scale[si] / np.sqrt(scale[Ji] * scale[mi])
 
-    def inertia_terms(z):
+    def inertia_terms(z: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         pi = pi0 + scale * z
         Jn, mn = pi[Ji] / scale[Ji], pi[mi] / scale[mi]
         sn = pi[si] / np.sqrt(scale[Ji] * scale[mi])
         return Jn - mn, sn, np.hypot(Jn - mn, 2.0 * sn), Jn + mn
 
-    def inertia(z):
+    def inertia(z: FloatArray) -> FloatArray:
         _, _, root, total = inertia_terms(z)
         return total - root
 
-    def inertia_jacobian(z):
+    def inertia_jacobian(z: FloatArray) -> FloatArray:
         diff, sn, root, _ = inertia_terms(z)
         with np.errstate(divide='ignore', invalid='ignore'):
             along = np.where(root > 0, diff / root, 0.0)
@@ -211,13 +222,18 @@ def _constraints(params, pi0, scale):
             {'type': 'ineq', 'fun': inertia, 'jac': inertia_jacobian}]
 
 
-def _minimize(objective, z0, constraints, ftol=1e-15):
+# an objective for SLSQP: z -> (value, gradient); numpy types z @ z as an array
+Objective = Callable[[FloatArray], tuple[FloatOrArray, FloatArray]]
+
+
+def _minimize(objective: Objective, z0: FloatArray,
+              constraints: list[dict[str, Any]], ftol: float = 1e-15) -> Any:
     return scipy.optimize.minimize(objective, z0, jac=True, method='SLSQP',
                                    constraints=constraints,
                                    options={'maxiter': 500, 'ftol': ftol})
 
 
-def _polish(params, pi):
+def _polish(params: 'RobotParams', pi: FloatArray) -> FloatArray:
     """pi with what the solver left a hair outside a rule (within the tolerance of
     physical_violations, checked before) put on the rule: masses >= MIN_MASS, friction
     >= 0, 0 <= s <= m l, J >= s^2 / m (in that order: each rule uses the values before)."""
@@ -231,7 +247,7 @@ def _polish(params, pi):
     return pi
 
 
-def params_from_barycentric(nominal, pi):
+def params_from_barycentric(nominal: 'RobotParams', pi: FloatArray) -> 'RobotParams':
     """The RobotParams of nominal's geometry with the inertial and friction values of pi.
 
     Centres of mass are c = s / m, inertias about the centre of mass I = J - s^2 / m; values
@@ -241,7 +257,7 @@ def params_from_barycentric(nominal, pi):
     arms = []
     for j, arm in enumerate(nominal.arms):
         first = FIRST_ARM + 7 * j
-        links = []
+        links: list[LinkParams] = []
         for link, (m, s, J) in zip((arm.link2, arm.link3), ((1, 2, 3), (4, 5, 6))):
             mass, moment, joint = pi[first + m], pi[first + s], pi[first + J]
             com = moment / mass

@@ -20,13 +20,17 @@ the combinations theta = B pi that the forces determine (F = Y_b theta, Y_b the 
 columns of Y); :func:`base_parameters` finds them numerically on the data's own states.
 """
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 import scipy.linalg
 
-from isoglide_ros.model.arm import ARM_NAMES, arm_solve
+from isoglide_ros.model.arm import ARM_NAMES, ArmConstants, PoseCheck, arm_solve
 from isoglide_ros.model.kinematics import as_state_set, batch_check
+from isoglide_ros.model.types import ArrayLike, FloatArray, FloatOrArray
+
+if TYPE_CHECKING:
+    from isoglide_ros.model.params import RobotParams
 
 ARM_CONSTANTS = ('a0', 'a1_const', 'a2', 'h', 'gm1', 'gm2')
 ARM_PARAMETERS = ('slider_mass', 'link2.mass', 'link2.first_moment', 'link2.joint_inertia',
@@ -44,13 +48,13 @@ RANK_TOLERANCE = 1e-9   # relative to unit-norm columns: only structural depende
 CHUNK = 8192            # states per numpy pass, as dynamics.CHUNK
 
 
-def unit(name):
+def unit(name: str) -> str:
     """The unit of parameter `name` of PARAMETER_NAMES."""
     last = name.rsplit('.', 1)[-1]
     return 'kg' if last.endswith('mass') else UNITS[last]
 
 
-def barycentric(params):
+def barycentric(params: 'RobotParams') -> FloatArray:
     """The parameter vector pi of a robot, ordered as PARAMETER_NAMES, shape (28,).
 
     Per link: mass [kg], first moment m c [kg m], inertia about the proximal joint
@@ -66,7 +70,7 @@ def barycentric(params):
     return np.array(pi)
 
 
-def constants_map(l2):
+def constants_map(l2: float) -> FloatArray:
     """The (6, 7) matrix K with (a0, a1_const, a2, h, gm1, gm2) = K pi_arm, pi_arm ordered
     as ARM_PARAMETERS, for an arm whose link 2 is l2 [m] long."""
     #             m1   m2   s2   J2   m3          s3   J3
@@ -78,7 +82,8 @@ def constants_map(l2):
                      [0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]])      # gm2 = s3
 
 
-def regressor(params, q, qd, qdd):
+def regressor(params: 'RobotParams', q: ArrayLike, qd: ArrayLike, qdd: ArrayLike
+              ) -> FloatArray:
     """Y(q, qd, qdd) with drive_forces(params, q, qd, qdd) = Y @ barycentric(params).
 
     Only the robot's geometry, gravity and friction velocity bands are taken from `params`.
@@ -93,18 +98,19 @@ def regressor(params, q, qd, qdd):
     Raises:
         StateError, OutOfReachError, SingularityError: as dynamics.inverse_dynamics.
     """
-    q, qd, qdd = as_state_set(q, qd, qdd)
-    single = q.ndim == 1
-    q, qd, qdd = (np.atleast_2d(a) for a in (q, qd, qdd))
-    out = np.zeros((len(q), 3, len(PARAMETER_NAMES)))
-    for start in range(0, len(q), CHUNK):
+    states = as_state_set(q, qd, qdd)
+    single = states[0].ndim == 1
+    positions, velocities, accelerations = (np.atleast_2d(a) for a in states)
+    out = np.zeros((len(positions), 3, len(PARAMETER_NAMES)))
+    for start in range(0, len(positions), CHUNK):
         rows = slice(start, start + CHUNK)
-        out[rows] = columns(params, q[rows], qd[rows], qdd[rows],
-                            batch_check(params, q[rows], start))
+        out[rows] = columns(params, positions[rows], velocities[rows], accelerations[rows],
+                            batch_check(params, positions[rows], start))
     return out[0] if single else out
 
 
-def columns(params, q, qd, qdd, check, gravity=True, friction=True):
+def columns(params: 'RobotParams', q: FloatArray, qd: FloatArray, qdd: FloatArray,
+            check: PoseCheck, gravity: bool = True, friction: bool = True) -> FloatArray:
     """The regressor of (N, 3) states that are already validated, with `check` the pose
     check of arm.arm_solve: (N, 3, 28). Without `gravity` or `friction`, those terms'
     share is left out (M(q) qdd + C(q, qd) qd alone)."""
@@ -112,13 +118,14 @@ def columns(params, q, qd, qdd, check, gravity=True, friction=True):
     g = np.asarray(params.gravity) if gravity else np.zeros(3)
     for j in range(3):                                   # platform: m4 (qdd - g) (eq. 15)
         out[:, j, PLATFORM] = qdd[:, j] - g[j]
-    coordinates = [np.ascontiguousarray(a.T) for a in (q, qd, qdd)]
-    zero = dict.fromkeys(ARM_CONSTANTS, 0.0)
+    q_rows, qd_rows, qdd_rows = (np.ascontiguousarray(a.T) for a in (q, qd, qdd))
+    zero: dict[str, Any] = dict.fromkeys(ARM_CONSTANTS, 0.0)
     for j, c in enumerate(params.arm_constants):
         per_constant = np.zeros((len(q), 3, len(ARM_CONSTANTS)))
         for k, name in enumerate(ARM_CONSTANTS):
-            unit_arm = c._replace(**{**zero, name: 1.0})
-            force_e, force_u, force_w = arm_solve(unit_arm, *coordinates, gravity, check)[10:]
+            unit_arm: ArmConstants = c._replace(**{**zero, name: 1.0})
+            force_e, force_u, force_w = arm_solve(unit_arm, q_rows, qd_rows, qdd_rows, gravity,
+                                                  check)[10:]
             per_constant[:, c.e, k] += force_e
             per_constant[:, c.u, k] += force_u
             per_constant[:, c.w, k] += force_w
@@ -129,7 +136,7 @@ def columns(params, q, qd, qdd, check, gravity=True, friction=True):
     return out
 
 
-def friction_columns(params, qd):
+def friction_columns(params: 'RobotParams', qd: FloatArray) -> FloatArray:
     """The friction part of the regressor (N, 3, 28): tanh(qd_j / band_j) and qd_j."""
     out = np.zeros((len(qd), 3, len(PARAMETER_NAMES)))
     _, _, band = params.friction_constants
@@ -142,7 +149,8 @@ def friction_columns(params, qd):
 KINETIC_STEP = 1e-5   # m, central-difference step of dT/dq (error ~ step^2, ~1e-10 relative)
 
 
-def lagrange_columns(params, q, qd):
+def lagrange_columns(params: 'RobotParams', q: FloatArray, qd: FloatArray
+                     ) -> tuple[FloatArray, FloatArray]:
     """The regressor in Lagrange form, without accelerations: (momentum, rest), each
     (N, 3, 28), with
 
@@ -177,20 +185,21 @@ def lagrange_columns(params, q, qd):
     return momentum, rest
 
 
-def lenient_check(params):
+def lenient_check(params: 'RobotParams') -> PoseCheck:
     """A pose check that refuses nothing, for states a finite-difference step away from
     checked ones."""
     floor = params.singularity_margin ** 2
 
-    def check(c, cos2):
-        return np.maximum(1.0 - cos2 * cos2, floor)
+    def check(c: ArmConstants, cos2: FloatOrArray) -> FloatOrArray:
+        sin2sq: FloatArray = np.maximum(1.0 - cos2 * cos2, floor)
+        return sin2sq
     return check
 
 
 # The order in which columns are preferred as representatives of a base parameter: slider
 # masses stand for their axis' mass, link moments and inertias for the links, masses of
 # links and platform last (they are seen only through sums).
-def _preference():
+def _preference() -> list[int]:
     order = []
     for j in range(3):
         order.append(FIRST_ARM + 7 * j)
@@ -217,17 +226,18 @@ class BaseParameters(NamedTuple):
         names: (r,) readable expressions, e.g. 'arm_a.slider_mass + arm_a.link2.mass + ...'.
     """
 
-    B: np.ndarray
-    independent: tuple
-    unidentified: tuple
-    names: tuple
+    B: FloatArray
+    independent: tuple[int, ...]
+    unidentified: tuple[int, ...]
+    names: tuple[str, ...]
 
     @property
-    def rank(self):
+    def rank(self) -> int:
+        """r, the number of base parameters."""
         return len(self.independent)
 
 
-def base_parameters(Y, tolerance=RANK_TOLERANCE):
+def base_parameters(Y: FloatArray, tolerance: float = RANK_TOLERANCE) -> BaseParameters:
     """The base parameters of a regressor, found numerically.
 
     The columns are scaled to unit norm; the rank is that of QR with column pivoting
@@ -273,7 +283,7 @@ def base_parameters(Y, tolerance=RANK_TOLERANCE):
     return BaseParameters(B, tuple(independent), unidentified, names)
 
 
-def _expression(row):
+def _expression(row: FloatArray) -> str:
     """'arm_a.slider_mass + 0.63 arm_a.link3.mass - 1.587 arm_a.link3.joint_inertia' for one
     row of B."""
     text = ''

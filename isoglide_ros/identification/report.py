@@ -1,17 +1,19 @@
 """The identification's report: a terminal table and a PNG of measured vs predicted forces."""
 
 import math
+import os
 
 import numpy as np
 
-from isoglide_ros.identification.fit import WARN_BIAS_SIGMA, relative_std
+from isoglide_ros.constants import AXES
+from isoglide_ros.identification.fit import WARN_BIAS_SIGMA, Identification, relative_std
 from isoglide_ros.identification.regressor import PARAMETER_NAMES, unit
 
-AXES = 'abc'
 PLOT_POINTS = 3000   # samples per curve at most (the figure stays light)
 
 
-def report_text(result, nominal_path='', output=''):
+def report_text(result: Identification, nominal_path: str | os.PathLike[str] = '',
+                output: str | os.PathLike[str] = '') -> str:
     """The report of an Identification as text (lines joined by newlines)."""
     s = result.samples
     fit = result.fit
@@ -74,7 +76,7 @@ def report_text(result, nominal_path='', output=''):
     return '\n'.join(lines)
 
 
-def plot_forces(path, result, title=''):
+def plot_forces(path: str | os.PathLike[str], result: Identification, title: str = '') -> None:
     """PNG: per axis, the measured (filtered) effort and the forces the nominal and the
     identified files predict along the run, and their residuals."""
     import matplotlib

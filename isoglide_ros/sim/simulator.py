@@ -21,32 +21,41 @@ direct dynamics on Python floats (about 12 us each).
 
 import dataclasses
 import math
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from isoglide_ros.model.dynamics import state_friction, state_mass_bias
 from isoglide_ros.errors import ParameterError, StateError
+from isoglide_ros.model.dynamics import state_friction, state_mass_bias
+from isoglide_ros.model.types import ArrayLike, FloatArray
+from isoglide_ros.planning.move import Move
+
+if TYPE_CHECKING:
+    from isoglide_ros.model.params import RobotParams
 
 DEFAULT_RATE = 2000.0   # Hz, internal integration rate
 _ZERO = (0.0, 0.0, 0.0)
+
+Triple = tuple[float, float, float]
 
 
 class Command(NamedTuple):
     """One drive command for the three sliders (order a, b, c)."""
 
-    position: tuple   # m
-    velocity: tuple   # m/s
-    effort: tuple     # N, the feedforward force
+    position: Sequence[float]   # m
+    velocity: Sequence[float]   # m/s
+    effort: Sequence[float]     # N, the feedforward force
 
     @classmethod
-    def hold(cls, q):
+    def hold(cls, q: Iterable[float]) -> 'Command':
         """Stay at q: no velocity, no feedforward."""
         return cls(tuple(float(v) for v in q), _ZERO, _ZERO)
 
 
-def _triple(name, value, rule=None, error=ParameterError):
+def _triple(name: str, value: Iterable[float], rule: str | None = None,
+            error: type[Exception] = ParameterError) -> Triple:
     """`value` as a tuple of 3 finite floats obeying `rule` (None, 'nonnegative' or
     'positive'), or `error` naming `name`."""
     try:
@@ -59,7 +68,7 @@ def _triple(name, value, rule=None, error=ParameterError):
         raise ParameterError(f'{name}: must be >= 0, got {value!r}')
     if rule == 'positive' and min(values) <= 0:
         raise ParameterError(f'{name}: must be > 0, got {value!r}')
-    return values
+    return values[0], values[1], values[2]
 
 
 @dataclass(frozen=True)
@@ -75,17 +84,18 @@ class Drive:
     one rating for the simulator and the nodes.
     """
 
-    kp: tuple = (2000.0, 2000.0, 2000.0)
-    kd: tuple = (200.0, 200.0, 200.0)
+    kp: Triple = (2000.0, 2000.0, 2000.0)
+    kd: Triple = (200.0, 200.0, 200.0)
     feedforward: bool = True
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         object.__setattr__(self, 'kp', _triple('kp', self.kp, 'nonnegative'))
         object.__setattr__(self, 'kd', _triple('kd', self.kd, 'nonnegative'))
         if not isinstance(self.feedforward, bool):
             raise ParameterError(f'feedforward: expected a bool, got {self.feedforward!r}')
 
-    def force(self, command, q, qd, limits):
+    def force(self, command: Command, q: Sequence[float], qd: Sequence[float],
+              limits: Sequence[float]) -> list[float]:
         """The drive forces [N] (list of 3) for `command` at the state (q, qd), saturated
         at `limits` (3 values > 0 [N])."""
         effort = command.effort if self.feedforward else _ZERO
@@ -101,11 +111,11 @@ class Drive:
 class _Model(NamedTuple):
     """M(q)^-1 (row-major, 9 floats) and h(q, qd) at one state."""
 
-    inverse_mass: tuple
-    bias: tuple
+    inverse_mass: tuple[float, ...]
+    bias: tuple[float, ...]
 
 
-def _model(params, q, qd):
+def _model(params: 'RobotParams', q: Sequence[float], qd: Sequence[float]) -> _Model:
     """M^-1 and h at (q, qd) (lists of floats); raises WorkspaceError for a bad pose."""
     m, h = state_mass_bias(params, q, qd)
     (a, b, c_), (d, e_, f), (g_, h_, i) = m
@@ -120,7 +130,7 @@ def _model(params, q, qd):
     return _Model(inverse_mass, tuple(h))
 
 
-def _qdd(model, force):
+def _qdd(model: _Model, force: Sequence[float]) -> list[float]:
     m, h = model
     r0, r1, r2 = force[0] - h[0], force[1] - h[1], force[2] - h[2]
     return [m[0] * r0 + m[1] * r1 + m[2] * r2,
@@ -128,7 +138,8 @@ def _qdd(model, force):
             m[6] * r0 + m[7] * r1 + m[8] * r2]
 
 
-def accelerations(params, q, qd, force):
+def accelerations(params: 'RobotParams', q: Iterable[float], qd: Iterable[float],
+                  force: Sequence[float]) -> list[float]:
     """forward_dynamics for one state on floats: qdd [m/s^2] (list of 3).
 
     Args:
@@ -152,15 +163,15 @@ class Simulator:
             saturated at params.force_limits.
     """
 
-    params: object
+    params: 'RobotParams'
     drive: Drive
-    q: tuple
-    qd: tuple = _ZERO
+    q: Triple
+    qd: Triple = _ZERO
     rate: float = DEFAULT_RATE
     t: float = 0.0
-    force: tuple = field(default=_ZERO, init=False)
+    force: tuple[float, ...] = field(default=_ZERO, init=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not (isinstance(self.rate, (int, float)) and math.isfinite(self.rate)
                 and self.rate > 0):
             raise ParameterError(f'rate: expected a rate > 0 [Hz], got {self.rate!r}')
@@ -169,11 +180,11 @@ class Simulator:
         self._model = _model(self.params, list(self.q), list(self.qd))  # refuses a bad start
 
     @property
-    def dt(self):
+    def dt(self) -> float:
         """The step [s]."""
         return 1.0 / self.rate
 
-    def step(self, command):
+    def step(self, command: 'Command | Callable[[float], Command]') -> None:
         """Advance one step of 1/rate.
 
         Args:
@@ -187,11 +198,12 @@ class Simulator:
         """
         params, drive, dt = self.params, self.drive, self.dt
         limits = params.force_limits
-        at = command if callable(command) else (lambda _t: command)
+        at = _command_at(command)
         t, q, qd = self.t, self.q, self.qd
         half = 0.5 * dt
 
-        def stage(time, dq, dqd, scale, model=None):
+        def stage(time: float, dq: Sequence[float], dqd: Sequence[float], scale: float,
+                  model: _Model | None = None) -> tuple[list[float], list[float]]:
             qs = [q[j] + scale * dq[j] for j in range(3)]
             qds = [qd[j] + scale * dqd[j] for j in range(3)]
             model = model or _model(params, qs, qds)
@@ -204,9 +216,10 @@ class Simulator:
         v3, a3 = stage(t + half, v2, a2, half)
         v4, a4 = stage(t + dt, v3, a3, dt)
         sixth = dt / 6.0
-        q_new = tuple(q[j] + sixth * (v1[j] + 2.0 * (v2[j] + v3[j]) + v4[j]) for j in range(3))
-        qd_new = tuple(qd[j] + sixth * (a1[j] + 2.0 * (a2[j] + a3[j]) + a4[j])
-                       for j in range(3))
+        q_new = _triple_of([q[j] + sixth * (v1[j] + 2.0 * (v2[j] + v3[j]) + v4[j])
+                            for j in range(3)])
+        qd_new = _triple_of([qd[j] + sixth * (a1[j] + 2.0 * (a2[j] + a3[j]) + a4[j])
+                             for j in range(3)])
         if not all(map(math.isfinite, q_new + qd_new)):
             raise StateError(f'state overflowed in the step from t={t}: q={q_new}, '
                              f'qd={qd_new}')
@@ -214,14 +227,27 @@ class Simulator:
         self.t, self.q, self.qd, self._model = t + dt, q_new, qd_new, model
         self.force = tuple(drive.force(at(self.t), q_new, qd_new, limits))
 
-    def applied_force(self, command):
+    def applied_force(self, command: 'Command | Callable[[float], Command]'
+                      ) -> tuple[float, ...]:
         """The drive forces [N] at the current state under `command` (tuple of 3): what
         the drives deliver (friction takes its share of it)."""
-        at = command if callable(command) else (lambda _t: command)
+        at = _command_at(command)
         return tuple(self.drive.force(at(self.t), self.q, self.qd, self.params.force_limits))
 
 
-def _state(name, value):
+def _command_at(command: 'Command | Callable[[float], Command]'
+                ) -> Callable[[float], Command]:
+    """A command as a function of time (a Command is held)."""
+    if callable(command):
+        return command
+    return lambda _t: command
+
+
+def _triple_of(values: Sequence[float]) -> Triple:
+    return values[0], values[1], values[2]
+
+
+def _state(name: str, value: Iterable[float]) -> Triple:
     return _triple(name, value, error=StateError)
 
 
@@ -240,7 +266,7 @@ class SensorNoise:
     velocity: float = 0.0
     position_resolution: float = 0.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in ('effort', 'velocity', 'position_resolution'):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) \
@@ -248,21 +274,24 @@ class SensorNoise:
                 raise ParameterError(f'{name}: expected a finite value >= 0, got {value!r}')
             object.__setattr__(self, name, float(value))
 
-    def measure(self, rng, q, qd, force):
+    def measure(self, rng: np.random.Generator, q: ArrayLike, qd: ArrayLike,
+                force: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """The measured (q, qd, effort) of true values (arrays of shape (3,) or (N, 3));
         `rng` a numpy Generator. Exact where a noise is 0 (no random draw)."""
-        q, qd, force = (np.asarray(a, dtype=float) for a in (q, qd, force))
+        positions, velocities, forces = (np.asarray(a, dtype=float) for a in (q, qd, force))
         if self.position_resolution:
-            q = np.round(q / self.position_resolution) * self.position_resolution
+            positions = (np.round(positions / self.position_resolution)
+                         * self.position_resolution)
         if self.velocity:
-            qd = qd + rng.normal(0.0, self.velocity, qd.shape)
+            velocities = velocities + rng.normal(0.0, self.velocity, velocities.shape)
         if self.effort:
-            force = force + rng.normal(0.0, self.effort, force.shape)
-        return q, qd, force
+            forces = forces + rng.normal(0.0, self.effort, forces.shape)
+        return positions, velocities, forces
 
 
-def track(robot, feedforward_params, trajectory, drive=None, rate=500.0, substeps=1,
-          terms='full'):
+def track(robot: 'RobotParams', feedforward_params: 'RobotParams', trajectory: Move,
+          drive: Drive | None = None, rate: float = 500.0, substeps: int = 1,
+          terms: str = 'full') -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Run the simulated `robot` along `trajectory` under the PD + feedforward drive, the
     feedforward being the model forces of `feedforward_params` (the nominal file) at the
     planned states, as the dynamics node would send them; no ROS.
@@ -270,8 +299,7 @@ def track(robot, feedforward_params, trajectory, drive=None, rate=500.0, substep
     Args:
         robot: RobotParams of the simulated ("real") robot.
         feedforward_params: RobotParams of the model that computes the feedforward.
-        trajectory: anything with .duration, .start and .at(t) (isoglide_ros.planning.trajectory,
-            isoglide_ros.identification.excitation).
+        trajectory: a Move (planning.trajectory's, identification.excitation's).
         drive: Drive (default Drive()).
         rate: sample rate of the result [Hz]; substeps: RK4 steps per sample.
         terms: feedforward.MODEL_TERMS.
@@ -291,22 +319,24 @@ def track(robot, feedforward_params, trajectory, drive=None, rate=500.0, substep
                                                           effort.tolist())]
     half = 0.5 * step
 
-    def command(t):
+    def command(t: float) -> Command:
         return commands[min(int(round(t / half)), len(commands) - 1)]
 
-    sim = Simulator(robot, drive, tuple(trajectory.start[0]), tuple(trajectory.start[1]),
-                    rate=rate * substeps)
+    sim = Simulator(robot, drive, _triple_of(tuple(trajectory.start[0])),
+                    _triple_of(tuple(trajectory.start[1])), rate=rate * substeps)
     samples = [(0.0, sim.q, sim.qd, sim.applied_force(command))]
     for k in range(1, steps + 1):
         sim.step(command)
         if k % substeps == 0:
             samples.append((sim.t, sim.q, sim.qd, sim.force))
-    t, q, qd, force = zip(*samples)
-    return np.array(t), np.array(q), np.array(qd), np.array(force)
+    times, positions, velocities, forces = zip(*samples)
+    return np.array(times), np.array(positions), np.array(velocities), np.array(forces)
 
 
-def off_nominal_robot(nominal, rng, spread=0.3, payload=(1.0, 5.0), coulomb=(2.0, 15.0),
-                      viscous=(2.0, 20.0)):
+def off_nominal_robot(nominal: 'RobotParams', rng: np.random.Generator, spread: float = 0.3,
+                      payload: tuple[float, float] = (1.0, 5.0),
+                      coulomb: tuple[float, float] = (2.0, 15.0),
+                      viscous: tuple[float, float] = (2.0, 20.0)) -> 'RobotParams':
     """A robot that differs from `nominal` as a real robot differs from its CAD file (for
     simulated runs: the identification's tests and benchmark).
 
@@ -317,7 +347,7 @@ def off_nominal_robot(nominal, rng, spread=0.3, payload=(1.0, 5.0), coulomb=(2.0
     Args:
         nominal: RobotParams; rng: a numpy Generator.
     """
-    def off(x):
+    def off(x: float) -> float:
         return float(x * (1 + rng.uniform(-spread, spread)))
     arms = []
     for arm in nominal.arms:
