@@ -28,6 +28,8 @@ $(STAMP): requirements.txt
 	touch $@
 
 test: $(STAMP)
+	$(VPY) -m ruff check isoglide_ros test bench launch
+	$(VPY) -m mypy
 	$(VPY) -m pytest $(TESTS) $(PYTEST_ARGS)
 
 demo: $(STAMP)

@@ -1,0 +1,75 @@
+"""The robot's inertial and friction parameters from recorded runs (no ROS).
+
+- :mod:`~isoglide_ros.identification.regressor`: the model linear in its parameters, the
+  base parameters;
+- :mod:`~isoglide_ros.identification.fit`: the filtered equations of a run, the fit, the
+  identified parameter file;
+- :mod:`~isoglide_ros.identification.physical_parameters`: a physical robot for the fit;
+- :mod:`~isoglide_ros.identification.excitation`: excitation trajectories;
+- :mod:`~isoglide_ros.identification.report`: the report, text and plot.
+
+The package re-exports its modules' public names but two, which are the names of their
+modules too: the functions ``fit.fit`` and ``regressor.regressor`` are imported from their
+modules (tuning constants and defaults stay in their modules too). A module is imported
+when one of its names is first used: scipy's optimizers and filters take half a second.
+"""
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from isoglide_ros.identification.excitation import (
+        FourierExcitation, arm_cosines, design_excitation, joint_trajectory,
+        joint_trajectory_yaml, write_joint_trajectory)
+    from isoglide_ros.identification.fit import (
+        Fit, Identification, RecordedRun, Samples, Segment, identify, prepare, relative_std,
+        segments, write_params_file)
+    from isoglide_ros.identification.physical_parameters import (
+        params_from_barycentric, physical_parameters, physical_violations, scales)
+    from isoglide_ros.identification.regressor import (
+        FIRST_ARM, FIRST_FRICTION, PARAMETER_NAMES, PLATFORM, BaseParameters, barycentric,
+        base_parameters, columns, constants_map, friction_columns, lagrange_columns,
+        lenient_check, unit)
+    from isoglide_ros.identification.report import plot_forces, report_text
+
+__all__ = [
+    'FourierExcitation', 'arm_cosines', 'design_excitation', 'joint_trajectory',
+    'joint_trajectory_yaml', 'write_joint_trajectory',
+    'Fit', 'Identification', 'RecordedRun', 'Samples', 'Segment', 'identify', 'prepare',
+    'relative_std', 'segments', 'write_params_file',
+    'params_from_barycentric', 'physical_parameters', 'physical_violations', 'scales',
+    'FIRST_ARM', 'FIRST_FRICTION', 'PARAMETER_NAMES', 'PLATFORM', 'BaseParameters',
+    'barycentric', 'base_parameters', 'columns', 'constants_map', 'friction_columns',
+    'lagrange_columns', 'lenient_check', 'unit',
+    'plot_forces', 'report_text',
+]
+
+# where each name comes from (ruff checks __all__ against the imports above, this against
+# __all__)
+_EXPORTS = {
+    'excitation': ('FourierExcitation', 'arm_cosines', 'design_excitation', 'joint_trajectory',
+                   'joint_trajectory_yaml', 'write_joint_trajectory'),
+    'fit': ('Fit', 'Identification', 'RecordedRun', 'Samples', 'Segment', 'identify',
+            'prepare', 'relative_std', 'segments', 'write_params_file'),
+    'physical_parameters': ('params_from_barycentric', 'physical_parameters',
+                            'physical_violations', 'scales'),
+    'regressor': ('FIRST_ARM', 'FIRST_FRICTION', 'PARAMETER_NAMES', 'PLATFORM',
+                  'BaseParameters', 'barycentric', 'base_parameters', 'columns',
+                  'constants_map', 'friction_columns', 'lagrange_columns', 'lenient_check',
+                  'unit'),
+    'report': ('plot_forces', 'report_text'),
+}
+_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
+assert sorted(_MODULE_OF) == sorted(__all__), 'identification: __all__ and _EXPORTS differ'
+
+if not TYPE_CHECKING:   # (the type checker reads the imports above instead)
+    def __getattr__(name: str) -> Any:
+        """A re-exported name: imports its module on first use."""
+        if name not in _MODULE_OF:
+            raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
+        value = getattr(importlib.import_module(f'{__name__}.{_MODULE_OF[name]}'), name)
+        globals()[name] = value     # found directly from now on
+        return value
+
+    def __dir__() -> list[str]:
+        return sorted(set(globals()) | set(__all__))

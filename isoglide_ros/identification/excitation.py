@@ -455,3 +455,9 @@ def write_joint_trajectory(path: str | os.PathLike[str], excitation: Move,
     with open(path, 'w', encoding='utf-8') as stream:
         stream.write(text)
     return len(text.encode())
+
+
+__all__ = ['CLEARANCE', 'HARMONICS', 'ITERATIONS', 'MAX_ACCELERATION', 'MAX_EXCURSION',
+           'MAX_VELOCITY', 'PERIOD', 'PERIODS', 'SPACING', 'FourierExcitation', 'arm_cosines',
+           'design_excitation', 'joint_trajectory', 'joint_trajectory_yaml',
+           'write_joint_trajectory']

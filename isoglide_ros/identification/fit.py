@@ -499,3 +499,8 @@ def _robot_tree(params: RobotParams) -> dict[str, Any]:
         node[leaf] = spec.get(params)
     return robot
 
+
+__all__ = ['CUTOFF', 'FILTER_ORDER', 'MAX_CONDITION', 'MIN_SAMPLES', 'MIN_SPEED',
+           'WARN_BIAS_SIGMA', 'WARN_CONDITION', 'WARN_RELATIVE_STD', 'Fit', 'Identification',
+           'RecordedRun', 'Samples', 'Segment', 'fit', 'identify', 'prepare', 'relative_std',
+           'segments', 'write_params_file']

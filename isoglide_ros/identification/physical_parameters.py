@@ -223,10 +223,10 @@ def _constraints(params: 'RobotParams', pi0: FloatArray, scale: FloatArray
 
 
 # an objective for SLSQP: z -> (value, gradient); numpy types z @ z as an array
-Objective = Callable[[FloatArray], tuple[FloatOrArray, FloatArray]]
+_Objective = Callable[[FloatArray], tuple[FloatOrArray, FloatArray]]
 
 
-def _minimize(objective: Objective, z0: FloatArray,
+def _minimize(objective: _Objective, z0: FloatArray,
               constraints: list[dict[str, Any]], ftol: float = 1e-15) -> Any:
     return scipy.optimize.minimize(objective, z0, jac=True, method='SLSQP',
                                    constraints=constraints,
@@ -279,3 +279,7 @@ def params_from_barycentric(nominal: 'RobotParams', pi: FloatArray) -> 'RobotPar
     platform = dataclasses.replace(nominal.platform, mass=float(pi[PLATFORM]))
     return dataclasses.replace(nominal, platform=platform, arm_a=arms[0], arm_b=arms[1],
                                arm_c=arms[2])
+
+
+__all__ = ['FLOORS', 'MIN_MASS', 'params_from_barycentric', 'physical_parameters',
+           'physical_violations', 'scales']

@@ -294,3 +294,8 @@ def _expression(row: FloatArray) -> str:
         text += f' {sign} {size}{PARAMETER_NAMES[k]}' if text else \
             f'{"-" if coefficient < 0 else ""}{size}{PARAMETER_NAMES[k]}'
     return text
+
+
+__all__ = ['FIRST_ARM', 'FIRST_FRICTION', 'PARAMETER_NAMES', 'PLATFORM', 'BaseParameters',
+           'barycentric', 'base_parameters', 'columns', 'constants_map', 'friction_columns',
+           'lagrange_columns', 'lenient_check', 'regressor', 'unit']

@@ -113,3 +113,6 @@ def plot_forces(path: str | os.PathLike[str], result: Identification, title: str
                  f'condition number {result.fit.condition:.1f}')
     fig.savefig(path, dpi=80)
     plt.close(fig)
+
+
+__all__ = ['plot_forces', 'report_text']

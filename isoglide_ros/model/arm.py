@@ -206,3 +206,7 @@ def refuse(params: 'RobotParams', c: ArmConstants, q: Iterable[float] | FloatArr
         f'arm {c.name}: too close to a singularity at {where}: |sin phi2| = '
         f'{math.sqrt(1.0 - cos2 * cos2):.4g} < singularity_margin '
         f'{params.singularity_margin} (arm {"stretched" if cos2 > 0 else "folded"})')
+
+
+__all__ = ['ARM_AXES', 'ARM_NAMES', 'ArmConstants', 'ArmResult', 'ArmSolution', 'PoseCheck',
+           'arm_constants', 'arm_mass', 'arm_solve', 'refuse', 'single_check']

@@ -235,3 +235,8 @@ def forward_dynamics(params: 'RobotParams', q: ArrayLike, qd: ArrayLike,
         return np.linalg.solve(mass, forces - bias)
     rhs = forces - bias_forces(params, positions, velocities)
     return np.linalg.solve(mass_matrix(params, positions), rhs[..., None])[..., 0]
+
+
+__all__ = ['CHUNK', 'batch_forces', 'bias_forces', 'drive_forces', 'forward_dynamics',
+           'friction_forces', 'gravity_forces', 'inverse_dynamics', 'mass_matrix', 'state_forces',
+           'state_friction', 'state_mass_bias']

@@ -5,7 +5,7 @@ wants arrays in the order of the robot's ``joint_names``. One matcher serves the
 """
 
 import functools
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -14,8 +14,8 @@ from isoglide_ros.reasons import Reason
 
 
 @functools.lru_cache(maxsize=64)
-def joint_indices(names: tuple, joint_names: tuple,
-                  extra_joints: bool = False) -> Optional[tuple]:
+def joint_indices(names: tuple[str, ...], joint_names: tuple[str, ...],
+                  extra_joints: bool = False) -> tuple[int, ...] | None:
     """Where each of `joint_names` stands in `names` (cached: streams repeat their names).
 
     Args:

@@ -132,3 +132,8 @@ def passive_jacobians(params: 'RobotParams', q: ArrayLike) -> FloatArray:
     for j, c in enumerate(params.arm_constants):
         jac[..., j, 0, c.e] = 1.0
     return jac
+
+
+__all__ = ['as_state_set', 'as_states', 'batch_check', 'direct_geometry', 'inverse_geometry',
+           'passive_accelerations', 'passive_angles', 'passive_jacobians', 'passive_rates',
+           'solve_arms']

@@ -35,3 +35,6 @@ def force_levels(forces: FloatArray) -> dict[str, float]:
         'F_Ac min': float(np.min(forces[:, 2])),
         'F_Ac max': float(np.max(forces[:, 2])),
     }
+
+
+__all__ = ['DURATION', 'P1', 'P2', 'PAPER_LEVELS', 'force_levels', 'paper_move']

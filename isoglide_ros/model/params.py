@@ -26,7 +26,7 @@ if TYPE_CHECKING:
 
     from isoglide_ros.model.arm import ArmConstants
 
-Section = TypeVar('Section', bound='DataclassInstance')
+_Section = TypeVar('_Section', bound='DataclassInstance')
 
 # what an array parameter may arrive as: YAML lists, ROS messages' array.array, Python tuples
 _SEQUENCES = (list, tuple, array.array)
@@ -65,8 +65,8 @@ class PlatformParams:
     """The end-effector platform 4 (pure translation)."""
 
     mass: float = _spec(5.66, 'kg', 'platform mass', 'positive', limits=(0.0, 1000.0))
-    offsets: tuple[float, float, float] = _spec((0.2, 0.2, 0.2), 'm', 'l4 = (l4a, l4b, l4c): E = q - l4 (eq. 1)',
-                           'finite', size=3)
+    offsets: tuple[float, float, float] = _spec(
+        (0.2, 0.2, 0.2), 'm', 'l4 = (l4a, l4b, l4c): E = q - l4 (eq. 1)', 'finite', size=3)
 
     def __post_init__(self) -> None:
         _validate(self)
@@ -297,7 +297,7 @@ def deep_merge(base: Mapping[str, Any], overlay: Mapping[str, Any]) -> dict[str,
     return merged
 
 
-def _build(cls: type[Section], values: object, prefix: str) -> Section:
+def _build(cls: type[_Section], values: object, prefix: str) -> _Section:
     """Build dataclass `cls` from a nested dict, coercing and checking every leaf."""
     if not isinstance(values, dict):
         raise ParameterError(f'{prefix.rstrip(".") or "parameters"}: expected a mapping, '
@@ -394,3 +394,7 @@ def _broken_rule(meta: Mapping[str, Any], value: Any, values: Mapping[str, Any])
     if rule == 'com' and not 0 <= value <= values['length']:
         return f'centre of mass must lie on the link, in [0, length = {values["length"]}]'
     return None
+
+
+__all__ = ['ArmParams', 'DriveParams', 'FrictionParams', 'LinkParams', 'ParameterSpec',
+           'PlatformParams', 'RobotParams', 'deep_merge', 'parameter_specs', 'with_arms']

@@ -148,3 +148,7 @@ def differentiate(stamps_ns: ArrayLike, velocities: ArrayLike,
     for i, (stamp, velocity) in enumerate(zip(np.asarray(stamps_ns), values)):
         qdd[i], orders[i] = estimator.update(int(stamp), velocity)
     return qdd, orders
+
+
+__all__ = ['START_ASSUMED', 'START_TWO_POINT', 'THREE_POINT', 'AccelerationEstimator',
+           'differentiate', 'three_point_weights']

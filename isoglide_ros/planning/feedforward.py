@@ -253,3 +253,7 @@ def shortest_quintic(params: 'RobotParams', start: ArrayLike, goal: ArrayLike,
         middle = 0.5 * (low + high)
         low, high = (low, middle) if fits(middle) else (middle, high)
     return plan_quintic(start, rest, rest, goal, high)
+
+
+__all__ = ['IMPLAUSIBLE_FACTOR', 'LIMIT_TOLERANCE', 'MODEL_TERMS', 'Feedforward',
+           'check_drive_limits', 'check_move', 'model_forces', 'shortest_quintic', 'state_command']

@@ -26,7 +26,7 @@ order a, b, c, SI units.
 import bisect
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -536,8 +536,9 @@ def move_trajectory(params: 'RobotParams', move: Move, terms: str = 'full',
     start included: :meth:`JointTrajectorySpline.as_points`), with points added for the
     tolerance only. Other moves' points start from the move's start, its end and its known
     breakpoints (Ruckig's phase switches: there a quintic through the samples reproduces
-    each cubic piece exactly), then intervals are halved until JTC's quintic through the points stays within
-    ``position_tolerance`` of the move (checked on 17 samples per interval), then
+    each cubic piece exactly), then intervals are halved until JTC's quintic through the
+    points stays within ``position_tolerance`` of the move (checked on 17 samples per
+    interval), then
     :func:`annotate_trajectory` adds points for ``effort_tolerance`` on that spline.
 
     Args:
@@ -592,3 +593,8 @@ def move_trajectory(params: 'RobotParams', move: Move, terms: str = 'full',
         raise TrajectoryError(f'position_tolerance {position_tolerance:g} m not met after 60 '
                               'halvings')
     return annotate_trajectory(params, spline, terms, effort_tolerance)
+
+
+__all__ = ['CURVATURE_SAFETY', 'JUMP_WINDOW', 'KINDS', 'MAX_POINTS', 'SAMPLES',
+           'AnnotatedTrajectory', 'JointTrajectorySpline', 'annotate_trajectory',
+           'check_trajectory', 'move_trajectory']

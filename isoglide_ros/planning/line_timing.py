@@ -27,7 +27,7 @@ at any speed, from the end it knows and the end it computes (`Line.prepare`).
 """
 
 import math
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -51,9 +51,9 @@ _RANGE = 1e-12              # relative slack on the range of x of friction lines
 # a pass's profile: (s, x, u) with nodes s (n + 1,), x = s_dot^2 (n + 1,), s_ddot u (n,)
 Timing = tuple[FloatArray, FloatArray, FloatArray]
 # where a line first fails: (node, the error to raise)
-Failure = tuple[int, Exception]
+_Failure = tuple[int, Exception]
 # per segment the range of x where a table's friction lines hold: (floors, ceilings)
-Ranges = tuple[list[float], list[float]]
+_Ranges = tuple[list[float], list[float]]
 
 
 class OutOfRange(Exception):
@@ -104,7 +104,7 @@ class Line:
         indices = np.arange(count + 1) + END_NODES                   # base nodes in s
         indices[0], indices[-1] = 0, len(s) - 1
         self._grid(s, indices)
-        self.workspace_error: Failure | None = None
+        self.workspace_error: _Failure | None = None
         coefficients = self._coefficients()
         # a, b, c only on a line inside the workspace (else workspace_error says where not)
         if coefficients is not None:
@@ -136,10 +136,10 @@ class Line:
         self.ceiling = np.full(count, self.xv)   # hold in (refine_friction)
         self.refined = False
         self.tables: list[_Table] = []
-        self._ranges: list[Ranges] = []
-        self._bands: list[Ranges] = []
+        self._ranges: list[_Ranges] = []
+        self._bands: list[_Ranges] = []
         # (kind, braking): (table, range, band) of prepare
-        self._built: dict[tuple[str, bool], tuple[_Table, Ranges, Ranges]] = {}
+        self._built: dict[tuple[str, bool], tuple[_Table, _Ranges, _Ranges]] = {}
 
     def coarse(self, every: int) -> 'Line | None':
         """The same line on every `every`-th equal-step node and the last (None if that
@@ -189,11 +189,11 @@ class Line:
         c = forces[:n]
         return (forces[n:2 * n] - c) * length, (forces[2 * n:] - c) * (length * length), c
 
-    def first_infeasible(self, nodes: int | None = None) -> Failure | None:
+    def first_infeasible(self, nodes: int | None = None) -> _Failure | None:
         """(node, error) of the first node outside the workspace or where the drives cannot
         hold the robot still (and overcome Coulomb friction, inside), or whose segment has
         no admissible speed (after prepare); None if none among the first `nodes` nodes."""
-        found: list[Failure] = []
+        found: list[_Failure] = []
         if self.workspace_error is not None:
             found.append(self.workspace_error)
         else:
@@ -295,7 +295,7 @@ class Line:
         if fallback or slow_only or not kinds:
             kinds.append('anywhere')
         self.strict = not (fallback or slow_only or not self.friction)
-        built: list[tuple[_Table, Ranges, Ranges]] = []
+        built: list[tuple[_Table, _Ranges, _Ranges]] = []
         for kind in kinds:
             # a table is built once per set of friction lines (guess_speeds and
             # refine_friction start a new set): a fallback reuses the first pass's
@@ -560,7 +560,7 @@ class _Table:
             self.x_high[extra], x_low[extra], never[extra] = self._admissible_rows(
                 line, extra, up, low, A, B, E)
         never |= x_low > self.x_high * (1 + _TOL)
-        self.empty: Failure | None = None
+        self.empty: _Failure | None = None
         if never.any():
             i = int(np.argmax(never))
             self.empty = (i, TrajectoryError(
@@ -701,3 +701,6 @@ def _lines(slopes: FloatArray, offsets: FloatArray, rows: list[int]
 def _round(q: FloatArray) -> list[float]:
     """q as a short list for messages."""
     return [round(float(v), 6) for v in q]
+
+
+__all__ = ['Line', 'LineLimits', 'OutOfRange', 'Timing']

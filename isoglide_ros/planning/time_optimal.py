@@ -136,9 +136,10 @@ def plan_time_optimal(params: 'RobotParams', start_q: ArrayLike, start_qd: Array
     Limits: each drive's force_limit (on the forces of the full model, friction included)
     and velocity_limit (params.arm_X.drive), and the kinematic max_velocity and
     max_acceleration where given. From rest (every |q_dot_j| within 1e-12 of its velocity
-    limit) the move is the straight line to the goal. From a moving start it continues along its line if the goal lies ahead on it and it can still
-    stop there; otherwise it brakes time-optimally along its velocity to rest, then goes
-    straight to the goal (q and q_dot continuous).
+    limit) the move is the straight line to the goal. From a moving start it continues along
+    its line if the goal lies ahead on it and it can still stop there; otherwise it brakes
+    time-optimally along its velocity to rest, then goes straight to the goal (q and q_dot
+    continuous).
 
     Args:
         params: RobotParams.
@@ -304,10 +305,10 @@ def _brake(limits: LineLimits, q0: FloatArray, qd0: FloatArray) -> _Piece:
 
 
 # a pass on a prepared line: run(line, estimate) -> (s, x, u), or None for no timing
-Run = Callable[[Line, bool], 'Timing | None']
+_Run = Callable[[Line, bool], Timing | None]
 
 
-def _best_timing(line: Line, run: Run, x0: float, braking: bool = False) -> Timing | None:
+def _best_timing(line: Line, run: _Run, x0: float, braking: bool = False) -> Timing | None:
     """(s, x, u) of `run(line)`, a pass on the prepared line from x0 (None: no timing).
 
     With friction, a first pass on a coarse grid (every COARSE-th node) estimates the
@@ -326,7 +327,7 @@ def _best_timing(line: Line, run: Run, x0: float, braking: bool = False) -> Timi
     return _pass(line, run, braking)
 
 
-def _pass(line: Line, run: Run, braking: bool, estimate: bool = False) -> Timing | None:
+def _pass(line: Line, run: _Run, braking: bool, estimate: bool = False) -> Timing | None:
     """run(line) on its table; with friction, if the pass leaves the range of speeds its
     friction lines hold in (or fails), again with the fallback tables, and if that fails,
     without friction's help. For an `estimate` of the speeds, a move from a start too fast
@@ -376,3 +377,6 @@ def _braking_guess(limits: LineLimits, q0: FloatArray, direction: FloatArray,
         raise TrajectoryError(f'the drives cannot brake from the start velocity '
                               f'{(direction * speed).tolist()} m/s at q={q0.tolist()}')
     return 1.5 * speed ** 2 / (2 * min(decel, 1e6)) + 1e-9
+
+
+__all__ = ['TimeOptimalTrajectory', 'plan_time_optimal']

@@ -597,3 +597,9 @@ def _first_failing(params: 'RobotParams', q: FloatArray) -> int:
         except WorkspaceError:
             high = middle
     return low
+
+
+__all__ = ['DEFAULT_SPACING', 'QUINTIC_MAX_DURATION', 'RUCKIG_MAX_DURATION', 'QuinticTrajectory',
+           'Remainder', 'RuckigTrajectory', 'as_vector', 'axis_limits', 'check_path',
+           'first_workspace_failure', 'holding', 'path_spacing', 'plan_quintic', 'plan_ruckig',
+           'raise_path_failure', 'sample_path']

@@ -38,7 +38,7 @@ if TYPE_CHECKING:
 DEFAULT_RATE = 2000.0   # Hz, internal integration rate
 _ZERO = (0.0, 0.0, 0.0)
 
-Triple = tuple[float, float, float]
+_Triple = tuple[float, float, float]
 
 
 class Command(NamedTuple):
@@ -55,7 +55,7 @@ class Command(NamedTuple):
 
 
 def _triple(name: str, value: Iterable[float], rule: str | None = None,
-            error: type[Exception] = ParameterError) -> Triple:
+            error: type[Exception] = ParameterError) -> _Triple:
     """`value` as a tuple of 3 finite floats obeying `rule` (None, 'nonnegative' or
     'positive'), or `error` naming `name`."""
     try:
@@ -84,8 +84,8 @@ class Drive:
     one rating for the simulator and the nodes.
     """
 
-    kp: Triple = (2000.0, 2000.0, 2000.0)
-    kd: Triple = (200.0, 200.0, 200.0)
+    kp: _Triple = (2000.0, 2000.0, 2000.0)
+    kd: _Triple = (200.0, 200.0, 200.0)
     feedforward: bool = True
 
     def __post_init__(self) -> None:
@@ -165,8 +165,8 @@ class Simulator:
 
     params: 'RobotParams'
     drive: Drive
-    q: Triple
-    qd: Triple = _ZERO
+    q: _Triple
+    qd: _Triple = _ZERO
     rate: float = DEFAULT_RATE
     t: float = 0.0
     force: tuple[float, ...] = field(default=_ZERO, init=False)
@@ -243,11 +243,11 @@ def _command_at(command: 'Command | Callable[[float], Command]'
     return lambda _t: command
 
 
-def _triple_of(values: Sequence[float]) -> Triple:
+def _triple_of(values: Sequence[float]) -> _Triple:
     return values[0], values[1], values[2]
 
 
-def _state(name: str, value: Iterable[float]) -> Triple:
+def _state(name: str, value: Iterable[float]) -> _Triple:
     return _triple(name, value, error=StateError)
 
 
@@ -363,3 +363,7 @@ def off_nominal_robot(nominal: 'RobotParams', rng: np.random.Generator, spread: 
                                    + float(rng.uniform(*payload)))
     return dataclasses.replace(nominal, platform=platform, arm_a=arms[0], arm_b=arms[1],
                                arm_c=arms[2])
+
+
+__all__ = ['DEFAULT_RATE', 'Command', 'Drive', 'SensorNoise', 'Simulator', 'accelerations',
+           'off_nominal_robot', 'track']
