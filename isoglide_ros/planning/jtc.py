@@ -492,7 +492,7 @@ def _refine(params: 'RobotParams', terms: str, spline: JointTrajectorySpline,
         if ok.any():
             accepted_bound = max(accepted_bound, float(bound[ok].max()))
             sampled = max(sampled, float(np.abs(error[ok]).max()))
-        cuts_of_all: list[float] = []
+        splits: list[float] = []
         for a, b, value in zip(starts[~ok], ends[~ok], bound[~ok]):
             parts = int(min(SAMPLES, max(2, math.ceil(math.sqrt(value / (0.8 * tolerance))))))
             cuts = [_on_grid(a + (b - a) * k / parts) for k in range(1, parts)]
@@ -501,10 +501,10 @@ def _refine(params: 'RobotParams', terms: str, spline: JointTrajectorySpline,
                 raise TrajectoryError(
                     f'effort_tolerance {tolerance:g} N cannot be met at t={a:.9f} s: the '
                     f'force varies by {value:.3g} N within one nanosecond')
-            cuts_of_all += cuts
-        if not cuts_of_all:
+            splits += cuts
+        if not splits:
             break
-        new = np.array(cuts_of_all)
+        new = np.array(splits)
         if len(knots) + len(new) > MAX_POINTS:
             raise TrajectoryError(f'effort_tolerance {tolerance:g} N needs more than '
                                   f'{MAX_POINTS} points: raise it')

@@ -185,7 +185,7 @@ def _abs_max(coeffs: FloatArray) -> FloatArray:
     if coeffs.shape[1] == 1:
         return np.abs(coeffs[:, 0])
     derivative = coeffs[:, 1:] * np.arange(1, coeffs.shape[1])     # (3, n - 1)
-    candidates: list[Any] = [np.zeros((3, 1)), np.ones((3, 1))]
+    candidates: list[np.ndarray] = [np.zeros((3, 1)), np.ones((3, 1))]
     lead = derivative[:, -1]
     regular = np.abs(lead) > 1e-12 * np.abs(derivative).max(1)
     if derivative.shape[1] > 1 and regular.all():
