@@ -16,8 +16,6 @@ State: TypeAlias = tuple[FloatArray, FloatArray, FloatArray]
 FloatOrArray: TypeAlias = float | FloatArray
 # coordinates indexable as x[0], x[1], x[2]: 3 floats, or the rows of a (3, N) array
 Coordinates: TypeAlias = Sequence[float] | FloatArray
-# a value of a parameter file or a ROS parameter (YAML scalars, lists, nested mappings)
-ParameterValue: TypeAlias = Any
 
 __all__ = ['ArrayLike', 'BoolArray', 'Coordinates', 'FloatArray', 'FloatOrArray', 'IntArray',
-           'ParameterValue', 'State']
+           'State']
