@@ -1,6 +1,7 @@
 """Names and units every layer shares."""
 
-from typing import Any, Final, Iterable
+from typing import Any, Final
+from collections.abc import Iterable
 
 AXES: Final = ('a', 'b', 'c')          # the sliders along X0, Y0, Z0, in array order
 NS_PER_S: Final = 1_000_000_000         # ROS stamps and durations are integer nanoseconds

@@ -16,7 +16,8 @@ import difflib
 import math
 import numbers
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping, Optional, Sequence, TypeVar
+from typing import Any, TypeVar
+from collections.abc import Callable, Mapping, Sequence
 
 from isoglide_ros.errors import ParameterError
 
@@ -32,9 +33,9 @@ RULE_TEXT = {'positive': '> 0', 'nonnegative': '>= 0', 'finite': 'finite',
 
 
 def setting(default: Any, unit: str, description: str, rule: str = 'finite', *,
-            size: Optional[int] = None, limits: Optional[tuple] = None,
-            choices: Optional[Sequence[str]] = None, read_only: bool = False,
-            zero_or_at_least: Optional[float] = None) -> Any:
+            size: int | None = None, limits: tuple | None = None,
+            choices: Sequence[str] | None = None, read_only: bool = False,
+            zero_or_at_least: float | None = None) -> Any:
     """A schema field.
 
     Args:
@@ -68,11 +69,11 @@ class ParameterSpec:
     unit: str
     description: str
     rule: str
-    size: Optional[int]
-    limits: Optional[tuple]
-    choices: Optional[tuple] = None
+    size: int | None
+    limits: tuple | None
+    choices: tuple | None = None
     read_only: bool = False
-    zero_or_at_least: Optional[float] = None
+    zero_or_at_least: float | None = None
 
     def get(self, instance: Any) -> Any:
         """This parameter's value in an instance (a tuple becomes a list, as ROS has it)."""
@@ -180,7 +181,8 @@ def build(cls: type, values: Mapping, prefix: str = '', strict: bool = True) -> 
             if not isinstance(section, Mapping):
                 raise ParameterError(f'{prefix}{name}: expected a mapping, got {section!r}')
             # start from this section's own default (the arms differ by their elbow)
-            kwargs[name] = build(type(default), merge(dataclasses.asdict(default), section),
+            own_default = dataclasses.asdict(default)  # type: ignore[arg-type]
+            kwargs[name] = build(type(default), merge(own_default, section),
                                  prefix + name + '.')
         else:
             kwargs[name] = coerce(prefix + name, values[name], f.metadata, default)
@@ -253,7 +255,7 @@ def check_fields(cls: type, values: Mapping[str, Any], prefix: str) -> None:
             raise ParameterError(f'{prefix}{f.name}: {reason}, got {_shown(value)}')
 
 
-def broken_rule(meta: Mapping, value: Any, values: Mapping[str, Any]) -> Optional[str]:
+def broken_rule(meta: Mapping, value: Any, values: Mapping[str, Any]) -> str | None:
     """Why `value` breaks its field's rule, or None."""
     rule, size = meta['rule'], meta['size']
     if rule == 'names':
@@ -284,7 +286,7 @@ def broken_rule(meta: Mapping, value: Any, values: Mapping[str, Any]) -> Optiona
     return None
 
 
-def _in_range(value: float, meta: Mapping, values: Mapping) -> Optional[str]:
+def _in_range(value: float, meta: Mapping, values: Mapping) -> str | None:
     low, high = meta['limits']
     floor = meta.get('zero_or_at_least')
     if floor is not None:

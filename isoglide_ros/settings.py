@@ -7,7 +7,8 @@ generated from it (``python -m isoglide_ros.tools.parameter_tables``). No ROS im
 """
 
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
+from collections.abc import Mapping
 
 from isoglide_ros.errors import ParameterError
 from isoglide_ros.model.paper import DURATION, P1, P2

@@ -2,7 +2,8 @@
 latched ``~/status``."""
 
 import time
-from typing import Any, Dict, Iterable, Mapping, Optional
+from typing import Any
+from collections.abc import Iterable, Mapping
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
@@ -18,7 +19,7 @@ class Throttle:
 
     def __init__(self, period: float = WARN_PERIOD) -> None:
         self.period = period
-        self._last: Dict[Any, float] = {}
+        self._last: dict[Any, float] = {}
 
     def ready(self, key: Any) -> bool:
         now = time.monotonic()
@@ -34,7 +35,7 @@ class Counters:
 
     def __init__(self, logger: Any, keys: Iterable[str]) -> None:
         self._logger = logger
-        self.total: Dict[str, int] = dict.fromkeys(keys, 0)
+        self.total: dict[str, int] = dict.fromkeys(keys, 0)
         self._window = dict(self.total)
         self._throttle = Throttle()
         self.last_error = ''
@@ -43,7 +44,7 @@ class Counters:
         self.total[key] += n
         self._window[key] += n
 
-    def take_window(self) -> Dict[str, int]:
+    def take_window(self) -> dict[str, int]:
         """The counts since the last call (and start a new window)."""
         window, self._window = self._window, dict.fromkeys(self.total, 0)
         return window
@@ -101,12 +102,12 @@ class StatusTopic:
         self._name = node.get_fully_qualified_name()
         self._keys = tuple(keys)
         self._warn = frozenset(warn_states)
-        self.fields: Dict[str, str] = {}
+        self.fields: dict[str, str] = {}
 
     def get(self, key: str, default: str = '') -> str:
         return self.fields.get(key, default)
 
-    def set(self, **fields: Optional[str]) -> None:
+    def set(self, **fields: str | None) -> None:
         status = {**self.fields, **{k: '' if v is None else v for k, v in fields.items()}}
         if status == self.fields:
             return

@@ -14,7 +14,7 @@ trajectories on ``trajectory_in`` come back on ``trajectory_out`` with efforts
 """
 
 import time
-from typing import Any, List, Optional
+from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
@@ -81,7 +81,7 @@ class DynamicsNode(Node):
         self.trajectories = TrajectoryAnnotator(self, lambda: self.output.model,
                                                 s.effort_tolerance)
         self.input_topic = INPUT_TOPICS[s.acceleration_source]
-        self._reader: Optional[JointStateReader] = None
+        self._reader: JointStateReader | None = None
         if s.acceleration_source == 'differentiate':   # raw: its bytes are read directly
             self._handle, msg_type, raw = self._setpoint, JointState, True
             self._reader = JointStateReader(params.joint_names)
@@ -95,7 +95,7 @@ class DynamicsNode(Node):
         qos = self._sub.qos_profile
         self.qos_text = (f'{qos.reliability.name.lower()}, keep last {qos.depth}, '
                          f'{qos.durability.name.lower()}')
-        self.latencies: List[int] = []
+        self.latencies: list[int] = []
         self.window_start = time.monotonic()
         self.create_timer(s.diagnostics_period, self._publish_diagnostics)
         self.get_logger().info(
@@ -116,7 +116,7 @@ class DynamicsNode(Node):
         self._stamps.stale_after = round(settings.stale_after * NS_PER_S)
         self.trajectories.effort_tolerance = settings.effort_tolerance
 
-    def _feedforward(self, params: Any, revision: Optional[int] = None) -> Feedforward:
+    def _feedforward(self, params: Any, revision: int | None = None) -> Feedforward:
         """A Feedforward of `params` with the node's current terms and bound."""
         revision = self.output.model.revision if revision is None else revision
         return Feedforward.of(params, self.settings.model_terms,
@@ -161,6 +161,7 @@ class DynamicsNode(Node):
         Without `serve` (stale) the velocity enters the history, no force is published."""
         start = time.perf_counter_ns()
         self.counters.count('received')
+        assert self._reader is not None   # the JointState input's
         try:   # the bytes DDS carries (raw subscription): no Python message built
             sec, nanosec, names, position, velocity, _ = self._reader.fields(msg)
             q, qd = pick_joints(names, (('position', position), ('velocity', velocity)),
@@ -196,7 +197,7 @@ class DynamicsNode(Node):
             return self._stale(stamp)
         self._publish(stamp, q, qd, qdd, start)
 
-    def _admit(self, stamp: int, offset: int, restart: str) -> Optional[int]:
+    def _admit(self, stamp: int, offset: int, restart: str) -> int | None:
         """The setpoint's planned time [ns] if it may reach the model; else it is dropped
         and counted (an older one restarts the stream: `restart` says what that means). A
         zero stamp is replaced by the receive time, as ROS tools do."""

@@ -11,7 +11,8 @@ a model is never built from a partly valid set.
 """
 
 import contextlib
-from typing import Any, Callable, Iterable, Iterator, Optional
+from typing import Any
+from collections.abc import Callable, Iterable, Iterator
 
 from rcl_interfaces.msg import (
     FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult)
@@ -100,11 +101,11 @@ def declare_parameter(node: Node, spec: ParameterSpec) -> Any:
     double, a wrongly typed or refused value raised as a ParameterError naming it."""
     given = getattr(node, '_parameter_overrides', {})   # rclpy keeps no public accessor
     default = spec.default
-    if spec.name in given and isinstance(default, (float, list)):
-        array = isinstance(default, list)
-        if not array or not default or isinstance(default[0], float):
-            given[spec.name] = Parameter(spec.name,
-                                         value=_as_double(given[spec.name].value, array))
+    doubles = isinstance(default, float) or (isinstance(default, list) and (
+        not default or isinstance(default[0], float)))
+    if spec.name in given and doubles:
+        given[spec.name] = Parameter(spec.name, value=_as_double(
+            given[spec.name].value, isinstance(default, list)))
     try:
         return node.declare_parameter(spec.name, default, descriptor(spec)).value
     except InvalidParameterTypeException as error:
@@ -114,7 +115,7 @@ def declare_parameter(node: Node, spec: ParameterSpec) -> Any:
         raise ParameterError(f'{spec.name}: {error}') from None
 
 
-def check_given_names(node: Node, own: Iterable[str], cli_args: Optional[list] = None) -> None:
+def check_given_names(node: Node, own: Iterable[str], cli_args: list | None = None) -> None:
     """Refuse a name given to the node that nothing declares: in its own sections and -p,
     one that is neither a robot nor one of `own` parameters (nor rclpy's: use_sim_time,
     qos_overrides.*); in a shared section (``/**``), one that no node of the package
@@ -124,7 +125,7 @@ def check_given_names(node: Node, own: Iterable[str], cli_args: Optional[list] =
         ParameterError: the name, the closest known one, and where it was given.
     """
     known = ROBOT_NAMES | frozenset(own)
-    sections = given_sections(node, cli_args) or ({}, {}, {}, {})
+    sections: tuple = given_sections(node, cli_args) or ({}, {}, {}, {})
     wildcard, own_sections, cli, _ = sections
     given = getattr(node, '_parameter_overrides', {})   # rclpy keeps no public accessor
     for name in sorted(given):
@@ -142,7 +143,7 @@ def check_given_names(node: Node, own: Iterable[str], cli_args: Optional[list] =
                              'or give it to the node it is for')
 
 
-def declare_robot_parameters(node: Node, cli_args: Optional[list] = None) -> RobotParams:
+def declare_robot_parameters(node: Node, cli_args: list | None = None) -> RobotParams:
     """Declare every robot parameter on `node` and return the RobotParams they make; from
     now on an integer given for any double parameter of the node is taken as that double.
 
@@ -165,7 +166,7 @@ def declare_robot_parameters(node: Node, cli_args: Optional[list] = None) -> Rob
 
 
 def declare_node_parameters(node: Node, settings_class: type,
-                            cli_args: Optional[list] = None) -> tuple:
+                            cli_args: list | None = None) -> tuple:
     """The robot's and the node's own parameters, declared and validated.
 
     Returns:
@@ -214,7 +215,7 @@ class ParameterGuard:
 
     def __init__(self, node: Node, names: Iterable[str], build: Callable[..., Any],
                  apply: Callable[[Any], None],
-                 check: Optional[Callable[[Any], None]] = None) -> None:
+                 check: Callable[[Any], None] | None = None) -> None:
         self._node, self._names = node, frozenset(names)
         self._build, self._apply, self._check = build, apply, check
         node.add_on_set_parameters_callback(self.on_set)
@@ -238,14 +239,14 @@ class ParameterGuard:
 
 
 def guard_robot(node: Node, apply: Callable[[RobotParams], None],
-                check: Optional[Callable[[RobotParams], None]] = None) -> ParameterGuard:
+                check: Callable[[RobotParams], None] | None = None) -> ParameterGuard:
     """A ParameterGuard of the robot parameters."""
     return ParameterGuard(node, ROBOT_NAMES, lambda changes: robot_params_of(node, changes),
                           apply, check)
 
 
 def guard_settings(node: Node, settings_class: type, apply: Callable[[Any], None],
-                   check: Optional[Callable[[Any], None]] = None) -> ParameterGuard:
+                   check: Callable[[Any], None] | None = None) -> ParameterGuard:
     """A ParameterGuard of the node's own parameters."""
     names = [spec.name for spec in schema_specs(settings_class)]
     return ParameterGuard(node, names,

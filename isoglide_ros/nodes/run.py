@@ -10,7 +10,8 @@ import gc
 import os
 import signal
 import sys
-from typing import Any, Callable, List, Optional
+from typing import Any
+from collections.abc import Callable
 
 import rclpy
 import yaml
@@ -32,7 +33,7 @@ def _executor() -> Any:
     return EventsExecutor()
 
 
-def _stop_on_signals() -> List[int]:
+def _stop_on_signals() -> list[int]:
     """SIGINT and SIGTERM only ask the spin loop to stop (it looks between two spin_once).
 
     rclpy's own handler raises KeyboardInterrupt wherever Python runs, often inside a
@@ -43,7 +44,7 @@ def _stop_on_signals() -> List[int]:
     Python needed), so a callback that never returns cannot hold the stop past
     STOP_TIMEOUT; later ones change nothing.
     """
-    stop: List[int] = []
+    stop: list[int] = []
 
     def handler(signum: int, frame: Any) -> None:
         if not stop:
@@ -55,7 +56,7 @@ def _stop_on_signals() -> List[int]:
     return stop
 
 
-def params_file_problem(args: List[str]) -> Optional[str]:
+def params_file_problem(args: list[str]) -> str | None:
     """Why a ``--params-file`` among the ROS arguments cannot be read, in one line, or None.
     rcl would say it in a traceback (rclpy.init raises RCLError)."""
     inside = False
@@ -80,7 +81,7 @@ def params_file_problem(args: List[str]) -> Optional[str]:
     return None
 
 
-def run(node_class: Callable[[], Any], args: Optional[List[str]] = None) -> None:
+def run(node_class: Callable[[], Any], args: list[str] | None = None) -> None:
     """Spin one node until Ctrl-C, SIGTERM or shutdown; a node that cannot start exits with
     status 1 and one line that says why."""
     name = getattr(node_class, '__name__', 'node')

@@ -2,7 +2,8 @@
 velocity), ``joint_setpoints_full`` (a one-point JointTrajectory with accelerations), and
 with ``publish_feedforward`` its forces on ``joint_feedforward``."""
 
-from typing import Any, Optional, Sequence
+from typing import Any
+from collections.abc import Sequence
 
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -25,7 +26,7 @@ class SetpointOutput:
         feedforward: the FeedforwardOutput, or None without publish_feedforward.
     """
 
-    def __init__(self, node: Node, feedforward: Optional[FeedforwardOutput]) -> None:
+    def __init__(self, node: Node, feedforward: FeedforwardOutput | None) -> None:
         with qos_parameters(node, 'joint_setpoints'):
             self._setpoints = node.create_publisher(JointState, 'joint_setpoints', DEPTH,
                                                     qos_overriding_options=qos_overrides())

@@ -59,9 +59,7 @@ class SimulatorNode(Node):
         self._warnings = Throttle()
         guard_robot(self, self._apply_robot)
         guard_settings(self, SimulatorNodeSettings, self._apply_settings,
-                       check=lambda new: _simulator(self.simulation.simulator.params,
-                                                    _drive(new), new.initial_position,
-                                                    new.rate))
+                       check=self._check_settings)
         self._pub = self.create_publisher(JointState, STATE_TOPIC, 10)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         # the commands and joint_states as the bytes DDS carries (io.cdr): rclpy's
@@ -81,6 +79,11 @@ class SimulatorNode(Node):
             f'{"off" * (not s.feedforward)}')
 
     # --- parameters -----------------------------------------------------------------
+
+    def _check_settings(self, new: SimulatorNodeSettings) -> None:
+        """Refuse an initial_position the robot cannot start at."""
+        _simulator(self.simulation.simulator.params, _drive(new), new.initial_position,
+                   new.rate)
 
     def _apply_settings(self, new: SimulatorNodeSettings) -> None:
         old, self.settings = self.settings, new

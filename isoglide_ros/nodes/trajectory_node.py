@@ -166,10 +166,12 @@ class TrajectoryNode(Node):
         state, s = self._motion.state_at(start), self.settings
         target = goal[0].positions[-1] if source == TRAJECTORY else goal
         generator, move_start = (TRAJECTORY if source == TRAJECTORY else s.generator), start
+        move: Any
         try:
             if source == TRAJECTORY:
+                arrays, stamp = goal
                 tolerances = Tolerances(s.start_tolerance, s.start_velocity_tolerance)
-                move, move_start = plan_trajectory(self._robot, *goal, start, state,
+                move, move_start = plan_trajectory(self._robot, arrays, stamp, start, state,
                                                    tolerances)
             else:
                 move = plan(s.generator, self._robot, state, goal, Limits.of(s))

@@ -1,13 +1,14 @@
 """What a setpoint stream follows: a move on planned time, or a position held at rest."""
 
-from typing import Any, Optional, Tuple
+from typing import Any
 
 import numpy as np
+
+from isoglide_ros.model.types import State
 
 from isoglide_ros.constants import NS_PER_S, q_text
 from isoglide_ros.planning.trajectory import Remainder, holding
 
-State = Tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 class Motion:
@@ -29,7 +30,7 @@ class Motion:
         self.start = 0
 
     @property
-    def end(self) -> Optional[int]:
+    def end(self) -> int | None:
         """The running move's planned end [ns], or None while holding."""
         if self.move is None:
             return None
@@ -45,7 +46,7 @@ class Motion:
         """Follow `move` from planned time `start` [ns] (it replaces the running one)."""
         self.move, self.start = move, start
 
-    def arrive_by(self, t: int) -> Optional[int]:
+    def arrive_by(self, t: int) -> int | None:
         """If the move is over by planned time t [ns], hold its goal and return its end
         [ns]; else None."""
         end = self.end
@@ -59,7 +60,7 @@ class Motion:
         """Move the planned times by `ns` (the stream's clock was re-anchored)."""
         self.start += ns
 
-    def rest(self, t: Optional[int]) -> Tuple[str, Any]:
+    def rest(self, t: int | None) -> tuple[str, Any]:
         """(what, a move) of what is left from planned time `t` [ns] on, for the checks of a
         retune: the held position, or the rest of the running move."""
         if self.move is None:

@@ -8,16 +8,19 @@ ratings), so what comes back may be streamed.
 """
 
 from dataclasses import dataclass
-from typing import Any, Sequence, Tuple
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from isoglide_ros.constants import AXES, q_text
 from isoglide_ros.errors import IsoglideError, WorkspaceError
 from isoglide_ros.model.params import RobotParams
+from isoglide_ros.model.types import FloatArray, State
 from isoglide_ros.planning.feedforward import check_move
 from isoglide_ros.planning.jtc import JointTrajectorySpline, check_trajectory
-from isoglide_ros.planning.takeover import State, Tolerances, TrajectoryArrays, take_over
+from isoglide_ros.planning.move import Move
+from isoglide_ros.planning.takeover import Tolerances, TrajectoryArrays, take_over
 from isoglide_ros.planning.time_optimal import plan_time_optimal
 from isoglide_ros.planning.trajectory import first_workspace_failure, plan_quintic, plan_ruckig
 
@@ -35,9 +38,9 @@ class Limits:
         duration: quintic move duration [s]; 0: the shortest within the limits.
     """
 
-    max_velocity: Sequence[float]
-    max_acceleration: Sequence[float]
-    max_jerk: Sequence[float]
+    max_velocity: FloatArray
+    max_acceleration: FloatArray
+    max_jerk: FloatArray
     duration: float = 0.0
 
     @classmethod
@@ -47,8 +50,8 @@ class Limits:
                    np.array(settings.max_jerk), float(settings.duration))
 
 
-def plan(generator: str, params: RobotParams, start: State, goal: Sequence[float],
-         limits: Limits) -> Any:
+def plan(generator: str, params: RobotParams, start: State, goal: ArrayLike,
+         limits: Limits) -> Move:
     """A checked move from `start` (q, qd, qdd) to rest at `goal` q [m].
 
     Returns:
@@ -60,6 +63,7 @@ def plan(generator: str, params: RobotParams, start: State, goal: Sequence[float
             named as such (a WorkspaceError), not by the limit its plan broke first.
     """
     goal = np.asarray(goal, dtype=float)
+    move: Move
     try:
         if generator == 'ruckig':
             move = plan_ruckig(*start, goal, limits.max_velocity, limits.max_acceleration,
@@ -87,7 +91,7 @@ def plan(generator: str, params: RobotParams, start: State, goal: Sequence[float
 
 
 def plan_trajectory(params: RobotParams, arrays: TrajectoryArrays, stamp: int, start: int,
-                    state: State, tolerances: Tolerances) -> Tuple[JointTrajectorySpline, int]:
+                    state: State, tolerances: Tolerances) -> tuple[JointTrajectorySpline, int]:
     """JTC's spline through a planner's trajectory taking over at `start` [ns] from `state`
     (takeover.take_over), checked along its whole path (jtc.check_trajectory names the
     failing point).
@@ -100,7 +104,7 @@ def plan_trajectory(params: RobotParams, arrays: TrajectoryArrays, stamp: int, s
     return move, move_start
 
 
-def resends_goal(generator: str, move: Any, goal: Sequence[float]) -> bool:
+def resends_goal(generator: str, move: Any, goal: ArrayLike) -> bool:
     """Whether `goal` is the goal of the running time-optimal move: sent again, it changes
     nothing (a replan from a moving start would brake and come back)."""
     return (generator == 'time_optimal' and move is not None
@@ -108,7 +112,7 @@ def resends_goal(generator: str, move: Any, goal: Sequence[float]) -> bool:
             and np.array_equal(move.goal, goal))
 
 
-def refusal_fields(error: Exception) -> dict:
+def refusal_fields(error: Exception | None) -> dict:
     """Where a refused move first fails, as text fields (empty where the error does not
     say): failing_time [s], failing_q [m], failing_axis (a, b, c) and failing_value (the
     force [N] or velocity [m/s] it needs)."""
@@ -116,10 +120,10 @@ def refusal_fields(error: Exception) -> dict:
     axis = getattr(error, 'axis', None)
     unit = {'force': 'N', 'velocity': 'm/s'}.get(getattr(error, 'kind', None) or '', '')
     return {'failing_time': '' if failing is None else f'{failing:.9g}',
-            'failing_q': '' if failing is None else q_text(getattr(error, 'q')),
+            'failing_q': '' if failing is None else q_text(getattr(error, 'q', ())),
             'failing_axis': '' if axis is None else AXES[axis],
             'failing_value': '' if axis is None else
-            f'{getattr(error, "value"):.6g} {unit}'}
+            f'{getattr(error, "value", float("nan")):.6g} {unit}'}
 
 
 __all__ = ['GENERATORS', 'Limits', 'plan', 'plan_trajectory', 'refusal_fields',

@@ -1,6 +1,6 @@
 """The grid of planned setpoint times a stream publishes on: t_k = t_0 + k / rate."""
 
-from typing import NamedTuple, Optional
+from typing import NamedTuple
 
 from isoglide_ros.constants import NS_PER_S
 
@@ -35,11 +35,11 @@ class SetpointClock:
 
     def __init__(self, rate: float) -> None:
         self.rate = float(rate)
-        self.last: Optional[int] = None   # planned time of the last setpoint [ns]
-        self._t0: Optional[int] = None
+        self.last: int | None = None   # planned time of the last setpoint [ns]
+        self._t0: int | None = None
         self._k = 0
 
-    def tick(self, now: int) -> Optional[Tick]:
+    def tick(self, now: int) -> Tick | None:
         """The setpoint due at clock time `now` [ns]; None if there is none: the clock not
         started (0, simulated time not received yet) or a second tick within one period."""
         if now == 0:

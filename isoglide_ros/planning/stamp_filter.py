@@ -7,7 +7,7 @@ time_from_start). Its force is only worth publishing if it comes after the last 
 when the node has fallen behind, not so old that the drive is past it (stale).
 """
 
-from typing import Iterable, Optional
+from collections.abc import Iterable
 
 from isoglide_ros.constants import NS_PER_S
 from isoglide_ros.errors import StampError
@@ -31,7 +31,7 @@ class StampFilter:
     def __init__(self, min_spacing: int, stale_after: int) -> None:
         self.min_spacing = int(min_spacing)
         self.stale_after = int(stale_after)
-        self.last: Optional[int] = None
+        self.last: int | None = None
 
     @staticmethod
     def planned(stamp: int, offset: int = 0) -> int:
@@ -71,7 +71,7 @@ class StampFilter:
                              'glitch, or two publishers on one topic)')
         self.last = planned
 
-    def stale_before(self, planned_times: Iterable[Optional[int]]) -> Optional[int]:
+    def stale_before(self, planned_times: Iterable[int | None]) -> int | None:
         """The planned time [ns] before which the setpoints of one backlog (taken in one
         wake-up, oldest first) are stale, or None if none is: a force published for them
         now would reach the drive too late. A time of None (a setpoint stamped 0: it is for

@@ -10,9 +10,11 @@ jump there), within a tolerance. A trajectory that ends in the past, or whose la
 not at rest, is refused as JTC refuses it.
 """
 
-from typing import NamedTuple, Optional, Tuple
+from typing import NamedTuple
 
 import numpy as np
+
+from isoglide_ros.model.types import State
 
 from isoglide_ros.constants import NS_PER_S, q_text
 from isoglide_ros.errors import TrajectoryError
@@ -37,8 +39,8 @@ class TrajectoryArrays(NamedTuple):
     times_ns: np.ndarray
     kind: str
     positions: np.ndarray
-    velocities: Optional[np.ndarray]
-    accelerations: Optional[np.ndarray]
+    velocities: np.ndarray | None
+    accelerations: np.ndarray | None
     permutation: np.ndarray
 
     @property
@@ -55,11 +57,10 @@ class Tolerances(NamedTuple):
     velocity: float
 
 
-State = Tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 def take_over(arrays: TrajectoryArrays, stamp: int, start: int, state: State,
-              tolerances: Tolerances) -> Tuple[JointTrajectorySpline, int]:
+              tolerances: Tolerances) -> tuple[JointTrajectorySpline, int]:
     """JTC's spline through a trajectory's points, taking over at planned time `start` [ns]
     from `state`, the current setpoint's (q, qd, qdd).
 

@@ -11,7 +11,6 @@ simulation stops (fault) and the robot stays braked at its last good pose.
 
 import collections
 import time
-from typing import Deque, Dict, Optional, Tuple
 
 from isoglide_ros.constants import NS_PER_S
 from isoglide_ros.errors import IsoglideError
@@ -37,16 +36,17 @@ class RealTimeSimulation:
     def __init__(self, simulator: Simulator, delay: int, tick: int) -> None:
         self.simulator = simulator
         self.delay, self.tick = int(delay), int(tick)
-        self.counts: Dict[str, int] = dict.fromkeys(COUNTS, 0)
+        self.counts: dict[str, int] = dict.fromkeys(COUNTS, 0)
         self.step_time = 0.0
         self.reset(simulator)
 
     def reset(self, simulator: Simulator) -> None:
         """Start again from `simulator`'s state, braked until the next command."""
         self.simulator = simulator
-        self._pending: Deque[Tuple[int, Command]] = collections.deque()  # (effect, command)
-        self.command_in_force: Optional[Command] = None
-        self.start: Optional[int] = None
+        # (the time it takes effect [ns], the command), in time order
+        self._pending: collections.deque[tuple[int, Command]] = collections.deque()
+        self.command_in_force: Command | None = None
+        self.start: int | None = None
         self._steps = 0
         self.fault = ''
 
@@ -63,7 +63,7 @@ class RealTimeSimulation:
         if len(self._pending) > MAX_PENDING:
             self.command_in_force = self._pending.popleft()[1]
 
-    def advance(self, now: int) -> Optional[str]:
+    def advance(self, now: int) -> str | None:
         """Integrate up to clock time `now` - delay [ns]; returns a warning if the
         simulation slipped (fell more than MAX_CATCH_UP behind), else None."""
         target = now - self.delay
@@ -90,7 +90,7 @@ class RealTimeSimulation:
         try:
             for _ in range(due):
                 self._take_effect(self.now())
-                self.simulator.step(self.command_in_force)
+                self.simulator.step(self._in_force())
                 self._steps += 1
         except IsoglideError as error:
             sim = self.simulator
@@ -110,12 +110,16 @@ class RealTimeSimulation:
         if taken > 1:
             self.counts['superseded_commands'] += taken - 1
 
+    def _in_force(self) -> Command:
+        assert self.command_in_force is not None   # the brakes are released by a command
+        return self.command_in_force
+
     def now(self) -> int:
         """The simulated time of the current state on the clock [ns]."""
         assert self.start is not None
         return self.start + int(round(self._steps * NS_PER_S / self.simulator.rate))
 
-    def measured(self, now: int) -> Tuple[int, tuple]:
+    def measured(self, now: int) -> tuple[int, tuple]:
         """(stamp [ns], (q, qd, force)) of what the drives report at clock time `now`:
         braked at rest before the first command, braked where it stopped after a fault,
         else the state and the applied (saturated) force."""
@@ -125,7 +129,7 @@ class RealTimeSimulation:
             return now - self.delay, (sim.q, zero, zero)
         if self.fault:
             return self.now(), (sim.q, zero, zero)
-        return self.now(), (sim.q, sim.qd, sim.applied_force(self.command_in_force))
+        return self.now(), (sim.q, sim.qd, sim.applied_force(self._in_force()))
 
 
 __all__ = ['COUNTS', 'MAX_CATCH_UP', 'MAX_PENDING', 'RealTimeSimulation', 'STAMP_WINDOW']

@@ -16,7 +16,8 @@ MS = 1_000_000
 DELAY, TICK = 20 * MS, 2 * MS    # the node's defaults: 20 ms behind, joint_states at 500 Hz
 
 
-def simulation(drive=Drive()):
+def simulation(drive=None):
+    drive = Drive() if drive is None else drive
     return RealTimeSimulation(Simulator(PARAMS, drive, P1, rate=2000.0), DELAY, TICK)
 
 
