@@ -33,7 +33,7 @@ from isoglide_ros.nodes.record_node import write_messages
 from isoglide_ros.model.paper import P1
 from isoglide_ros.model.params import RobotParams
 from isoglide_ros.identification.regressor import barycentric, base_parameters, regressor
-from isoglide_ros.io.bags import read_run
+from isoglide_ros.io.run_files import read_run
 from isoglide_ros.sim.simulator import SensorNoise, track
 
 CONFIG = os.path.join(os.path.dirname(__file__), '..', 'config', 'isoglide_t3.yaml')

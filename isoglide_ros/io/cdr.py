@@ -9,10 +9,14 @@ the 4-byte encapsulation header, primitives are aligned to their size relative t
 of the payload, a string is a uint32 length (with its NUL) and its bytes, a sequence a uint32
 count and its elements. JointState: header (stamp: int32 sec, uint32 nanosec; frame_id
 string), name (sequence<string>), position, velocity, effort (sequence<double>). Any other
-encapsulation (big endian, XCDR2) is left to rclpy: :func:`read_joint_state` returns None.
+encapsulation (big endian, XCDR2) is left to rclpy: :func:`read_joint_state` returns None,
+and :meth:`JointStateReader.fields` deserializes it with rclpy (imported there only: the
+module needs no ROS). This is the package's one JointState decoder: the nodes' hot topics
+and the bags that identification reads (:mod:`isoglide_ros.io.bags`) go through it.
 """
 
 import struct
+from collections.abc import Sequence
 
 from isoglide_ros.errors import MessageError
 
@@ -20,12 +24,16 @@ _LITTLE_ENDIAN_CDR = b'\x00\x01'
 _UINT = struct.Struct('<I')
 _STAMP = struct.Struct('<iI')
 
+# (sec, nanosec, names, position, velocity, effort) of a JointState
+JointStateFields = tuple[int, int, tuple[str, ...], tuple[float, ...], tuple[float, ...],
+                         tuple[float, ...]]
 
-def _align(offset, size):
+
+def _align(offset: int, size: int) -> int:
     return offset + (-offset % size)
 
 
-def read_stamp(raw):
+def read_stamp(raw: bytes) -> tuple[int, int]:
     """(sec, nanosec) of the header that a serialized message starts with; (0, 0) if the
     bytes are not little-endian XCDR1 or too short."""
     if raw[:2] != _LITTLE_ENDIAN_CDR or len(raw) < 12:
@@ -33,7 +41,7 @@ def read_stamp(raw):
     return _STAMP.unpack_from(raw, 4)
 
 
-def _names_block(names):
+def _names_block(names: Sequence[str]) -> bytes:
     """The bytes of a name sequence as they follow an aligned count (zero padding)."""
     block = bytearray(_UINT.pack(len(names)))
     for name in names:
@@ -51,12 +59,12 @@ class JointStateReader:
         expected: the names most messages will carry, in order (or ()).
     """
 
-    def __init__(self, expected=()):
+    def __init__(self, expected: Sequence[str] = ()) -> None:
         self._expected = tuple(expected)
         self._block = _names_block(self._expected) if self._expected else None
 
-    def read(self, raw):
-        """The fields of a serialized JointState.
+    def read(self, raw: bytes) -> JointStateFields | None:
+        """The fields of a serialized JointState (little-endian XCDR1).
 
         Args:
             raw: the message's bytes, as a raw subscription hands them over.
@@ -99,9 +107,9 @@ class JointStateReader:
                                f'JointState: cannot read its bytes ({error})') from None
         return (sec, nanosec, names) + tuple(arrays)
 
-
-    def fields(self, raw):
-        """read(raw), or, for another encoding, the same fields as rclpy deserializes them."""
+    def fields(self, raw: bytes) -> JointStateFields:
+        """read(raw), or, for another encoding, the same fields as rclpy deserializes them
+        (rclpy imported then; its RuntimeError for bytes it cannot read)."""
         fields = self.read(raw)
         if fields is None:
             from rclpy.serialization import deserialize_message
@@ -112,7 +120,7 @@ class JointStateReader:
         return fields
 
 
-def _read_names(raw, o):
+def _read_names(raw: bytes, o: int) -> tuple[tuple[str, ...], int]:
     """(names, offset after them) of the name sequence whose count is at `o`."""
     count = _UINT.unpack_from(raw, o)[0]
     o += 4
@@ -134,12 +142,12 @@ class _Layout:
     """The bytes of a message that starts with a std_msgs/Header, built field by field:
     the encapsulation, the stamp (zero: written per message) and the frame_id first."""
 
-    def __init__(self, frame_id):
+    def __init__(self, frame_id: str) -> None:
         self.buffer = bytearray(b'\x00\x01\x00\x00') + bytes(8)
         frame = frame_id.encode() + b'\x00'
         self.put(_UINT.pack(len(frame)) + frame, 4)
 
-    def put(self, data, alignment):
+    def put(self, data: bytes, alignment: int) -> int:
         """Append `data` aligned to `alignment` in the payload; its offset in the buffer."""
         self.buffer.extend(bytes(-(len(self.buffer) - 4) % alignment))
         start = len(self.buffer)
@@ -159,7 +167,8 @@ class JointStateWriter:
         effort: False leaves the effort array empty (a setpoint: position and velocity).
     """
 
-    def __init__(self, names, frame_id='', size=None, effort=True):
+    def __init__(self, names: Sequence[str], frame_id: str = '', size: int | None = None,
+                 effort: bool = True) -> None:
         self.size = len(names) if size is None else size
         layout = _Layout(frame_id)
         layout.put(_names_block(names), 4)
@@ -172,7 +181,8 @@ class JointStateWriter:
         self._values = struct.Struct(f'<{self.size}d')
         self._buffer = layout.buffer
 
-    def write(self, sec, nanosec, position, velocity, effort=()):
+    def write(self, sec: int, nanosec: int, position: Sequence[float],
+              velocity: Sequence[float], effort: Sequence[float] = ()) -> bytes:
         """The bytes of a JointState with this stamp and these values (`size` floats
         each; ignored where the array is empty)."""
         buffer, pack = self._buffer, self._values.pack_into
@@ -192,7 +202,7 @@ class SetpointTrajectoryWriter:
     time_from_start (int32 sec, uint32 nanosec)).
     """
 
-    def __init__(self, names, frame_id=''):
+    def __init__(self, names: Sequence[str], frame_id: str = '') -> None:
         self.size = len(names)
         layout = _Layout(frame_id)
         layout.put(_names_block(names), 4)
@@ -206,9 +216,15 @@ class SetpointTrajectoryWriter:
         self._values = struct.Struct(f'<{self.size}d')
         self._buffer = layout.buffer
 
-    def write(self, sec, nanosec, positions, velocities, accelerations):
+    def write(self, sec: int, nanosec: int, positions: Sequence[float],
+              velocities: Sequence[float], accelerations: Sequence[float]) -> bytes:
+        """The bytes of the setpoint's trajectory with this stamp and these values."""
         buffer, pack = self._buffer, self._values.pack_into
         _STAMP.pack_into(buffer, 4, sec, nanosec)
         for offset, values in zip(self._offsets, (positions, velocities, accelerations)):
             pack(buffer, offset, *values)
         return bytes(buffer)
+
+
+__all__ = ['JointStateFields', 'JointStateReader', 'JointStateWriter',
+           'SetpointTrajectoryWriter', 'read_joint_state', 'read_stamp']

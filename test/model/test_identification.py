@@ -21,7 +21,9 @@ from isoglide_ros.model.params import RobotParams
 from isoglide_ros.identification.physical_parameters import (
     MIN_MASS, params_from_barycentric, physical_parameters, physical_violations)
 from isoglide_ros.identification.regressor import PARAMETER_NAMES, barycentric, base_parameters, regressor
-from isoglide_ros.io.bags import RunData, read_csv, read_run, write_csv
+from isoglide_ros.io.csv_runs import read_csv, write_csv
+from isoglide_ros.io.run_data import RunData
+from isoglide_ros.io.run_files import read_run
 from isoglide_ros.sim.simulator import off_nominal_robot
 from isoglide_ros.planning.trajectory import plan_quintic
 

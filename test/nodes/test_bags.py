@@ -3,19 +3,21 @@ same as MCAP, the metadata of ROS 2 Jazzy; identify's answers to bad input."""
 
 import json
 import os
+import struct
 import sys
 
 import numpy as np
 import pytest
 import yaml
-from rclpy.serialization import deserialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 
 from isoglide_ros.cli import identify as identify_cli
 from isoglide_ros.errors import IdentificationError
 from isoglide_ros.nodes.convert import joint_state
 from isoglide_ros.nodes.record_node import write_messages
-from isoglide_ros.io.bags import bag_messages, read_run
+from isoglide_ros.io.bags import JOINT_STATE, BagWriter, bag_messages
+from isoglide_ros.io.run_files import read_run
 
 NAMES = ('q_a', 'q_b', 'q_c')
 START = 1_750_000_000_123_456_789   # ns
@@ -165,20 +167,57 @@ def test_standing_still_is_too_little_excitation(tmp_path, capsys):
     assert not output.exists()
 
 
-def test_joint_state_parser_matches_rclpy(rng):
-    """Fast DDS pads a message to 8 bytes (rosbags 0.11 refuses such JointStates): every
-    shape reads as rclpy reads it."""
-    from rclpy.serialization import serialize_message
-    from isoglide_ros.io.bags import parse_joint_state
-    for _ in range(200):
-        count = int(rng.integers(0, 6))
-        names = [''.join(rng.choice(list('abcdefgh_'), int(rng.integers(1, 12))))
-                 for _ in range(count)]
-        arrays = [rng.normal(size=count if rng.random() < 0.7 else 0) for _ in range(3)]
-        msg = joint_state(names, int(rng.integers(0, 2 ** 31 * 10 ** 9)), *arrays)
-        msg.header.frame_id = 'base' * int(rng.integers(0, 3))
-        parsed = parse_joint_state(serialize_message(msg))
-        assert parsed.stamp == msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec
-        assert parsed.name == list(msg.name)
-        for field in ('position', 'velocity', 'effort'):
-            assert parsed._asdict()[field].tolist() == list(getattr(msg, field))
+def big_endian_joint_state(sec, nanosec, frame_id, names, arrays):
+    """A JointState in big-endian CDR (encapsulation 0x0000), written out from the CDR rules:
+    each primitive aligned to its size from the start of the payload."""
+    out = bytearray(b'\x00\x00\x00\x00')
+
+    def put(fmt, *values):
+        out.extend(bytes(-(len(out) - 4) % struct.calcsize('>' + fmt[-1])))
+        out.extend(struct.pack('>' + fmt, *values))
+
+    def string(text):
+        data = text.encode() + b'\0'
+        put('I', len(data))
+        out.extend(data)
+
+    put('iI', sec, nanosec)
+    string(frame_id)
+    put('I', len(names))
+    for name in names:
+        string(name)
+    for values in arrays:
+        put('I', len(values))
+        if len(values):
+            put(f'{len(values)}d', *values)
+    return bytes(out)
+
+
+def test_a_bag_reads_every_shape_of_joint_state(tmp_path, rng):
+    """Fast DDS pads a message to 8 bytes (rosbags 0.11 refuses such JointStates): other
+    joints, names and frame ids of any length, joints in any order, and big-endian messages
+    (read by rclpy) all give the recorded values of the robot's joints."""
+    expected = []
+    with BagWriter(tmp_path / 'bag') as bag:
+        bag.add_topic('/joint_states', JOINT_STATE)
+        for k in range(300):
+            extra = [''.join(rng.choice(list('abcdefgh_'), int(rng.integers(1, 12))))
+                     for _ in range(int(rng.integers(0, 3)))]
+            names = list(rng.permutation(list(NAMES) + extra))
+            arrays = [rng.normal(size=len(names)) for _ in range(3)]
+            stamp = START + 2_000_000 * k
+            frame_id = 'base' * int(rng.integers(0, 3))
+            if k % 3:
+                msg = joint_state(names, stamp, *arrays)
+                msg.header.frame_id = frame_id
+                raw = serialize_message(msg)
+            else:
+                raw = big_endian_joint_state(*divmod(stamp, 10 ** 9), frame_id, names,
+                                             [a.tolist() for a in arrays])
+            bag.write('/joint_states', stamp, raw)
+            expected.append([[a[names.index(j)] for j in NAMES] for a in arrays])
+    run = read_run(tmp_path / 'bag', NAMES)
+    expected = np.array(expected)
+    np.testing.assert_allclose(run.t, np.arange(300) * 2e-3, rtol=0, atol=1e-12)   # < 1 ns
+    for got, want in zip((run.q, run.qd, run.effort), np.moveaxis(expected, 1, 0)):
+        np.testing.assert_array_equal(got, want)

@@ -27,7 +27,7 @@ from isoglide_ros.nodes.parameters import robot_params_of
 from isoglide_ros.model.paper import P1, P2
 from isoglide_ros.model.params import RobotParams
 from isoglide_ros.identification.regressor import barycentric
-from isoglide_ros.io.bags import RunData
+from isoglide_ros.io.run_data import RunData
 from isoglide_ros.sim.simulator import off_nominal_robot, SensorNoise, track
 from isoglide_ros.planning.trajectory import plan_quintic
 

@@ -8,7 +8,8 @@ import yaml
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
-from isoglide_ros.io.bags import bag_messages, read_run
+from isoglide_ros.io.bags import bag_messages
+from isoglide_ros.io.run_files import read_run
 
 NAMES = ('q_a', 'q_b', 'q_c')
 
