@@ -26,7 +26,9 @@ from isoglide_ros.errors import IdentificationError, IsoglideError
 from isoglide_ros.identification.fit import CUTOFF, FILTER_ORDER, identify, write_params_file
 from isoglide_ros.identification.report import plot_forces, report_text
 from isoglide_ros.model.params import RobotParams
-from isoglide_ros.io.bags import DEFAULT_TOPIC, read_csv, read_run
+from isoglide_ros.io.bags import DEFAULT_TOPIC
+from isoglide_ros.io.csv_runs import read_csv
+from isoglide_ros.io.run_files import read_run
 
 EXIT_PARAMETERS = 1
 
