@@ -17,10 +17,10 @@ The dynamics node's forces are checked against inverse_dynamics at the exact sta
 stream before any figure is printed, and its own counts (from /diagnostics) say whether a
 loss happened before it or after it.
 
-CPU: each subject's process CPU time (isoglide_ros.tools.process_graph, from /proc) over its own phases
-(warm-up and settling included), per message sent to it, and as a % of one core over those
-phases; the ratio is to the relay's CPU per message at the same rate. The processes run on
-isoglide_ros.tools.process_graph (the nodes from the source tree).
+CPU: each subject's process CPU time (isoglide_ros.tools.process_graph, from /proc) over its
+own phases (warm-up and settling included), per message sent to it, and as a % of one core
+over those phases; the ratio is to the relay's CPU per message at the same rate. The
+processes run on isoglide_ros.tools.process_graph (the nodes from the source tree).
 
     PYTHONPATH=. .venv/bin/python bench/bench_dynamics_node.py [--seconds 1] [--rounds 6]
         [--depth 100] [--json out.json]
@@ -43,6 +43,7 @@ import numpy as np
 
 from baseline_nodes import qos as _qos  # bench/ is the script's folder
 from cpu_table import CpuCount, print_cpu_table
+from isoglide_ros.constants import NS_PER_S, S_PER_NS
 from isoglide_ros.tools.executables import Executables
 from isoglide_ros.tools.process_graph import NodeGraph, use_local_domain
 
@@ -99,7 +100,7 @@ def receive_main(path, depth):
                     arrival = clock()
                     msg = taken[0]
                     effort = tuple(msg.effort) if len(msg.effort) == 3 else (math.nan,) * 3
-                    rows.append((k, msg.header.stamp.sec * 1_000_000_000
+                    rows.append((k, msg.header.stamp.sec * NS_PER_S
                                  + msg.header.stamp.nanosec, arrival) + effort)
     finally:
         data = np.array(rows, dtype=object).reshape(-1, 6)
@@ -143,11 +144,11 @@ def prepare(joint_state, rate, seconds, start_ns):
     """The messages of one phase, built before it starts: stamped with their planned times
     t0 + k / rate from now on (as the trajectory node stamps its stream)."""
     t0 = time.time_ns() + 500_000_000   # 0.5 s ahead: time to build them
-    period = 1e9 / rate
+    period = NS_PER_S / rate
     stamps = [t0 + round(k * period) for k in range(int(rate * seconds))]
     msgs = []
     for stamp in stamps:
-        q, qd = paper_state((stamp - start_ns) * 1e-9)
+        q, qd = paper_state((stamp - start_ns) * S_PER_NS)
         msgs.append(joint_state(NAMES, stamp, q, qd))
     return np.array(stamps, dtype=np.int64), msgs
 
@@ -163,14 +164,14 @@ def send(pub, joint_state, rate, seconds, start_ns, on_start=None):
     otherwise flood every queue and count its own stall as the subject's loss).
     """
     stamps, msgs = prepare(joint_state, rate, WARMUP + seconds, start_ns)
-    measured = stamps[0] + round(WARMUP * 1e9)
-    period = 1e9 / rate
+    measured = stamps[0] + round(WARMUP * NS_PER_S)
+    period = NS_PER_S / rate
     sent, times = [], []
     clock = time.time_ns
     gc.collect()
     first = int(stamps[0]) - clock()
     if first > 0:
-        time.sleep(first * 1e-9)
+        time.sleep(first * S_PER_NS)
     if on_start is not None:
         on_start()
     gc.disable()   # no collector pause inside the phase (it lasts seconds)
@@ -180,7 +181,7 @@ def send(pub, joint_state, rate, seconds, start_ns, on_start=None):
             if now > stamp + period:
                 continue                       # more than a period late: skip it
             if stamp > now:
-                time.sleep((stamp - now) * 1e-9)
+                time.sleep((stamp - now) * S_PER_NS)
             times.append(clock())
             pub.publish(msg)
             sent.append(stamp)
@@ -199,12 +200,12 @@ def check_forces(stamps, efforts, start_ns):
     from isoglide_ros.model.params import RobotParams
     params = RobotParams.from_yaml(CONFIG)
     assert len(stamps) > 100 and np.isfinite(efforts).all(), 'no forces received'
-    spacing = np.diff(stamps, prepend=stamps[0] - 10**9)
+    spacing = np.diff(stamps, prepend=stamps[0] - NS_PER_S)
     regular = (spacing <= 1_000_000) & (np.roll(spacing, 1) <= 1_000_000)
     regular[:2] = False
     pick = np.flatnonzero(regular)[::7]
     assert len(pick) > 100, 'too few regular samples to check the forces'
-    exact = inverse_dynamics(params, *paper_states((stamps[pick] - start_ns) * 1e-9))
+    exact = inverse_dynamics(params, *paper_states((stamps[pick] - start_ns) * S_PER_NS))
     error = float(np.abs(efforts[pick] - exact).max())
     assert error < 1e-3, f'dynamics_node forces off by {error} N'
     return error

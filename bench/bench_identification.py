@@ -18,14 +18,14 @@ parameter file and the PNG), its stages, and the baseline:
 
 import argparse
 import os
-import statistics
 import tempfile
-import time
 
 import numpy as np
 import scipy.signal
 
+from timing import call_times  # bench/ is the script's folder
 from isoglide_ros.cli.identify import run_identification
+from isoglide_ros.constants import NS_PER_S
 from isoglide_ros.identification.excitation import design_excitation
 from isoglide_ros.identification.fit import CUTOFF, fit, identify, prepare, segments
 from isoglide_ros.nodes.convert import joint_state
@@ -68,12 +68,9 @@ def baseline(nominal, run, cutoff=CUTOFF):
 
 
 def timed(function, repeats):
-    times, result = [], None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = function()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times), result
+    """(the median time of `repeats` calls [s], the last call's result)."""
+    times, result = call_times(function, repeats)
+    return float(np.median(times)), result
 
 
 def main():
@@ -91,10 +88,10 @@ def main():
         t, q, qd, force = track(true, nominal, excitation, rate=args.rate)
         q, qd, force = SensorNoise(effort=1.0).measure(np.random.default_rng(0), q, qd, force)
         bag = os.path.join(folder, 'bag')
-        start = 1_760_000_000 * 10 ** 9
+        start = 1_760_000_000 * NS_PER_S
         write_messages(bag, '/joint_states', [
-            (start + int(round(tk * 1e9)), joint_state(nominal.joint_names,
-                                                       start + int(round(tk * 1e9)), *row))
+            (start + int(round(tk * NS_PER_S)), joint_state(nominal.joint_names,
+                                                       start + int(round(tk * NS_PER_S)), *row))
             for tk, *row in zip(t, q, qd, force)])
         output = os.path.join(folder, 'identified.yaml')
         print(f'run: {t[-1]:.0f} s at {args.rate:g} Hz = {len(t)} joint states (MCAP bag of '

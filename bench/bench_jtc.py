@@ -1,5 +1,6 @@
-"""Whole trajectories for JTC (isoglide_ros.planning.jtc): annotation throughput [points/s] beside a
-per-point loop doing the same work in the same run, and the points effort_tolerance adds.
+"""Whole trajectories for JTC (isoglide_ros.planning.jtc): annotation throughput [points/s]
+beside a per-point loop doing the same work in the same run, and the points effort_tolerance
+adds.
 
 - batch: annotate_trajectory on a 1000-point trajectory (the paper's move, quintic), with
   effort_tolerance: the whole-path check, the forces at the points and the 17 check samples
@@ -24,6 +25,8 @@ import time
 
 import numpy as np
 
+from timing import median_time  # bench/ is the script's folder
+from isoglide_ros.constants import NS_PER_S
 from isoglide_ros.planning.feedforward import model_forces
 from isoglide_ros.planning.jtc import (
     CURVATURE_SAFETY, SAMPLES, JointTrajectorySpline, annotate_trajectory, check_trajectory,
@@ -80,15 +83,6 @@ def check_grid(params, spline):
     return check_trajectory(params, spline)[0]
 
 
-def median_time(function, repeats):
-    runs = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        runs.append(time.perf_counter() - start)
-    return float(np.median(runs))
-
-
 def paper_message(n, order=(2, 0, 1)):
     """The paper's move as an n-point JointTrajectory, joints listed in `order`."""
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -99,7 +93,7 @@ def paper_message(n, order=(2, 0, 1)):
         point = JointTrajectoryPoint(positions=q[k].tolist(), velocities=qd[k].tolist(),
                                      accelerations=qdd[k].tolist())
         point.time_from_start.sec, point.time_from_start.nanosec = divmod(
-            round(t[k] * 1e9), 10**9)
+            round(t[k] * NS_PER_S), NS_PER_S)
         msg.points.append(point)
     return msg
 
@@ -164,7 +158,7 @@ def stream_figures(n, seconds, rounds):
     executor.add_node(node)
     big = paper_message(n)
     results = {'stream alone': [], f'beside {n}-point trajectories': []}
-    stamp = 1_700_000_000 * 10**9
+    stamp = 1_700_000_000 * NS_PER_S
     try:
         deadline = time.monotonic() + 30
         while not (pub.get_subscription_count() and trajectories.get_subscription_count()):

@@ -29,11 +29,11 @@ every sample (here: within the limit to 1e-9, what feedforward.check_move allows
 import argparse
 import os
 import sys
-import time
 import timeit
 
 import numpy as np
 
+from timing import percentiles_ms  # bench/ is the script's folder
 from isoglide_ros.planning.feedforward import check_move, model_forces, shortest_quintic
 from isoglide_ros.model.paper import P1, P2
 from isoglide_ros.model.params import RobotParams, with_arms
@@ -74,12 +74,7 @@ def excess(params, move, rate):
 
 def planning_ms(plan, repeat):
     """p50 and p99 of the planning time [ms] over `repeat` calls."""
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        plan()
-        times.append(time.perf_counter() - start)
-    return tuple(1e3 * float(v) for v in np.percentile(times, [50, 99]))
+    return percentiles_ms(plan, repeat, (50, 99))
 
 
 def friction_rows(repeat):

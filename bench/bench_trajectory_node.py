@@ -21,8 +21,9 @@ whole joint_goal callback (message -> arrays, plan, check, status) while it move
 CPU: after each rate's stream, the same stream from a bare timer node (bench/baseline_nodes.py
 `timer`: the same two messages a tick, refilled from a fixed state, the same `run`, timer and
 subscriber; the floor of any node that streams these setpoints). For each, the process CPU
-time (isoglide_ros.tools.process_graph, from /proc) over the measured window, per tick received (a tick is
-two messages), as a % of one core, and the trajectory node's ratio to the timer's per tick.
+time (isoglide_ros.tools.process_graph, from /proc) over the measured window, per tick
+received (a tick is two messages), as a % of one core, and the trajectory node's ratio to
+the timer's per tick.
 
     PYTHONPATH=. .venv/bin/python bench/bench_trajectory_node.py [--seconds 10] [--json f]
 """
@@ -37,6 +38,7 @@ import timeit
 import numpy as np
 
 from cpu_table import CpuCount, print_cpu_table  # bench/ is the script's folder
+from isoglide_ros.constants import NS_PER_S
 from isoglide_ros.tools.executables import Executables
 from isoglide_ros.tools.process_graph import NodeGraph, use_local_domain
 
@@ -45,7 +47,6 @@ CONFIG = str(Executables.source().params_file)
 SUBJECTS = ('trajectory_node', 'trajectory_node fused', 'timer')
 RATES = (500, 1000)   # Hz
 WARMUP = 0.5          # s, not measured
-NS = 1_000_000_000
 NAMESPACE = f'/bench_trajectory_{os.getpid()}'   # apart from other runs on the same domain
 TIMER_NAMESPACE = NAMESPACE + '_timer'
 
@@ -91,7 +92,7 @@ def receive(node, seconds, namespace, process):
             while (taken := setpoints.handle.take_message(JointState, False)) is not None:
                 arrivals.append(time.time_ns())
                 stamp = taken[0].header.stamp
-                stamps.append(stamp.sec * NS + stamp.nanosec)
+                stamps.append(stamp.sec * NS_PER_S + stamp.nanosec)
                 positions.append(tuple(taken[0].position))
                 if end is None:
                     end = time.monotonic() + WARMUP + seconds
@@ -119,7 +120,7 @@ def check_stream(stamps, positions, start):
     assert start is not None, 'no moving status received'
     move = plan_quintic(P1, (0, 0, 0), (0, 0, 0), P2, duration=DURATION)
     pick = np.arange(0, len(stamps), 97)
-    expected = move.at((stamps[pick] - start) / NS)[0]
+    expected = move.at((stamps[pick] - start) / NS_PER_S)[0]
     error = np.abs(positions[pick] - expected).max()
     assert error < 1e-12, f'setpoints off the library trajectory by {error} m'
     assert np.all(np.diff(stamps) > 0), 'stamps not strictly increasing'
@@ -144,9 +145,9 @@ def stream_figures(rate, seconds, node):
                                               '--rate', str(float(rate))])
         cpu['timer'] = receive(node, seconds, TIMER_NAMESPACE, timer)[4]
     check_stream(stamps, positions, start)
-    keep = arrivals >= arrivals[0] + WARMUP * NS
+    keep = arrivals >= arrivals[0] + WARMUP * NS_PER_S
     stamps, arrivals = stamps[keep], arrivals[keep]
-    period_ns = NS / rate
+    period_ns = NS_PER_S / rate
     periods = np.diff(arrivals) / 1e3                       # us
     jitter = np.abs(periods - period_ns / 1e3)
     latency = (arrivals - stamps) / 1e3
@@ -154,7 +155,7 @@ def stream_figures(rate, seconds, node):
     pct = (50, 99, 100)
     return {
         'received': int(len(stamps)), 'missing': int(grid - len(stamps)),
-        'achieved_rate': (len(arrivals) - 1) / ((arrivals[-1] - arrivals[0]) / NS),
+        'achieved_rate': (len(arrivals) - 1) / ((arrivals[-1] - arrivals[0]) / NS_PER_S),
         'period_us': dict(zip(('p50', 'p99', 'max'), np.percentile(periods, pct).tolist())),
         'jitter_us': dict(zip(('p50', 'p99', 'max'), np.percentile(jitter, pct).tolist())),
         'latency_us': dict(zip(('p50', 'p99', 'max'), np.percentile(latency, pct).tolist())),

@@ -1,5 +1,6 @@
 """The benches' CPU table: process CPU time per message handled, beside a baseline node's in
-the same run (imported by the bench scripts; CPU read by isoglide_ros.tools.process_graph from /proc)."""
+the same run (imported by the bench scripts; CPU read by isoglide_ros.tools.process_graph
+from /proc)."""
 
 
 class CpuCount:

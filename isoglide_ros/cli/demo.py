@@ -35,11 +35,11 @@ from pathlib import Path
 import numpy as np
 
 from isoglide_ros.cli import demo_report
+from isoglide_ros.constants import AXES, NS_PER_S
 from isoglide_ros.tools.executables import DEFAULT_BUILD_DIR, MODES, NODES, find_executables
 from isoglide_ros.tools.process_graph import GraphError, NodeGraph, use_local_domain
 from isoglide_ros.model.paper import DURATION, P1, P2
 
-NS = 1_000_000_000
 SHORT_DURATION = 3.0     # s: the shortest quintic P1 -> P2 within the trajectory node's limits
 SIMULATOR_DELAY = 0.25   # s: the simulated time lags the clock so, to absorb CPU starvation
 # every move of the demo: the goal comes from the demo, the simulator absorbs starvation
@@ -131,8 +131,8 @@ def run_move(demo, label, log_name, goal, overrides=None, nodes=NODES, params_fi
                                                       nodes, params_file, bag, hold)
         what = [f'{n} {k.replace("_", " ")} at the simulator' for k, n in disturbed.items()]
         t, _ = recording.arrays('feedforward')
-        t = t[(t >= start) & (t <= end + int(demo.args.settle * NS))]
-        gap = np.max(np.diff(t)) / NS if len(t) > 1 else math.inf
+        t = t[(t >= start) & (t <= end + int(demo.args.settle * NS_PER_S))]
+        gap = np.max(np.diff(t)) / NS_PER_S if len(t) > 1 else math.inf
         if gap > MAX_COMMAND_GAP:
             what.append(f'{gap * 1e3:.0f} ms without a force')
         if not what:
@@ -224,14 +224,14 @@ def _play_move(demo, label, log_name, goal, overrides, nodes, params_file, bag, 
                                     f'{status_value(status[-1], "reason")}')
                 start = int(status_value(status[-1], 'start_time'))
                 duration = float(status_value(status[-1], 'duration'))
-                end = start + int(round(duration * NS))
+                end = start + int(round(duration * NS_PER_S))
 
                 def moving():
-                    done = (tracks['states'].stamps[-1] - start) / NS if tracks['states'] \
+                    done = (tracks['states'].stamps[-1] - start) / NS_PER_S if tracks['states'] \
                         else 0.0
                     return f'moving, t = {min(max(done, 0.0), duration):4.1f} / {duration:g} s'
 
-                spin_until(graph, lambda: recorded(end + int(args.settle * NS)),
+                spin_until(graph, lambda: recorded(end + int(args.settle * NS_PER_S)),
                            duration + args.settle + args.timeout, moving)
                 recorded_at = time.time_ns()
                 spin_until(graph, lambda: simulator[-1][0] >= recorded_at, args.timeout,
@@ -323,7 +323,7 @@ def act_time_optimal(demo):
     from isoglide_ros.planning.feedforward import shortest_quintic
     from isoglide_ros.model.params import RobotParams
 
-    limits = {f'arm_{a}.drive.force_limit': TIME_OPTIMAL_LIMIT for a in 'abc'}
+    limits = {f'arm_{a}.drive.force_limit': TIME_OPTIMAL_LIMIT for a in AXES}
     overrides = {'trajectory_node': {'generator': 'time_optimal', 'publish_feedforward': True,
                                      **FAST, **limits},
                  'simulator_node': limits}

@@ -4,10 +4,9 @@ from pathlib import Path
 
 import numpy as np
 
+from isoglide_ros.constants import AXES, NS_PER_S
 from isoglide_ros.model.paper import DURATION, P1, P2, PAPER_LEVELS, force_levels
 
-AXES = ('a', 'b', 'c')
-NS = 1_000_000_000
 
 
 class MoveRun:
@@ -20,13 +19,13 @@ class MoveRun:
     """
 
     def __init__(self, recording, start, end, settle):
-        until = end + int(settle * NS)
-        self.duration = (end - start) / NS
+        until = end + int(settle * NS_PER_S)
+        self.duration = (end - start) / NS_PER_S
 
         def window(topic):
             t, values = recording.arrays(topic)
             keep = (t >= start) & (t <= until)
-            return ((t[keep] - start) / NS,) + tuple(v[keep] for v in values)
+            return ((t[keep] - start) / NS_PER_S,) + tuple(v[keep] for v in values)
 
         self.t_sp, self.q_sp, self.qd_sp, self.qdd_sp = window('setpoints')
         self.t_ff, self.force_ff = window('feedforward')
@@ -36,7 +35,7 @@ class MoveRun:
                              f'{len(self.t_ff)} forces, {len(self.t_js)} joint_states')
         # all setpoints (not only the window) to interpolate the planned q at each state
         t_all, (q_all, _, _) = recording.arrays('setpoints')
-        planned = np.column_stack([np.interp(self.t_js, (t_all - start) / NS, q_all[:, k])
+        planned = np.column_stack([np.interp(self.t_js, (t_all - start) / NS_PER_S, q_all[:, k])
                                    for k in range(3)])
         self.error = self.q_js - planned                         # m
         steps = np.diff(self.t_sp)

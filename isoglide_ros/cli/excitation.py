@@ -5,10 +5,11 @@
                [--max-excursion E] [--clearance C] [--spacing 0.1]
 
 A finite Fourier series per axis from rest at --start back to rest there, its coefficients
-optimized for the condition number of the base regressor (isoglide_ros.identification.excitation), within
-the workspace (singularity margin plus --clearance), the drives' force and velocity limits
-and the kinematic limits given. Written as a trajectory_msgs/JointTrajectory YAML (positions,
-velocities, accelerations every --spacing s), as ``ros2 topic pub`` takes it:
+optimized for the condition number of the base regressor
+(isoglide_ros.identification.excitation), within the workspace (singularity margin plus
+--clearance), the drives' force and velocity limits and the kinematic limits given. Written
+as a trajectory_msgs/JointTrajectory YAML (positions, velocities, accelerations every
+--spacing s), as ``ros2 topic pub`` takes it:
 
     ros2 topic pub --once /joint_trajectory trajectory_msgs/msg/JointTrajectory \\
         "$(cat excitation.yaml)"
@@ -25,6 +26,7 @@ import numpy as np
 import yaml
 
 from isoglide_ros.identification import excitation as ex
+from isoglide_ros.constants import AXES
 from isoglide_ros.errors import IsoglideError
 from isoglide_ros.identification.fit import WARN_CONDITION
 from isoglide_ros.model.paper import P1
@@ -99,7 +101,8 @@ def make_excitation(params, output, start=P1, spacing=ex.SPACING, coefficients=N
         f'Excitation trajectory for identification (isoglide_ros excitation): Fourier series, '
         f'{excitation.harmonics} harmonics\n'
         f'of a {excitation.period:g} s period, {excitation.periods} periods = '
-        f'{excitation.duration:g} s, from rest at q = {np.round(start, 6).tolist()} m back to it.\n'
+        f'{excitation.duration:g} s, from rest at q = {np.round(start, 6).tolist()} m back to '
+        'it.\n'
         f'Condition number of the base regressor over a period: {condition:.1f}; peak |qd| '
         f'{np.round(peak_v, 3).tolist()} m/s.\n'
         f'type: trajectory_msgs/msg/JointTrajectory; send it with\n'
@@ -129,7 +132,7 @@ def main(argv=None):
     q, qd, qdd = excitation.at(t)
     print(f'excitation: {excitation.duration:g} s ({excitation.periods} x {excitation.period:g} '
           f's, {excitation.harmonics} harmonics), condition number {condition:.1f}')
-    for k, axis in enumerate('abc'):
+    for k, axis in enumerate(AXES):
         print(f'  axis {axis}: q in [{q[:, k].min():.4f}, {q[:, k].max():.4f}] m, '
               f'|qd| <= {np.abs(qd[:, k]).max():.3f} m/s, |qdd| <= {np.abs(qdd[:, k]).max():.3f} '
               f'm/s^2')

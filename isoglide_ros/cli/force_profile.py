@@ -21,6 +21,7 @@ import sys
 
 import numpy as np
 
+from isoglide_ros.constants import AXES
 from isoglide_ros.errors import DriveLimitError, IsoglideError, WorkspaceError
 from isoglide_ros.planning.feedforward import check_move, model_forces
 from isoglide_ros.model.paper import DURATION, P1, P2
@@ -29,7 +30,6 @@ from isoglide_ros.cli.plots import plot_profiles
 from isoglide_ros.planning.time_optimal import plan_time_optimal
 from isoglide_ros.planning.trajectory import plan_quintic, plan_ruckig
 
-AXES = ('a', 'b', 'c')
 COLUMNS = (['t'] + [f'q_{j}' for j in AXES] + [f'qd_{j}' for j in AXES]
            + [f'qdd_{j}' for j in AXES] + [f'F_A{j}' for j in AXES])
 UNITS = ['s'] + ['m'] * 3 + ['m/s'] * 3 + ['m/s^2'] * 3 + ['N'] * 3

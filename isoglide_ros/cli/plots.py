@@ -5,7 +5,7 @@ import matplotlib
 matplotlib.use('Agg')  # files only: no display needed
 import matplotlib.pyplot as plt  # noqa: E402
 
-JOINTS = ('a', 'b', 'c')
+from isoglide_ros.constants import AXES  # noqa: E402
 
 
 def plot_profiles(path, t, q, qd, qdd, forces, title, reference=None, force_limits=None,
@@ -25,7 +25,7 @@ def plot_profiles(path, t, q, qd, qdd, forces, title, reference=None, force_limi
     for ax, values, label in zip(axes[0], (q, qd, qdd),
                                  ('position q [m]', 'velocity q̇ [m/s]',
                                   'acceleration q̈ [m/s²]')):
-        for k, joint in enumerate(JOINTS):
+        for k, joint in enumerate(AXES):
             ax.plot(t, values[:, k], label=f'q_{joint}')
         ax.set(xlabel='t [s]', ylabel=label)
         ax.grid(True, alpha=0.3)
@@ -33,10 +33,10 @@ def plot_profiles(path, t, q, qd, qdd, forces, title, reference=None, force_limi
     if velocity_limits is not None:
         for row, limit in enumerate(sorted(set(velocity_limits))):
             axis = [k for k in range(3) if velocity_limits[k] == limit]
-            label = '' if len(axis) == 3 else ' (' + ', '.join(f'q_{JOINTS[k]}' for k in axis)
+            label = '' if len(axis) == 3 else ' (' + ', '.join(f'q_{AXES[k]}' for k in axis)
             _limit_lines(axes[0][1], qd[:, axis], limit, 'red', 'm/s' + (label and label + ')'),
                          row)
-    for k, (ax, joint) in enumerate(zip(axes[1], JOINTS)):
+    for k, (ax, joint) in enumerate(zip(axes[1], AXES)):
         ax.plot(t, forces[:, k], color=f'C{k}')
         for label, value in (reference or {}).items():
             if f'F_A{joint}' in label:

@@ -17,6 +17,7 @@ rclpy is imported when a Recorder is made.
 
 import time
 
+from isoglide_ros.constants import NS_PER_S
 from isoglide_ros.io.cdr import read_stamp   # no ROS import
 
 DEPTH = 1000   # queue of a recorded topic: seconds of a 1 kHz stream on a starved machine
@@ -26,7 +27,7 @@ def stamp_of(raw):
     """header.stamp [ns] of a serialized message that starts with a std_msgs/Header
     (JointState, JointTrajectory, ...)."""
     sec, nanosec = read_stamp(raw)
-    return sec * 1_000_000_000 + nanosec
+    return sec * NS_PER_S + nanosec
 
 
 class Track:
