@@ -4,7 +4,7 @@ beside a baseline in the same run.
 The run: a robot off the nominal one (heavier platform, other link masses, friction) plays
 the optimized excitation in the offline simulator at 1 kHz, with effort noise 1 N; its
 joint_states are written to an MCAP bag through the record node's writer (not timed). Timed:
-the whole command as `identify --bag ... --params ... --output ...` runs it
+the whole command as `identify --bag ... --params-file ... --output ...` runs it
 (cli.identify.run_identification: read the bag, identify with the bias check, write the
 parameter file and the PNG), its stages, and the baseline:
 

@@ -1,8 +1,8 @@
 """`excitation` / ``ros2 run isoglide_ros excitation``: write an excitation trajectory.
 
-    excitation --params nominal.yaml --output excitation.yaml [--start Q Q Q] [--period 15]
-               [--periods 4] [--harmonics 5] [--max-velocity V] [--max-acceleration A]
-               [--max-excursion E] [--clearance C] [--spacing 0.1]
+    excitation --params-file nominal.yaml --output excitation.yaml [--start Q Q Q]
+               [--period 15] [--periods 4] [--harmonics 5] [--max-velocity V]
+               [--max-acceleration A] [--max-excursion E] [--clearance C] [--spacing 0.1]
 
 A finite Fourier series per axis from rest at --start back to rest there, its coefficients
 optimized for the condition number of the base regressor
@@ -41,7 +41,8 @@ def parse_args(argv):
         prog='excitation', description='Write an excitation trajectory (Fourier series per '
         'axis, optimized for identification) as a JointTrajectory YAML.',
         epilog='Limits take one value for every axis or three (a, b, c).')
-    parser.add_argument('--params', help='nominal parameter file (default: the default robot)')
+    parser.add_argument('--params-file', metavar='NOMINAL_YAML',
+                        help='nominal parameter file (default: the default robot)')
     parser.add_argument('--node', help='node section of the parameter file to overlay on /**')
     parser.add_argument('--output', required=True, help='JointTrajectory YAML to write')
     parser.add_argument('--start', type=float, nargs=3, default=list(P1), metavar='Q',
@@ -118,7 +119,8 @@ def make_excitation(params, output, start=P1, spacing=ex.SPACING, coefficients=N
 def main(argv=None):
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
-        params = RobotParams.from_yaml(args.params, args.node) if args.params else RobotParams()
+        params = (RobotParams.from_yaml(args.params_file, args.node) if args.params_file
+                  else RobotParams())
         excitation, condition, size = make_excitation(
             params, args.output, args.start, args.spacing, args.coefficients,
             period=args.period, periods=args.periods, harmonics=args.harmonics,

@@ -1,7 +1,8 @@
 """`identify` / ``ros2 run isoglide_ros identify``: tune the parameter file from a recorded run.
 
-    identify --bag RUN_DIR [--topic /joint_states] --params nominal.yaml --output identified.yaml
-    identify --csv run.csv --params nominal.yaml --output identified.yaml
+    identify --bag RUN_DIR [--topic /joint_states] --params-file nominal.yaml \\
+        --output identified.yaml
+    identify --csv run.csv --params-file nominal.yaml --output identified.yaml
 
 Reads the joint states of a run (a rosbag2 directory, MCAP or sqlite3, as ``ros2 bag
 record`` or this package's ``record`` writes it; or a CSV file), identifies the base
@@ -46,7 +47,7 @@ def parse_args(argv):
                         '<joint>/position, <joint>/velocity, <joint>/effort (SI units)')
     parser.add_argument('--topic', default=DEFAULT_TOPIC,
                         help=f'sensor_msgs/JointState topic of the bag (default {DEFAULT_TOPIC})')
-    parser.add_argument('--params', required=True, metavar='NOMINAL_YAML',
+    parser.add_argument('--params-file', required=True, metavar='NOMINAL_YAML',
                         help='the nominal parameter file (geometry, friction bands and what '
                              'the data cannot identify come from it)')
     parser.add_argument('--node', help='node section of the parameter file to overlay on /** '
@@ -148,7 +149,7 @@ def main(argv=None):
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
         _, report = run_identification(
-            args.bag or args.csv, args.params, args.output, args.topic, args.plot,
+            args.bag or args.csv, args.params_file, args.output, args.topic, args.plot,
             args.cutoff, args.order, args.node, not args.no_bias_check, bool(args.csv))
     except IdentificationError as error:
         print(f'identify: {error}', file=sys.stderr)

@@ -111,7 +111,7 @@ def write_run(path, rng, names=NAMES, count=400, fields=('position', 'velocity',
 
 def identify(tmp_path, *args):
     output = tmp_path / 'identified.yaml'
-    status = identify_cli.main([*args, '--params', CONFIG, '--output', str(output)])
+    status = identify_cli.main([*args, '--params-file', CONFIG, '--output', str(output)])
     return status, output
 
 
@@ -145,7 +145,7 @@ def test_unwritable_outputs_are_refused_first_and_leave_nothing(tmp_path, rng, c
     output = tmp_path / 'identified.yaml'
     for option, path, message in (('--output', tmp_path / 'folder', 'is a folder'),
                                   ('--plot', '/proc/forces.png', 'cannot write there')):
-        args = ['--bag', str(tmp_path / 'run'), '--params', CONFIG]
+        args = ['--bag', str(tmp_path / 'run'), '--params', CONFIG]   # still takes --params
         args += (['--output', str(path)] if option == '--output' else
                  ['--output', str(output), '--plot', str(path)])
         status = identify_cli.main(args)
