@@ -1,12 +1,22 @@
 """The demo's tables, plots and CSV (the acts of isoglide_ros.cli.demo record; this shows)."""
 
+import os
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from isoglide_ros.constants import AXES, NS_PER_S
 from isoglide_ros.model.paper import DURATION, P1, P2, PAPER_LEVELS, force_levels
 
+if TYPE_CHECKING:   # for the annotations only: the demo imports this module
+    from isoglide_ros.cli.demo import Recording
+    from isoglide_ros.identification.excitation import FourierExcitation
+    from isoglide_ros.identification.fit import Identification
+    from isoglide_ros.model.params import RobotParams
+
+Files = list[tuple[Path, str]]   # (path, what it holds) of each file an act wrote
 
 
 class MoveRun:
@@ -18,7 +28,7 @@ class MoveRun:
         settle: time kept after the end [s].
     """
 
-    def __init__(self, recording, start, end, settle):
+    def __init__(self, recording: 'Recording', start: int, end: int, settle: float) -> None:
         until = end + int(settle * NS_PER_S)
         self.duration = (end - start) / NS_PER_S
 
@@ -42,17 +52,18 @@ class MoveRun:
         period = np.median(steps)
         self.missing_setpoints = int(np.sum(np.round(steps / period) - 1))
 
-    def error_at(self, t):
+    def error_at(self, t: np.ndarray) -> np.ndarray:
         """Tracking error [m] at times t [s], (N, 3)."""
         return np.column_stack([np.interp(t, self.t_js, self.error[:, k]) for k in range(3)])
 
 
-def print_header(how, params_file):
+def print_header(how: str, params_file: str) -> None:
+    """The demo's first lines: the chain, where its nodes came from, the parameter file."""
     print(f'\nIsoglide T3 closed loop: trajectory_node -> dynamics_node -> simulator_node, '
           f'three processes\n({how}; params {params_file})')
 
 
-def print_paper_table(runs):
+def print_paper_table(runs: Sequence[MoveRun]) -> None:
     """Act 1's table: peak forces beside the paper's, tracking errors with and without
     the feedforward."""
     ff, pd = runs
@@ -75,7 +86,7 @@ def print_paper_table(runs):
               f'{len(run.t_ff)} forces, {len(run.t_js)} joint_states in the move window')
 
 
-def write_paper_outputs(runs, output):
+def write_paper_outputs(runs: Sequence[MoveRun], output: str | os.PathLike[str]) -> Files:
     """Act 1's PNGs and CSV; returns their (path, what) pairs."""
     from isoglide_ros.cli.plots import plot_profiles
 
@@ -107,7 +118,7 @@ def write_paper_outputs(runs, output):
             (csv, 'all of it, sampled at the setpoints')]
 
 
-def plot_tracking(path, runs, title):
+def plot_tracking(path: str, runs: Mapping[str, MoveRun], title: str) -> None:
     """|tracking error| per axis, log scale, of each labelled run ({label: MoveRun})."""
     import matplotlib
     matplotlib.use('Agg')
@@ -126,7 +137,7 @@ def plot_tracking(path, runs, title):
     plt.close(fig)
 
 
-def print_errors(runs):
+def print_errors(runs: Mapping[str, MoveRun]) -> None:
     """The tracking-error table (max and rms per axis [mm]) of {label: MoveRun}."""
     print(f'{"tracking error |q - q_setpoint| [mm]":<36} {"q_a":>9} {"q_b":>9} {"q_c":>9}')
     for label, run in runs.items():
@@ -139,7 +150,9 @@ def print_errors(runs):
 # --- act 2: the time-optimal move ------------------------------------------------------------
 
 
-def print_time_optimal_table(run, quintic, params):
+def print_time_optimal_table(run: MoveRun, quintic: Any, params: 'RobotParams') -> None:
+    """Act 2's table: the time-optimal move's duration and peak forces beside the shortest
+    quintic within the same ratings, and its tracking errors."""
     limits = params.force_limits
     print(f'\ntime-optimal move P1 -> P2 within drives of {limits[0]:g} N and '
           f'{params.velocity_limits[0]:g} m/s (generator time_optimal; the trajectory node '
@@ -156,13 +169,16 @@ def print_time_optimal_table(run, quintic, params):
     print_errors({'feedforward + PD': run})
 
 
-def quintic_forces(params, quintic, dt=1e-3):
+def quintic_forces(params: 'RobotParams', quintic: Any, dt: float = 1e-3) -> np.ndarray:
+    """The full model's forces along `quintic` every `dt` [s], its end included, (N, 3)."""
     from isoglide_ros.planning.feedforward import model_forces
     t = np.append(np.arange(0.0, quintic.duration, dt), quintic.duration)
     return model_forces(params, 'full', *quintic.at(t))
 
 
-def write_time_optimal_outputs(run, params, output):
+def write_time_optimal_outputs(run: MoveRun, params: 'RobotParams',
+                               output: str | os.PathLike[str]) -> Files:
+    """Act 2's PNG; returns its (path, what) pair."""
     from isoglide_ros.cli.plots import plot_profiles
 
     out = Path(output)
@@ -183,12 +199,14 @@ def write_time_optimal_outputs(run, params, output):
 class TuningSummary:
     """What act 3 did before its check moves: the excitation, the bag, the identification."""
 
-    def __init__(self, excitation, condition, bag, result, identify_s):
+    def __init__(self, excitation: 'FourierExcitation', condition: float, bag: Path,
+                 result: 'Identification', identify_s: float) -> None:
         self.excitation, self.condition, self.bag = excitation, condition, bag
         self.result, self.identify_s = result, identify_s
 
 
-def print_tuning_table(summary, runs, report):
+def print_tuning_table(summary: TuningSummary, runs: Mapping[str, MoveRun], report: str) -> None:
+    """Act 3's tables: the identification report, the tracking errors with each file."""
     result = summary.result
     print(f'\ntuning: the simulator plays a real robot off the nominal file (payload, masses, '
           f'friction, drives measuring with noise)\nexcitation: Fourier series, '
@@ -206,7 +224,8 @@ def print_tuning_table(summary, runs, report):
           f'-> {", ".join(f"{v:.2f}" for v in result.rms_identified)} N)')
 
 
-def write_tuning_outputs(runs, output):
+def write_tuning_outputs(runs: Mapping[str, MoveRun], output: str | os.PathLike[str]) -> Files:
+    """Act 3's PNG; returns its (path, what) pair."""
     out = Path(output)
     path = out / 'demo_tuning.png'
     plot_tracking(str(path), {('nominal file' if k == 'nominal' else

@@ -21,6 +21,8 @@ done, 1 no excitation within the limits or a bad parameter file, 2 usage.
 import argparse
 import os
 import sys
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import yaml
@@ -36,7 +38,7 @@ ARGUMENT_LIMIT = 131072   # bytes: the longest single argument Linux passes (MAX
 MIN_POINTS_PER_CYCLE = 10  # of the top harmonic: the quintic spline through them follows it
 
 
-def parse_args(argv):
+def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog='excitation', description='Write an excitation trajectory (Fourier series per '
         'axis, optimized for identification) as a JointTrajectory YAML.',
@@ -84,8 +86,9 @@ def parse_args(argv):
     return args
 
 
-def make_excitation(params, output, start=P1, spacing=ex.SPACING, coefficients=None,
-                    **options):
+def make_excitation(params: RobotParams, output: str, start: Sequence[float] = P1,
+                    spacing: float = ex.SPACING, coefficients: str | None = None,
+                    **options: Any) -> tuple[ex.FourierExcitation, float, int]:
     """Design the excitation for `params` and write its JointTrajectory YAML to `output`.
 
     Args:
@@ -116,7 +119,7 @@ def make_excitation(params, output, start=P1, spacing=ex.SPACING, coefficients=N
     return excitation, condition, size
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
         params = (RobotParams.from_yaml(args.params_file, args.node) if args.params_file

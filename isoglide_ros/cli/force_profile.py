@@ -18,6 +18,8 @@ Examples:
 import argparse
 import os
 import sys
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -35,7 +37,7 @@ COLUMNS = (['t'] + [f'q_{j}' for j in AXES] + [f'qd_{j}' for j in AXES]
 UNITS = ['s'] + ['m'] * 3 + ['m/s'] * 3 + ['m/s^2'] * 3 + ['N'] * 3
 
 
-def parse_args(argv):
+def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog='force_profile',
         description='Offline force profile of a move: CSV, PNG and the peak forces.',
@@ -87,7 +89,7 @@ def parse_args(argv):
     return args
 
 
-def plan(args, params):
+def plan(args: argparse.Namespace, params: RobotParams) -> Any:
     """The trajectory the arguments describe (from rest at --start)."""
     zero = np.zeros(3)
     if args.generator == 'ruckig':
@@ -102,7 +104,7 @@ def plan(args, params):
                         args.max_velocity, args.max_acceleration)
 
 
-def profile(params, trajectory, dt):
+def profile(params: RobotParams, trajectory: Any, dt: float) -> tuple[np.ndarray, ...]:
     """(t, q, qd, qdd, forces) sampled every dt [s], ends included, forces of the full
     model; the move is checked first (workspace and drive limits, check_move) and the
     samples against the drive limits too."""
@@ -113,13 +115,15 @@ def profile(params, trajectory, dt):
     return t, q, qd, qdd, model_forces(params, 'full', q, qd, qdd)
 
 
-def write_csv(path, t, q, qd, qdd, forces):
+def write_csv(path: str, t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+              forces: np.ndarray) -> None:
+    """The profile as CSV: t, q, qd, qdd and F_A per axis, a header with the units."""
     header = ','.join(f'{c} [{u}]' for c, u in zip(COLUMNS, UNITS))
     np.savetxt(path, np.column_stack([t, q, qd, qdd, forces]), delimiter=',',
                header=header, comments='', fmt='%.9g')
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
         params = (RobotParams.from_yaml(args.params_file, args.node) if args.params_file

@@ -22,9 +22,11 @@ import datetime
 import os
 import sys
 import tempfile
+from collections.abc import Sequence
 
 from isoglide_ros.errors import IdentificationError, IsoglideError
-from isoglide_ros.identification.fit import CUTOFF, FILTER_ORDER, identify, write_params_file
+from isoglide_ros.identification.fit import (
+    CUTOFF, FILTER_ORDER, Identification, identify, write_params_file)
 from isoglide_ros.identification.report import plot_forces, report_text
 from isoglide_ros.model.params import RobotParams
 from isoglide_ros.io.bags import DEFAULT_TOPIC
@@ -34,7 +36,7 @@ from isoglide_ros.io.run_files import read_run
 EXIT_PARAMETERS = 1
 
 
-def parse_args(argv):
+def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog='identify', description='Identify the robot\'s inertial and friction '
         'parameters from a recorded run and write the tuned parameter file.',
@@ -73,9 +75,11 @@ def parse_args(argv):
     return args
 
 
-def run_identification(run_path, params_path, output, topic=DEFAULT_TOPIC, plot=None,
-                       cutoff=CUTOFF, order=FILTER_ORDER, node=None, bias_check=True,
-                       csv=None):
+def run_identification(run_path: str, params_path: str, output: str,
+                       topic: str = DEFAULT_TOPIC, plot: str | None = None,
+                       cutoff: float = CUTOFF, order: int = FILTER_ORDER,
+                       node: str | None = None, bias_check: bool = True,
+                       csv: bool | None = None) -> tuple[Identification, str]:
     """Read a run, identify, write the parameter file (and the PNG): the command without its
     argument parsing and exit status, for scripts (the demo).
 
@@ -130,7 +134,7 @@ def run_identification(run_path, params_path, output, topic=DEFAULT_TOPIC, plot=
     return result, report_text(result, params_path, output + (f', {plot}' if plot else ''))
 
 
-def _reserve(option, path, suffix):
+def _reserve(option: str, path: str, suffix: str) -> str:
     """A temporary file in the folder of `path`, renamed to it once written (no half file):
     made first, it shows that `path` can be written before the work starts."""
     if os.path.isdir(path):
@@ -145,7 +149,7 @@ def _reserve(option, path, suffix):
     return temporary
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
         _, report = run_identification(

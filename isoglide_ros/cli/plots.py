@@ -1,6 +1,10 @@
 """PNG plots of motion and force profiles, in the layout of the paper's Figs. 4-7."""
 
+from collections.abc import Mapping, Sequence
+from typing import Any
+
 import matplotlib
+import numpy as np
 
 matplotlib.use('Agg')  # files only: no display needed
 import matplotlib.pyplot as plt  # noqa: E402
@@ -8,8 +12,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 from isoglide_ros.constants import AXES  # noqa: E402
 
 
-def plot_profiles(path, t, q, qd, qdd, forces, title, reference=None, force_limits=None,
-                  velocity_limits=None):
+def plot_profiles(path: str, t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                  forces: np.ndarray, title: str, reference: Mapping[str, float] | None = None,
+                  force_limits: Sequence[float] | None = None,
+                  velocity_limits: Sequence[float] | None = None) -> None:
     """Write q, qd, qdd (one row) and F_Aa, F_Ab, F_Ac (one row) against time.
 
     Args:
@@ -52,7 +58,8 @@ def plot_profiles(path, t, q, qd, qdd, forces, title, reference=None, force_limi
     plt.close(fig)
 
 
-def _limit_lines(ax, values, limit, color, unit, row):
+def _limit_lines(ax: Any, values: np.ndarray, limit: float, color: str, unit: str,
+                 row: int) -> None:
     """+-limit as dotted lines on ax if they are near the values' scale (within twice their
     span), else the limit named in the lower left corner (line `row` of such notes)."""
     low, high = float(values.min()), float(values.max())

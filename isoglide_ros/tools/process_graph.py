@@ -27,7 +27,12 @@ import subprocess
 import tempfile
 import threading
 import time
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:   # for the annotations only: executables imports this module
+    from isoglide_ros.tools.executables import Executables
 
 STOP_TIMEOUT = 20.0    # s from SIGINT to SIGKILL
 START_TIMEOUT = 30.0   # s: the longest wait for a graph to come up
@@ -42,7 +47,7 @@ class NodeExited(GraphError):
     """A process of the graph exited while it should have run; the message has its log
     tail."""
 
-    def __init__(self, process, doing=''):
+    def __init__(self, process: 'NodeProcess', doing: str = '') -> None:
         self.name, self.code, self.tail = process.name, process.returncode, process.tail()
         while_ = f' while {doing}' if doing else ''
         super().__init__(f'{self.name} exited with status {self.code}{while_} '
@@ -56,12 +61,12 @@ class GraphTimeout(GraphError):
 # --- the environment ----------------------------------------------------------------------
 
 
-def default_domain_id():
+def default_domain_id() -> int:
     """ROS_DOMAIN_ID of this process if set, else one from its pid (1-100: safe on Linux)."""
     return int(os.environ.get('ROS_DOMAIN_ID') or 1 + os.getpid() % 100)
 
 
-def local_ros_env(base, domain_id):
+def local_ros_env(base: Mapping[str, str], domain_id: int) -> dict[str, str]:
     """`base` with DDS on this machine only (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) and on
     ROS domain `domain_id`."""
     env = dict(base)
@@ -71,7 +76,7 @@ def local_ros_env(base, domain_id):
     return env
 
 
-def use_local_domain(domain_id=None):
+def use_local_domain(domain_id: int | str | None = None) -> int:
     """Put this process (its rclpy, before rclpy.init) on the graph's terms: this machine
     only, domain `domain_id` (default: default_domain_id()). Returns the domain id."""
     domain_id = default_domain_id() if domain_id is None else int(domain_id)
@@ -80,7 +85,7 @@ def use_local_domain(domain_id=None):
     return domain_id
 
 
-def parameter_value(value):
+def parameter_value(value: Any) -> str:
     """A Python value as a `-p name:=value` argument writes it (bool, number, str, list)."""
     if isinstance(value, bool):
         return 'true' if value else 'false'
@@ -89,7 +94,7 @@ def parameter_value(value):
     return str(value)
 
 
-def parameter_args(overrides):
+def parameter_args(overrides: Mapping[str, Any] | None) -> list[str]:
     """['-p', 'name:=value', ...] of a {name: value} dict (None: none)."""
     args = []
     for name, value in (overrides or {}).items():
@@ -100,7 +105,7 @@ def parameter_args(overrides):
 # --- /proc ----------------------------------------------------------------------------------
 
 
-def cpu_seconds(pid):
+def cpu_seconds(pid: int) -> float:
     """CPU time of process `pid` so far, user + system, all its threads [s] (/proc/<pid>/stat
     utime + stime; resolution one clock tick, 10 ms)."""
     with open(f'/proc/{pid}/stat', 'rb') as stat:
@@ -109,7 +114,7 @@ def cpu_seconds(pid):
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def rss_mb(pid):
+def rss_mb(pid: int) -> float:
     """Resident memory of process `pid` [MB] (VmRSS of /proc/<pid>/status)."""
     with open(f'/proc/{pid}/status', encoding='ascii') as status:
         for line in status:
@@ -118,7 +123,7 @@ def rss_mb(pid):
     return float('nan')
 
 
-def group_alive(pgid):
+def group_alive(pgid: int) -> bool:
     """Whether any process of process group `pgid` is left."""
     try:
         os.killpg(pgid, 0)
@@ -130,7 +135,7 @@ def group_alive(pgid):
 
 
 @contextlib.contextmanager
-def _interrupt_deferred():
+def _interrupt_deferred() -> Iterator[None]:
     """Hold a SIGINT that comes in the block until its end. A Python-level handler swap, not
     a signal mask: the children would inherit a mask, and never see their SIGINT."""
     previous = signal.getsignal(signal.SIGINT)
@@ -147,7 +152,7 @@ def _interrupt_deferred():
             previous(*caught[0])
 
 
-def _send(pgid, sig):
+def _send(pgid: int, sig: int) -> None:
     try:
         os.killpg(pgid, sig)
     except ProcessLookupError:
@@ -170,11 +175,13 @@ class NodeProcess:
         killed: whether it needed SIGKILL.
     """
 
-    def __init__(self, name, argv, log_path, env, cwd, err_path=None):
+    def __init__(self, name: str, argv: Sequence[str], log_path: str | os.PathLike[str],
+                 env: Mapping[str, str] | None, cwd: str | os.PathLike[str] | None,
+                 err_path: str | os.PathLike[str] | None = None) -> None:
         self.name, self.argv, self.log_path = name, list(argv), Path(log_path)
         self.err_path = None if err_path is None else Path(err_path)
         self.killed = False
-        self.stop_timeout = None
+        self.stop_timeout: float | None = None
         self._stopping = False
         with contextlib.ExitStack() as files:
             log = files.enter_context(open(self.log_path, 'w', encoding='utf-8'))
@@ -186,34 +193,35 @@ class NodeProcess:
         self.pid = self.pgid = self.popen.pid
 
     @property
-    def returncode(self):
+    def returncode(self) -> int | None:
         """Its exit status, None while it runs (negative: ended by that signal)."""
         return self.popen.poll()
 
-    def alive(self):
+    def alive(self) -> bool:
+        """Whether it still runs."""
         return self.popen.poll() is None
 
-    def wait(self, timeout):
+    def wait(self, timeout: float) -> int:
         """Wait for it to exit by itself; its exit status. Raises GraphTimeout."""
         try:
             return self.popen.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
             raise GraphTimeout(f'{self.name} still running after {timeout:g} s') from None
 
-    def output(self):
+    def output(self) -> str:
         """What it has written so far (to stdout only, if its stderr is apart)."""
         return self.log_path.read_text(encoding='utf-8', errors='replace')
 
-    def errors(self):
+    def errors(self) -> str:
         """What it has written to its stderr apart so far."""
         return self.err_path.read_text(encoding='utf-8', errors='replace')
 
-    def tail(self, lines=TAIL_LINES):
+    def tail(self, lines: int = TAIL_LINES) -> str:
         """The last lines of its log (of its stderr, if apart)."""
         text = self.output() if self.err_path is None else self.errors()
         return '\n'.join(text.splitlines()[-lines:])
 
-    def exit_text(self):
+    def exit_text(self) -> str:
         """Its exit in words: 'status 0', 'killed (...)', 'running'."""
         if self.killed:
             return ('killed' if self.stop_timeout is None else
@@ -223,20 +231,21 @@ class NodeProcess:
             return 'running'
         return f'status {code}' if code >= 0 else f'ended by signal {-code}'
 
-    def cpu_seconds(self):
+    def cpu_seconds(self) -> float:
         """Its CPU time so far [s] (see cpu_seconds); while it runs."""
         return cpu_seconds(self.pid)
 
-    def rss_mb(self):
+    def rss_mb(self) -> float:
+        """Its resident memory [MB], while it runs."""
         return rss_mb(self.pid)
 
-    def interrupt(self):
+    def interrupt(self) -> None:
         """SIGINT to its group (once), if it runs."""
         self._stopping = True
         if self.alive():
             _send(self.pgid, signal.SIGINT)
 
-    def kill(self):
+    def kill(self) -> None:
         """SIGKILL to its group if it still runs, and reap it; then SIGKILL to whatever it
         left behind in its group (a child of its own that outlived it)."""
         self._stopping = True
@@ -270,8 +279,12 @@ class NodeGraph:
         stop_timeout: s from SIGINT to SIGKILL.
     """
 
-    def __init__(self, executables=None, *, log_dir=None, log_prefix='', domain_id=None,
-                 params_file=None, env=None, cwd=None, stop_timeout=STOP_TIMEOUT):
+    def __init__(self, executables: 'Executables | None' = None, *,
+                 log_dir: str | os.PathLike[str] | None = None, log_prefix: str = '',
+                 domain_id: int | str | None = None,
+                 params_file: str | os.PathLike[str] | None = None,
+                 env: Mapping[str, str] | None = None, cwd: str | os.PathLike[str] | None = None,
+                 stop_timeout: float = STOP_TIMEOUT) -> None:
         self.executables = executables
         if log_dir is None:
             self._tmp = tempfile.TemporaryDirectory(prefix='node_graph_')
@@ -285,13 +298,16 @@ class NodeGraph:
         self.env = local_ros_env(base, self.domain_id)
         self.cwd = cwd
         self.stop_timeout = stop_timeout
-        self.processes = {}
-        self._probe = None
+        self.processes: dict[str, NodeProcess] = {}
+        self._probe: tuple[Any, Any] | None = None
 
     # --- starting ---
 
-    def start(self, name, *, executable=None, overrides=None, namespace=None, ros_args=(),
-              params_file=None, args=()):
+    def start(self, name: str, *, executable: str | None = None,
+              overrides: Mapping[str, Any] | None = None, namespace: str | None = None,
+              ros_args: Sequence[str] = (),
+              params_file: 'str | os.PathLike[str] | bool | None' = None,
+              args: Sequence[str] = ()) -> NodeProcess:
         """Start one of the package's executables as a node.
 
         Args:
@@ -317,7 +333,9 @@ class NodeGraph:
         argv += parameter_args(overrides) + list(ros_args)
         return self.start_command(name, argv)
 
-    def start_command(self, name, argv, env=None, stderr_apart=False):
+    def start_command(self, name: str, argv: Sequence[Any],
+                      env: Mapping[str, str] | None = None,
+                      stderr_apart: bool = False) -> NodeProcess:
         """Start any command as a process of the graph (a relay of a bench, a driver);
         `env` replaces the graph's environment for it; `stderr_apart`: its stderr to a log
         of its own ('<name>.stderr.log'). Returns its NodeProcess."""
@@ -331,19 +349,20 @@ class NodeGraph:
             self.processes[name] = process
         return process
 
-    def __getitem__(self, name):
+    def __getitem__(self, name: str) -> NodeProcess:
         return self.processes[name]
 
     # --- waiting ---
 
-    def check(self, doing=''):
+    def check(self, doing: str = '') -> None:
         """Raise NodeExited for a process that exited unasked (`doing`: what the graph was
         doing, for the message)."""
         for process in self.processes.values():
             if not process._stopping and not process.alive():
                 raise NodeExited(process, doing)
 
-    def wait(self, predicate, timeout, doing='', step=None):
+    def wait(self, predicate: Callable[[], object], timeout: float,
+             doing: str | Callable[[], str] = '', step: Callable[[], None] | None = None) -> None:
         """Call `step` (default: a 20 ms sleep) until predicate() is true.
 
         Args:
@@ -367,7 +386,8 @@ class NodeGraph:
             else:
                 step()
 
-    def wait_for_publishers(self, topics, timeout=START_TIMEOUT, node=None, step=None):
+    def wait_for_publishers(self, topics: Iterable[str], timeout: float = START_TIMEOUT,
+                            node: Any = None, step: Callable[[], None] | None = None) -> None:
         """Wait until every topic of `topics` has a publisher.
 
         Args:
@@ -380,12 +400,12 @@ class NodeGraph:
         self.wait(lambda: all(node.count_publishers(t) for t in topics), timeout,
                   f'waiting for publishers of {", ".join(topics)}', step)
 
-    def wait_for_output(self, name, text, timeout=START_TIMEOUT):
+    def wait_for_output(self, name: str, text: str, timeout: float = START_TIMEOUT) -> None:
         """Wait until process `name` has written `text` in its log."""
         self.wait(lambda: text in self.processes[name].output(), timeout,
                   f'waiting for {name} to print {text!r}', lambda: time.sleep(0.05))
 
-    def _probe_node(self):
+    def _probe_node(self) -> Any:
         if self._probe is None:
             import rclpy
             from rclpy.node import Node
@@ -407,7 +427,7 @@ class NodeGraph:
 
     # --- measuring ---
 
-    def cpu_seconds(self, names=None):
+    def cpu_seconds(self, names: Iterable[str] | None = None) -> dict[str, float]:
         """{name: CPU time so far [s]} of the running processes (`names`, default all)."""
         return {n: self.processes[n].cpu_seconds()
                 for n in (self.processes if names is None else names)
@@ -415,7 +435,8 @@ class NodeGraph:
 
     # --- stopping ---
 
-    def stop(self, names=None, timeout=None):
+    def stop(self, names: Iterable[str] | None = None,
+             timeout: float | None = None) -> dict[str, int | None]:
         """SIGINT to each process group (`names`, default all) at once, a bounded wait,
         SIGKILL for what is left (and for what a process left behind in its group).
 
@@ -444,7 +465,7 @@ class NodeGraph:
             raise
         return {p.name: p.returncode for p in chosen}
 
-    def close(self):
+    def close(self) -> None:
         """Stop every process; release the probe node."""
         try:
             self.stop()
@@ -456,7 +477,7 @@ class NodeGraph:
                 node.destroy_node()
                 rclpy.try_shutdown(context=context)
 
-    def __enter__(self):
+    def __enter__(self) -> 'NodeGraph':
         """While the graph is open, a Ctrl-C raises KeyboardInterrupt once; any later one
         (a second Ctrl-C, `timeout` forwarding its own) kills the graph's processes at once
         instead of interrupting the cleanup that the first one started (which would leave
@@ -466,7 +487,7 @@ class NodeGraph:
         if callable(previous) and threading.current_thread() is threading.main_thread():
             interrupted = []
 
-            def handler(signum, frame):
+            def handler(signum: int, frame: Any) -> None:
                 if interrupted:   # SIGKILL only: reaping here could deadlock a wait in progress
                     for process in list(self.processes.values()):
                         if process.alive():
@@ -480,7 +501,7 @@ class NodeGraph:
             signal.signal(signal.SIGINT, handler)
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         try:
             self.close()
         finally:

@@ -16,6 +16,8 @@ rclpy is imported when a Recorder is made.
 """
 
 import time
+from collections.abc import Callable
+from typing import Any
 
 from isoglide_ros.constants import NS_PER_S
 from isoglide_ros.io.cdr import read_stamp   # no ROS import
@@ -23,7 +25,7 @@ from isoglide_ros.io.cdr import read_stamp   # no ROS import
 DEPTH = 1000   # queue of a recorded topic: seconds of a 1 kHz stream on a starved machine
 
 
-def stamp_of(raw):
+def stamp_of(raw: bytes) -> int:
     """header.stamp [ns] of a serialized message that starts with a std_msgs/Header
     (JointState, JointTrajectory, ...)."""
     sec, nanosec = read_stamp(raw)
@@ -40,17 +42,20 @@ class Track:
         raw: the serialized messages, or None if not kept.
     """
 
-    def __init__(self, msg_type, keep_raw):
+    def __init__(self, msg_type: Any, keep_raw: bool) -> None:
         self.msg_type = msg_type
-        self.stamps, self.arrivals = [], []
-        self.raw = [] if keep_raw else None
+        self.stamps: list[int] = []
+        self.arrivals: list[int] = []
+        self.raw: list[bytes] | None = [] if keep_raw else None
 
-    def __len__(self):
+    def __len__(self) -> int:
         return len(self.stamps)
 
-    def messages(self):
+    def messages(self) -> list[Any]:
         """The kept messages, deserialized."""
         from rclpy.serialization import deserialize_message
+        if self.raw is None:
+            raise ValueError('this track kept no messages (keep_raw=False)')
         return [deserialize_message(raw, self.msg_type) for raw in self.raw]
 
 
@@ -63,7 +68,7 @@ class Recorder:
         domain_id: its ROS domain; None: ROS_DOMAIN_ID of this process.
     """
 
-    def __init__(self, name, domain_id=None):
+    def __init__(self, name: str, domain_id: int | None = None) -> None:
         import rclpy
         from rclpy.experimental import EventsExecutor
         from rclpy.node import Node
@@ -74,9 +79,10 @@ class Recorder:
         self.node = Node(name, context=self.context)
         self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self.tracks = {}
+        self.tracks: dict[str, Track] = {}
 
-    def record(self, topic, msg_type, keep_raw=True, depth=DEPTH):
+    def record(self, topic: str, msg_type: Any, keep_raw: bool = True,
+               depth: int = DEPTH) -> Track:
         """Record `topic` (a message with a header first) from now on; its Track."""
         from isoglide_ros.nodes.draining import Drain
 
@@ -84,13 +90,14 @@ class Recorder:
         stamps, arrivals, raws, now = track.stamps, track.arrivals, track.raw, time.time_ns
         draining = Drain()
 
-        def take(raw):
+        def take(raw: bytes) -> None:
             arrivals.append(now())
             stamps.append(stamp_of(raw))
             if raws is not None:
                 raws.append(raw)
 
-        def callback(raw):   # then what queued meanwhile: one event may stand for several
+        # then what queued meanwhile: one event may stand for several messages
+        def callback(raw: bytes) -> None:
             take(raw)
             for more in draining.take(depth):
                 take(more)
@@ -99,7 +106,8 @@ class Recorder:
                                                               depth, raw=True)
         return track
 
-    def subscribe(self, topic, msg_type, callback, depth=10, latched=False):
+    def subscribe(self, topic: str, msg_type: Any, callback: Callable[[Any], None],
+                  depth: int = 10, latched: bool = False) -> Any:
         """A typed subscription (status, diagnostics: a few messages a second); `latched`:
         transient local, so the last message published before is received too."""
         from rclpy.qos import DurabilityPolicy, QoSProfile
@@ -107,14 +115,15 @@ class Recorder:
                          if latched else DurabilityPolicy.VOLATILE)
         return self.node.create_subscription(msg_type, topic, callback, qos)
 
-    def publisher(self, topic, msg_type, depth=10):
+    def publisher(self, topic: str, msg_type: Any, depth: int = 10) -> Any:
+        """A publisher of the recorder's node (goals, parameters of a test)."""
         return self.node.create_publisher(msg_type, topic, depth)
 
-    def spin_once(self, timeout_sec=0.05):
+    def spin_once(self, timeout_sec: float = 0.05) -> None:
         """Run what came in (waiting at most `timeout_sec` for it)."""
         self.executor.spin_once(timeout_sec=timeout_sec)
 
-    def close(self):
+    def close(self) -> None:
         """Off the executor and shut down. The node itself is left to the process exit:
         destroying a node the EventsExecutor held spins forever (isoglide_ros.nodes.run)."""
         import rclpy
