@@ -21,8 +21,11 @@ Where the executables come from (--nodes):
              installed executables;
   source     `python -m isoglide_ros.nodes.<node>` from this source tree;
   auto       (default) installed if found, else build if run from a source tree with
-             colcon, else source.
-The nodes run on a ROS domain of their own (--domain-id) and on this machine only.
+             colcon, else source; a pip install (no source tree) runs the modules of the
+             installed package with the parameter file pip installed.
+The nodes run on this machine only, on ROS domain --domain-id, else the ROS_DOMAIN_ID set
+in the environment (so that `ros2 topic echo /joint_states` beside the demo sees them), else
+one of their own; the first progress line names it.
 """
 
 import argparse
@@ -30,13 +33,16 @@ import math
 import os
 import sys
 import time
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from isoglide_ros.cli import demo_report
 from isoglide_ros.constants import AXES, NS_PER_S
-from isoglide_ros.tools.executables import DEFAULT_BUILD_DIR, MODES, NODES, find_executables
+from isoglide_ros.tools.executables import (
+    DEFAULT_BUILD_DIR, MODES, NODES, Executables, find_executables)
 from isoglide_ros.tools.process_graph import GraphError, NodeGraph, use_local_domain
 from isoglide_ros.model.paper import DURATION, P1, P2
 
@@ -68,7 +74,8 @@ class Demo:
     """What the acts share: the options, the executables, the ROS domain, the progress
     line, the robot's joint names."""
 
-    def __init__(self, args, executables, progress):
+    def __init__(self, args: argparse.Namespace, executables: Executables,
+                 progress: Callable[[str], None]) -> None:
         from isoglide_ros.model.params import RobotParams
         self.args, self.executables, self.progress = args, executables, progress
         self.params_file = (str(Path(args.params_file).resolve()) if args.params_file
@@ -82,15 +89,18 @@ class Demo:
 class ActResult:
     """What an act leaves: report() prints its tables; files are (path, what) pairs."""
 
-    def __init__(self, report, files):
+    def __init__(self, report: Callable[[], None], files: list[tuple[Path, str]]) -> None:
         self.report, self.files = report, files
 
 
 # --- one move on the three nodes -------------------------------------------------------------
 
 
-def run_move(demo, label, log_name, goal, overrides=None, nodes=NODES, params_file=None,
-             bag=None, hold=None, attempts=MOVE_ATTEMPTS):
+def run_move(demo: Demo, label: str, log_name: str, goal: Any,
+             overrides: Mapping[str, Mapping[str, Any]] | None = None,
+             nodes: Sequence[str] = NODES, params_file: str | None = None,
+             bag: Path | None = None, hold: float | None = None,
+             attempts: int = MOVE_ATTEMPTS) -> tuple['Recording', int, int]:
     """One move on a fresh graph of the nodes: start them, hold `--hold` s, send `goal`,
     record until `--settle` s after the move's planned end, stop them.
 
@@ -252,14 +262,15 @@ def _play_move(demo, label, log_name, goal, overrides, nodes, params_file, bag, 
     return Recording(tracks, demo.joint_names), start, end, disturbed
 
 
-def status_value(status, key):
+def status_value(status: Any, key: str) -> str:
+    """The value of `key` in a diagnostic_msgs/DiagnosticStatus ('' if absent)."""
     return next((kv.value for kv in status.values if kv.key == key), '')
 
 
 class Recording:
     """What one run heard, as arrays: per topic the stamps [ns] and the values."""
 
-    def __init__(self, tracks, names):
+    def __init__(self, tracks: Mapping[str, Any], names: Sequence[str]) -> None:
         from isoglide_ros.nodes.convert import duration_ns, stamp_ns
 
         names = list(names)
@@ -284,10 +295,9 @@ class Recording:
             self._rows['states'].append((stamp_ns(msg.header.stamp), tuple(msg.position),
                                          tuple(msg.velocity), tuple(msg.effort)))
 
-    def arrays(self, topic):
+    def arrays(self, topic: str) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
         """(stamps [ns] (N,), (values (N, 3), ...)) of 'setpoints' (q, qd, qdd),
         'feedforward' (F) or 'states' (q, qd, F)."""
-        import numpy as np
         rows = self._rows[topic]
         if not rows:
             return np.zeros(0), ()
@@ -298,7 +308,7 @@ class Recording:
 # --- the acts --------------------------------------------------------------------------------
 
 
-def act_paper_move(demo):
+def act_paper_move(demo: Demo) -> ActResult:
     """Act 1: the paper's move P1 -> P2, with the feedforward and with the PD alone."""
     runs = []
     for index, feedforward in ((1, True), (2, False)):
@@ -316,7 +326,7 @@ TIME_OPTIMAL_LIMIT = 300.0   # N: the act's force limit on every drive (the defa
 FAST = {'max_velocity': [5.0] * 3, 'max_acceleration': [100.0] * 3}   # the drives decide
 
 
-def act_time_optimal(demo):
+def act_time_optimal(demo: Demo) -> ActResult:
     """Act 2: the paper's path as fast as 300 N drives allow (generator time_optimal), the
     trajectory node publishing the feedforward itself (exact q-ddot, no dynamics node),
     beside the shortest quintic within the same ratings."""
@@ -344,7 +354,7 @@ EXCITATION = {'period': 10.0, 'periods': 1}   # s: 10 s identify it to 0.03 N he
 SHORT_EXCITATION = {'period': 6.0, 'periods': 1}   # --short (tests)
 
 
-def act_tuning(demo):
+def act_tuning(demo: Demo) -> ActResult:
     """Act 3: tune the parameter file from the robot's own log. The simulator plays a real
     robot off the nominal file (payload, masses, friction, noisy drives); the trajectory node
     plays an excitation, `record` logs joint_states, `identify` writes identified.yaml; then
@@ -408,7 +418,7 @@ ACTS = {
 # --- main ------------------------------------------------------------------------------------
 
 
-def parse_args(argv):
+def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog='demo', description='The paper\'s move through trajectory_node -> dynamics_node '
         '-> simulator_node (three processes), with and without feedforward: peak forces, '
@@ -435,8 +445,9 @@ def parse_args(argv):
     parser.add_argument('--build-dir', default=str(DEFAULT_BUILD_DIR),
                         help='colcon workspace of --nodes build (default: build/demo_ws of '
                         'the source tree)')
-    parser.add_argument('--domain-id', type=int, default=1 + os.getpid() % 100,
-                        help='ROS_DOMAIN_ID of the demo (default: from the process id)')
+    parser.add_argument('--domain-id', type=int,
+                        help='ROS_DOMAIN_ID of the demo (default: ROS_DOMAIN_ID if set, else '
+                        'one from the process id)')
     parser.add_argument('--timeout', type=float, default=30.0,
                         help='longest wait for the nodes to start or stop [s] (default 30)')
     args = parser.parse_args(argv)
@@ -449,18 +460,44 @@ def parse_args(argv):
     return args
 
 
-def main(argv=None):
+def demo_domain(option: int | None, env: Mapping[str, str]) -> tuple[int, str]:
+    """(the ROS domain of the demo, where it comes from): --domain-id, else a set
+    ROS_DOMAIN_ID (so that `ros2 topic echo` beside the demo sees it), else one of its own
+    from the process id (1-100, apart from other runs).
+
+    Raises:
+        ValueError: ROS_DOMAIN_ID is set but not a whole number.
+    """
+    if option is not None:
+        return option, 'from --domain-id'
+    value = env.get('ROS_DOMAIN_ID', '').strip()
+    if value:
+        try:
+            return int(value), 'from the environment\'s ROS_DOMAIN_ID'
+        except ValueError:
+            raise ValueError(f'ROS_DOMAIN_ID={value!r} is not a domain number') from None
+    return 1 + os.getpid() % 100, ('a domain of its own: set ROS_DOMAIN_ID or --domain-id '
+                                   'to watch it with ros2 topic echo')
+
+
+def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(sys.argv[1:] if argv is None else argv)
     began = time.monotonic()
 
-    def progress(text):
+    def progress(text: str) -> None:
         print(f'[demo {time.monotonic() - began:5.1f} s] {text}', file=sys.stderr, flush=True)
 
+    try:
+        args.domain_id, whence = demo_domain(args.domain_id, os.environ)
+    except ValueError as error:
+        print(f'demo: {error}', file=sys.stderr)
+        return 2
     use_local_domain(args.domain_id)
+    progress(f'ROS_DOMAIN_ID={args.domain_id} ({whence}), this machine only')
     try:
         executables = find_executables(args.nodes, args.build_dir, progress)
         demo = Demo(args, executables, progress)
-        progress(f'nodes: {executables.how}; ROS_DOMAIN_ID={args.domain_id}')
+        progress(f'nodes: {executables.how}')
         results = [ACTS[name](demo) for name in args.acts]
     except (DemoError, GraphError, ValueError) as error:
         print(f'demo: {error}', file=sys.stderr)
