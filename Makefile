@@ -1,5 +1,6 @@
-# isoglide_ros developer entry points. Everything runs in .venv, which is built
-# from requirements.txt on first use and rebuilt when requirements.txt changes.
+# isoglide_ros developer entry points. Everything runs in .venv, which is built from
+# requirements.txt on first use, with the package itself installed editable (its console
+# scripts in .venv/bin), and rebuilt when requirements.txt, setup.py or setup.cfg change.
 
 PYTHON ?= python3
 VENV := .venv
@@ -19,12 +20,21 @@ all: test
 
 venv: $(STAMP)
 
-# Depend on the requirements file: editing it rebuilds the venv from scratch,
-# so packages dropped from the file do not linger.
-$(STAMP): requirements.txt
+# Depend on the requirements and the package's setup: editing them rebuilds the venv from
+# scratch, so packages dropped from the file do not linger. The package goes in editable
+# (PEP 660, --use-pep517: the legacy `setup.py develop` would honour setup.cfg's colcon
+# script_dir and put the console scripts in .venv/lib/isoglide_ros, not .venv/bin); its
+# dependencies are requirements.txt's, pinned.
+$(STAMP): requirements.txt setup.py setup.cfg
+	@echo "== building $(VENV): ROS 2 Jazzy wheels, numpy, scipy, matplotlib, ... (about a minute the first time)"
 	rm -rf $(VENV)
 	$(PYTHON) -m venv $(VENV)
-	$(VPY) -m pip install --disable-pip-version-check -q -r requirements.txt
+	@echo "== $(VENV): installing requirements.txt"
+	$(VPY) -m pip install --disable-pip-version-check --progress-bar on -r requirements.txt
+	@echo "== $(VENV): installing isoglide_ros, editable (console scripts in $(VENV)/bin)"
+	$(VPY) -m pip install --disable-pip-version-check --no-deps --no-build-isolation \
+	  --use-pep517 -e .
+	@echo "== $(VENV) ready: put its console scripts on PATH with  export PATH=\"$$PWD/$(VENV)/bin:\$$PATH\""
 	touch $@
 
 test: $(STAMP)

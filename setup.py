@@ -35,7 +35,11 @@ setup(
         *tree('config', 'share/' + package_name + '/config'),
         *tree('msg_examples', 'share/' + package_name + '/msg_examples'),
     ],
-    install_requires=['setuptools'],
+    # What the package imports at run time besides ROS (rclpy and the message packages come
+    # from a ROS install or the ros-jazzy-* wheels, and are not on PyPI under these names):
+    # package.xml's exec_depends say the same to rosdep; requirements.txt pins the versions
+    # the suite was verified with.
+    install_requires=['numpy', 'PyYAML', 'matplotlib', 'ruckig', 'scipy', 'rosbags'],
     zip_safe=True,
     maintainer='isoglide_ros maintainers',
     maintainer_email='isoglide@example.com',

@@ -1,6 +1,7 @@
 """`pip install` the package into a fresh venv layered on the test venv, use it from outside."""
 
 import importlib.metadata
+import json
 import shutil
 import site
 import subprocess
@@ -77,3 +78,37 @@ def test_console_script_runs(pip_venv, runnable, ros_env, tmp_path):
     assert config.is_file(), f'pip installed no {config}'
     check_runs(runnable, pip_venv.bin / runnable, pip_venv.python,
                clean_env(**ros_env), tmp_path, config)
+
+
+def test_demo_runs_the_installed_modules(pip_venv, tmp_path):
+    """Without a source tree or an ament_index entry (pip puts the executables in bin/), the
+    demo's default --nodes auto runs the installed package's modules with the parameter
+    file pip installed (it once exited 1: '--nodes source: no source tree')."""
+    code = ('import json; from isoglide_ros.tools.executables import find_executables; '
+            'e = find_executables(); '
+            'print(json.dumps([e.params_file, e.command("dynamics_node")]))')
+    proc = subprocess.run([str(pip_venv.python), '-c', code], cwd=tmp_path, env=clean_env(),
+                          text=True, capture_output=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    params_file, command = json.loads(proc.stdout)
+    assert Path(params_file) == pip_venv.root / 'share' / PACKAGE / 'config' / 'isoglide_t3.yaml'
+    assert command == [str(pip_venv.python), '-m', 'isoglide_ros.nodes.dynamics_node']
+
+
+# package.xml's rosdep keys of the Python modules the package imports -> their PyPI names
+PYPI_NAMES = {'python3-numpy': 'numpy', 'python3-yaml': 'PyYAML',
+              'python3-matplotlib': 'matplotlib', 'python3-ruckig-pip': 'ruckig',
+              'python3-scipy': 'scipy', 'python3-rosbags-pip': 'rosbags'}
+
+
+def test_requires_what_package_xml_depends_on(pip_venv):
+    """pip installs the runtime dependencies rosdep installs for a colcon build (a pip
+    install once ran into `No module named 'matplotlib'`); ROS packages come from ROS."""
+    from catkin_pkg.package import parse_package
+    manifest = parse_package(str(REPO / 'package.xml'))
+    keys = {d.name for d in manifest.exec_depends if d.name.startswith('python3-')}
+    assert keys == set(PYPI_NAMES), f'package.xml python3-* keys {sorted(keys)}: map them here'
+    dists = importlib.metadata.distributions(path=[str(pip_venv.site_packages)])
+    (dist,) = [d for d in dists if d.metadata['Name'].replace('-', '_') == PACKAGE]
+    runtime = [r for r in dist.requires or [] if 'extra ==' not in r]   # not the test extra
+    assert sorted(runtime) == sorted(PYPI_NAMES.values())
