@@ -50,9 +50,10 @@ SHORT_DURATION = 3.0     # s: the shortest quintic P1 -> P2 within the trajector
 SIMULATOR_DELAY = 0.25   # s: the simulated time lags the clock so, to absorb CPU starvation
 # every move of the demo: the goal comes from the demo, the simulator absorbs starvation
 # and reports its counts often enough to be read right after a move
-NODE_OVERRIDES = {'simulator_node': {'delay': SIMULATOR_DELAY, 'diagnostics_period': 0.2},
-                  'dynamics_node': {},
-                  'trajectory_node': {'goals': []}}
+NODE_OVERRIDES: dict[str, dict[str, Any]] = {
+    'simulator_node': {'delay': SIMULATOR_DELAY, 'diagnostics_period': 0.2},
+    'dynamics_node': {},
+    'trajectory_node': {'goals': []}}
 
 
 MOVE_ATTEMPTS = 3   # a move the machine held up is played again
@@ -155,7 +156,10 @@ def run_move(demo: Demo, label: str, log_name: str, goal: Any,
     return recording, start, end
 
 
-def _play_move(demo, label, log_name, goal, overrides, nodes, params_file, bag, hold):
+def _play_move(demo: Demo, label: str, log_name: str, goal: Any,
+               overrides: Mapping[str, Mapping[str, Any]] | None, nodes: Sequence[str],
+               params_file: str | None, bag: Path | None, hold: float | None
+               ) -> tuple['Recording', int, int, dict[str, int]]:
     """run_move's one attempt; also {count: n} of DISTURBANCES that grew during the move."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from sensor_msgs.msg import JointState
@@ -169,12 +173,13 @@ def _play_move(demo, label, log_name, goal, overrides, nodes, params_file, bag, 
     tracks = {'setpoints': recorder.record('joint_setpoints_full', JointTrajectory),
               'feedforward': recorder.record('joint_feedforward', JointState),
               'states': recorder.record('joint_states', JointState)}
-    status = []
+    status: list[Any] = []   # the trajectory node's ~/status messages
     recorder.subscribe('trajectory_node/status', DiagnosticStatus, status.append, depth=1,
                        latched=True)
-    simulator = []   # the simulator's latest counts: (stamp [ns], {key: value})
+    # the simulator's latest counts: (stamp [ns], {key: value})
+    simulator: list[tuple[int, dict[str, str]]] = []
 
-    def simulator_counts(array):
+    def simulator_counts(array: Any) -> None:
         for item in array.status:
             if item.name == SIMULATOR_STATUS:
                 simulator[:] = [(stamp_ns(array.header.stamp),
@@ -186,8 +191,9 @@ def _play_move(demo, label, log_name, goal, overrides, nodes, params_file, bag, 
                 else recorder.publisher('joint_goal', JointState))
     last_report = [0.0]
 
-    def spin_until(graph, predicate, timeout, doing):
-        def step():
+    def spin_until(graph: NodeGraph, predicate: Callable[[], object], timeout: float,
+                   doing: str | Callable[[], str]) -> None:
+        def step() -> None:
             recorder.spin_once(timeout_sec=0.02)
             if time.monotonic() - last_report[0] >= 1.0:
                 last_report[0] = time.monotonic()
@@ -197,8 +203,8 @@ def _play_move(demo, label, log_name, goal, overrides, nodes, params_file, bag, 
                               f'{len(tracks["states"])} joint_states)')
         graph.wait(predicate, timeout, doing, step)
 
-    def recorded(t_ns):
-        return tracks['states'] and tracks['states'].stamps[-1] >= t_ns
+    def recorded(t_ns: int) -> bool:
+        return bool(tracks['states']) and tracks['states'].stamps[-1] >= t_ns
 
     try:
         with NodeGraph(demo.executables, log_dir=demo.output / 'logs',
@@ -236,7 +242,7 @@ def _play_move(demo, label, log_name, goal, overrides, nodes, params_file, bag, 
                 duration = float(status_value(status[-1], 'duration'))
                 end = start + int(round(duration * NS_PER_S))
 
-                def moving():
+                def moving() -> str:
                     done = (tracks['states'].stamps[-1] - start) / NS_PER_S if tracks['states'] \
                         else 0.0
                     return f'moving, t = {min(max(done, 0.0), duration):4.1f} / {duration:g} s'
@@ -275,13 +281,16 @@ class Recording:
 
         names = list(names)
 
-        def checked(topic, messages, joints):   # the nodes publish in joint_names order
+        # the nodes publish in joint_names order
+        def checked(topic: str, messages: list[Any],
+                    joints: Callable[[Any], Sequence[str]]) -> list[Any]:
             for msg in messages:
                 if list(joints(msg)) != names:
                     raise DemoError(f'{topic}: joints {list(joints(msg))}, expected {names}')
             return messages
 
-        self._rows = {'setpoints': [], 'feedforward': [], 'states': []}
+        self._rows: dict[str, list[tuple[Any, ...]]] = {'setpoints': [], 'feedforward': [],
+                                                        'states': []}
         for msg in checked('joint_setpoints_full', tracks['setpoints'].messages(),
                            lambda m: m.joint_names):
             p = msg.points[0]
@@ -313,8 +322,9 @@ def act_paper_move(demo: Demo) -> ActResult:
     runs = []
     for index, feedforward in ((1, True), (2, False)):
         label = f'run {index}/2 (feedforward {"on" if feedforward else "off"})'
-        overrides = {'simulator_node': {'feedforward': feedforward},
-                     'trajectory_node': {'duration': demo.args.duration}}
+        overrides: dict[str, dict[str, Any]] = {
+            'simulator_node': {'feedforward': feedforward},
+            'trajectory_node': {'duration': demo.args.duration}}
         log_name = f'run{index}_{"ff" if feedforward else "pd"}'
         recording, start, end = run_move(demo, label, log_name, P2, overrides)
         runs.append(demo_report.MoveRun(recording, start, end, demo.args.settle))
@@ -334,9 +344,10 @@ def act_time_optimal(demo: Demo) -> ActResult:
     from isoglide_ros.model.params import RobotParams
 
     limits = {f'arm_{a}.drive.force_limit': TIME_OPTIMAL_LIMIT for a in AXES}
-    overrides = {'trajectory_node': {'generator': 'time_optimal', 'publish_feedforward': True,
-                                     **FAST, **limits},
-                 'simulator_node': limits}
+    overrides: dict[str, dict[str, Any]] = {
+        'trajectory_node': {'generator': 'time_optimal', 'publish_feedforward': True,
+                            **FAST, **limits},
+        'simulator_node': limits}
     recording, start, end = run_move(demo, 'time-optimal move', 'time_optimal', P2, overrides,
                                      nodes=('simulator_node', 'trajectory_node'))
     run = demo_report.MoveRun(recording, start, end, demo.args.settle)
@@ -350,8 +361,8 @@ def act_time_optimal(demo: Demo) -> ActResult:
 TUNING_FILE = 'tuning_demo.yaml'   # the nominal robot, and a simulator_node section: the real
 TUNING_MOVE = 2.5   # s: the paper's path, the tuning act's check move (0.19 of 0.2 m/s)
 CHECK_HOLD = 0.5    # s at P1 before each check move (the demo's 90 s budget)
-EXCITATION = {'period': 10.0, 'periods': 1}   # s: 10 s identify it to 0.03 N here
-SHORT_EXCITATION = {'period': 6.0, 'periods': 1}   # --short (tests)
+EXCITATION: dict[str, Any] = {'period': 10.0, 'periods': 1}   # s: 10 s identify it to 0.03 N here
+SHORT_EXCITATION: dict[str, Any] = {'period': 6.0, 'periods': 1}   # --short (tests)
 
 
 def act_tuning(demo: Demo) -> ActResult:
@@ -391,8 +402,9 @@ def act_tuning(demo: Demo) -> ActResult:
     for key, params_file, feedforward in (('nominal', nominal_file, True),
                                           ('identified', str(identified), True),
                                           ('PD alone', nominal_file, False)):
-        overrides = {'simulator_node': {'feedforward': feedforward},
-                     'trajectory_node': {'duration': TUNING_MOVE}}
+        overrides: dict[str, dict[str, Any]] = {
+            'simulator_node': {'feedforward': feedforward},
+            'trajectory_node': {'duration': TUNING_MOVE}}
         recording, start, end = run_move(demo, f'check ({key})', f'tuning_{key[:2].lower()}',
                                          P2, overrides, params_file=params_file,
                                          hold=min(CHECK_HOLD, demo.args.hold))

@@ -32,7 +32,7 @@ class MoveRun:
         until = end + int(settle * NS_PER_S)
         self.duration = (end - start) / NS_PER_S
 
-        def window(topic):
+        def window(topic: str) -> tuple[np.ndarray, ...]:
             t, values = recording.arrays(topic)
             keep = (t >= start) & (t <= until)
             return ((t[keep] - start) / NS_PER_S,) + tuple(v[keep] for v in values)

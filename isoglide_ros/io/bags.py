@@ -22,7 +22,8 @@ import math
 import os
 import sys
 from collections.abc import Iterable, Iterator, Sequence
-from typing import Any
+from pathlib import Path
+from typing import Any, Final
 
 import numpy as np
 
@@ -32,7 +33,7 @@ from isoglide_ros.io.cdr import JointStateReader
 from isoglide_ros.io.run_data import FIELDS, RunData
 
 STORAGES = ('mcap', 'sqlite3')
-ROSBAG2_VERSION = 9        # metadata version of ROS 2 Jazzy's rosbag2
+ROSBAG2_VERSION: Final = 9   # metadata version of ROS 2 Jazzy's rosbag2
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 DEFAULT_TOPIC = '/joint_states'
 
@@ -177,9 +178,8 @@ class BagWriter:
     def __enter__(self) -> 'BagWriter':
         return self
 
-    def __exit__(self, *exc: object) -> bool:
+    def __exit__(self, *exc: object) -> None:
         self.close()
-        return False
 
 
 # --- reading ------------------------------------------------------------------------------
@@ -201,7 +201,7 @@ def _open_bag(path: str | os.PathLike[str]) -> Any:
     from rosbags.rosbag2 import Reader
     from rosbags.rosbag2.errors import ReaderError
     try:
-        reader = Reader(path)
+        reader = Reader(Path(path))
         reader.open()
     except (ReaderError, OSError, ValueError, KeyError) as error:
         raise IdentificationError('input', f'{path}: not a readable rosbag2 directory '

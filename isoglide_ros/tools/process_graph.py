@@ -213,7 +213,9 @@ class NodeProcess:
         return self.log_path.read_text(encoding='utf-8', errors='replace')
 
     def errors(self) -> str:
-        """What it has written to its stderr apart so far."""
+        """What it has written to its stderr apart so far ('' if its stderr is not apart)."""
+        if self.err_path is None:
+            return ''
         return self.err_path.read_text(encoding='utf-8', errors='replace')
 
     def tail(self, lines: int = TAIL_LINES) -> str:
@@ -485,7 +487,7 @@ class NodeGraph:
         self._previous_sigint = None
         previous = signal.getsignal(signal.SIGINT)
         if callable(previous) and threading.current_thread() is threading.main_thread():
-            interrupted = []
+            interrupted: list[int] = []
 
             def handler(signum: int, frame: Any) -> None:
                 if interrupted:   # SIGKILL only: reaping here could deadlock a wait in progress
