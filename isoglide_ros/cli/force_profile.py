@@ -28,7 +28,6 @@ from isoglide_ros.errors import DriveLimitError, IsoglideError, WorkspaceError
 from isoglide_ros.planning.feedforward import check_move, model_forces
 from isoglide_ros.model.paper import DURATION, P1, P2
 from isoglide_ros.model.params import RobotParams
-from isoglide_ros.cli.plots import plot_profiles
 from isoglide_ros.planning.time_optimal import plan_time_optimal
 from isoglide_ros.planning.trajectory import plan_quintic, plan_ruckig
 
@@ -157,6 +156,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     csv_path = os.path.join(args.output, args.name + '.csv')
     png_path = os.path.join(args.output, args.name + '.png')
     write_csv(csv_path, t, q, qd, qdd, forces)
+    from isoglide_ros.cli.plots import plot_profiles   # matplotlib: not for --help
     plot_profiles(png_path, t, q, qd, qdd, forces, f'Isoglide T3: {title}',
                   force_limits=params.force_limits, velocity_limits=params.velocity_limits)
     print(f'\ncsv:  {csv_path} ({len(t)} samples every {t[1] - t[0]:.4g} s)\nplot: {png_path}')

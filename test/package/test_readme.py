@@ -3,7 +3,6 @@ bench/README.md and test/README.md resolves to a file of the repository, an `#an
 heading of its target (GitHub's slugs), and the README stays a front page (under 200 lines)."""
 
 import re
-from pathlib import Path
 
 import pytest
 
