@@ -4,7 +4,7 @@ beside a baseline in the same run.
 The run: a robot off the nominal one (heavier platform, other link masses, friction) plays
 the optimized excitation in the offline simulator at 1 kHz, with effort noise 1 N; its
 joint_states are written to an MCAP bag through the record node's writer (not timed). Timed:
-the whole command as `identify --bag ... --params ... --output ...` runs it
+the whole command as `identify --bag ... --params-file ... --output ...` runs it
 (cli.identify.run_identification: read the bag, identify with the bias check, write the
 parameter file and the PNG), its stages, and the baseline:
 
@@ -18,14 +18,14 @@ parameter file and the PNG), its stages, and the baseline:
 
 import argparse
 import os
-import statistics
 import tempfile
-import time
 
 import numpy as np
 import scipy.signal
 
+from timing import call_times  # bench/ is the script's folder
 from isoglide_ros.cli.identify import run_identification
+from isoglide_ros.constants import NS_PER_S
 from isoglide_ros.identification.excitation import design_excitation
 from isoglide_ros.identification.fit import CUTOFF, fit, identify, prepare, segments
 from isoglide_ros.nodes.convert import joint_state
@@ -33,7 +33,7 @@ from isoglide_ros.nodes.record_node import write_messages
 from isoglide_ros.model.paper import P1
 from isoglide_ros.model.params import RobotParams
 from isoglide_ros.identification.regressor import barycentric, base_parameters, regressor
-from isoglide_ros.io.bags import read_run
+from isoglide_ros.io.run_files import read_run
 from isoglide_ros.sim.simulator import SensorNoise, track
 
 CONFIG = os.path.join(os.path.dirname(__file__), '..', 'config', 'isoglide_t3.yaml')
@@ -68,12 +68,9 @@ def baseline(nominal, run, cutoff=CUTOFF):
 
 
 def timed(function, repeats):
-    times, result = [], None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = function()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times), result
+    """(the median time of `repeats` calls [s], the last call's result)."""
+    times, result = call_times(function, repeats)
+    return float(np.median(times)), result
 
 
 def main():
@@ -91,10 +88,10 @@ def main():
         t, q, qd, force = track(true, nominal, excitation, rate=args.rate)
         q, qd, force = SensorNoise(effort=1.0).measure(np.random.default_rng(0), q, qd, force)
         bag = os.path.join(folder, 'bag')
-        start = 1_760_000_000 * 10 ** 9
+        start = 1_760_000_000 * NS_PER_S
         write_messages(bag, '/joint_states', [
-            (start + int(round(tk * 1e9)), joint_state(nominal.joint_names,
-                                                       start + int(round(tk * 1e9)), *row))
+            (start + int(round(tk * NS_PER_S)), joint_state(nominal.joint_names,
+                                                       start + int(round(tk * NS_PER_S)), *row))
             for tk, *row in zip(t, q, qd, force)])
         output = os.path.join(folder, 'identified.yaml')
         print(f'run: {t[-1]:.0f} s at {args.rate:g} Hz = {len(t)} joint states (MCAP bag of '

@@ -21,8 +21,11 @@ Where the executables come from (--nodes):
              installed executables;
   source     `python -m isoglide_ros.nodes.<node>` from this source tree;
   auto       (default) installed if found, else build if run from a source tree with
-             colcon, else source.
-The nodes run on a ROS domain of their own (--domain-id) and on this machine only.
+             colcon, else source; a pip install (no source tree) runs the modules of the
+             installed package with the parameter file pip installed.
+The nodes run on this machine only, on ROS domain --domain-id, else the ROS_DOMAIN_ID set
+in the environment (so that `ros2 topic echo /joint_states` beside the demo sees them), else
+one of their own; the first progress line names it.
 """
 
 import argparse
@@ -30,23 +33,27 @@ import math
 import os
 import sys
 import time
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from isoglide_ros.cli import demo_report
-from isoglide_ros.tools.executables import DEFAULT_BUILD_DIR, MODES, NODES, find_executables
+from isoglide_ros.constants import AXES, NS_PER_S
+from isoglide_ros.tools.executables import (
+    DEFAULT_BUILD_DIR, MODES, NODES, Executables, find_executables)
 from isoglide_ros.tools.process_graph import GraphError, NodeGraph, use_local_domain
 from isoglide_ros.model.paper import DURATION, P1, P2
 
-NS = 1_000_000_000
 SHORT_DURATION = 3.0     # s: the shortest quintic P1 -> P2 within the trajectory node's limits
 SIMULATOR_DELAY = 0.25   # s: the simulated time lags the clock so, to absorb CPU starvation
 # every move of the demo: the goal comes from the demo, the simulator absorbs starvation
 # and reports its counts often enough to be read right after a move
-NODE_OVERRIDES = {'simulator_node': {'delay': SIMULATOR_DELAY, 'diagnostics_period': 0.2},
-                  'dynamics_node': {},
-                  'trajectory_node': {'goals': []}}
+NODE_OVERRIDES: dict[str, dict[str, Any]] = {
+    'simulator_node': {'delay': SIMULATOR_DELAY, 'diagnostics_period': 0.2},
+    'dynamics_node': {},
+    'trajectory_node': {'goals': []}}
 
 
 MOVE_ATTEMPTS = 3   # a move the machine held up is played again
@@ -68,7 +75,8 @@ class Demo:
     """What the acts share: the options, the executables, the ROS domain, the progress
     line, the robot's joint names."""
 
-    def __init__(self, args, executables, progress):
+    def __init__(self, args: argparse.Namespace, executables: Executables,
+                 progress: Callable[[str], None]) -> None:
         from isoglide_ros.model.params import RobotParams
         self.args, self.executables, self.progress = args, executables, progress
         self.params_file = (str(Path(args.params_file).resolve()) if args.params_file
@@ -82,15 +90,18 @@ class Demo:
 class ActResult:
     """What an act leaves: report() prints its tables; files are (path, what) pairs."""
 
-    def __init__(self, report, files):
+    def __init__(self, report: Callable[[], None], files: list[tuple[Path, str]]) -> None:
         self.report, self.files = report, files
 
 
 # --- one move on the three nodes -------------------------------------------------------------
 
 
-def run_move(demo, label, log_name, goal, overrides=None, nodes=NODES, params_file=None,
-             bag=None, hold=None, attempts=MOVE_ATTEMPTS):
+def run_move(demo: Demo, label: str, log_name: str, goal: Any,
+             overrides: Mapping[str, Mapping[str, Any]] | None = None,
+             nodes: Sequence[str] = NODES, params_file: str | None = None,
+             bag: Path | None = None, hold: float | None = None,
+             attempts: int = MOVE_ATTEMPTS) -> tuple['Recording', int, int]:
     """One move on a fresh graph of the nodes: start them, hold `--hold` s, send `goal`,
     record until `--settle` s after the move's planned end, stop them.
 
@@ -131,8 +142,8 @@ def run_move(demo, label, log_name, goal, overrides=None, nodes=NODES, params_fi
                                                       nodes, params_file, bag, hold)
         what = [f'{n} {k.replace("_", " ")} at the simulator' for k, n in disturbed.items()]
         t, _ = recording.arrays('feedforward')
-        t = t[(t >= start) & (t <= end + int(demo.args.settle * NS))]
-        gap = np.max(np.diff(t)) / NS if len(t) > 1 else math.inf
+        t = t[(t >= start) & (t <= end + int(demo.args.settle * NS_PER_S))]
+        gap = np.max(np.diff(t)) / NS_PER_S if len(t) > 1 else math.inf
         if gap > MAX_COMMAND_GAP:
             what.append(f'{gap * 1e3:.0f} ms without a force')
         if not what:
@@ -145,7 +156,10 @@ def run_move(demo, label, log_name, goal, overrides=None, nodes=NODES, params_fi
     return recording, start, end
 
 
-def _play_move(demo, label, log_name, goal, overrides, nodes, params_file, bag, hold):
+def _play_move(demo: Demo, label: str, log_name: str, goal: Any,
+               overrides: Mapping[str, Mapping[str, Any]] | None, nodes: Sequence[str],
+               params_file: str | None, bag: Path | None, hold: float | None
+               ) -> tuple['Recording', int, int, dict[str, int]]:
     """run_move's one attempt; also {count: n} of DISTURBANCES that grew during the move."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from sensor_msgs.msg import JointState
@@ -159,12 +173,13 @@ def _play_move(demo, label, log_name, goal, overrides, nodes, params_file, bag, 
     tracks = {'setpoints': recorder.record('joint_setpoints_full', JointTrajectory),
               'feedforward': recorder.record('joint_feedforward', JointState),
               'states': recorder.record('joint_states', JointState)}
-    status = []
+    status: list[Any] = []   # the trajectory node's ~/status messages
     recorder.subscribe('trajectory_node/status', DiagnosticStatus, status.append, depth=1,
                        latched=True)
-    simulator = []   # the simulator's latest counts: (stamp [ns], {key: value})
+    # the simulator's latest counts: (stamp [ns], {key: value})
+    simulator: list[tuple[int, dict[str, str]]] = []
 
-    def simulator_counts(array):
+    def simulator_counts(array: Any) -> None:
         for item in array.status:
             if item.name == SIMULATOR_STATUS:
                 simulator[:] = [(stamp_ns(array.header.stamp),
@@ -176,8 +191,9 @@ def _play_move(demo, label, log_name, goal, overrides, nodes, params_file, bag, 
                 else recorder.publisher('joint_goal', JointState))
     last_report = [0.0]
 
-    def spin_until(graph, predicate, timeout, doing):
-        def step():
+    def spin_until(graph: NodeGraph, predicate: Callable[[], object], timeout: float,
+                   doing: str | Callable[[], str]) -> None:
+        def step() -> None:
             recorder.spin_once(timeout_sec=0.02)
             if time.monotonic() - last_report[0] >= 1.0:
                 last_report[0] = time.monotonic()
@@ -187,8 +203,8 @@ def _play_move(demo, label, log_name, goal, overrides, nodes, params_file, bag, 
                               f'{len(tracks["states"])} joint_states)')
         graph.wait(predicate, timeout, doing, step)
 
-    def recorded(t_ns):
-        return tracks['states'] and tracks['states'].stamps[-1] >= t_ns
+    def recorded(t_ns: int) -> bool:
+        return bool(tracks['states']) and tracks['states'].stamps[-1] >= t_ns
 
     try:
         with NodeGraph(demo.executables, log_dir=demo.output / 'logs',
@@ -224,14 +240,14 @@ def _play_move(demo, label, log_name, goal, overrides, nodes, params_file, bag, 
                                     f'{status_value(status[-1], "reason")}')
                 start = int(status_value(status[-1], 'start_time'))
                 duration = float(status_value(status[-1], 'duration'))
-                end = start + int(round(duration * NS))
+                end = start + int(round(duration * NS_PER_S))
 
-                def moving():
-                    done = (tracks['states'].stamps[-1] - start) / NS if tracks['states'] \
+                def moving() -> str:
+                    done = (tracks['states'].stamps[-1] - start) / NS_PER_S if tracks['states'] \
                         else 0.0
                     return f'moving, t = {min(max(done, 0.0), duration):4.1f} / {duration:g} s'
 
-                spin_until(graph, lambda: recorded(end + int(args.settle * NS)),
+                spin_until(graph, lambda: recorded(end + int(args.settle * NS_PER_S)),
                            duration + args.settle + args.timeout, moving)
                 recorded_at = time.time_ns()
                 spin_until(graph, lambda: simulator[-1][0] >= recorded_at, args.timeout,
@@ -252,25 +268,29 @@ def _play_move(demo, label, log_name, goal, overrides, nodes, params_file, bag, 
     return Recording(tracks, demo.joint_names), start, end, disturbed
 
 
-def status_value(status, key):
+def status_value(status: Any, key: str) -> str:
+    """The value of `key` in a diagnostic_msgs/DiagnosticStatus ('' if absent)."""
     return next((kv.value for kv in status.values if kv.key == key), '')
 
 
 class Recording:
     """What one run heard, as arrays: per topic the stamps [ns] and the values."""
 
-    def __init__(self, tracks, names):
+    def __init__(self, tracks: Mapping[str, Any], names: Sequence[str]) -> None:
         from isoglide_ros.nodes.convert import duration_ns, stamp_ns
 
         names = list(names)
 
-        def checked(topic, messages, joints):   # the nodes publish in joint_names order
+        # the nodes publish in joint_names order
+        def checked(topic: str, messages: list[Any],
+                    joints: Callable[[Any], Sequence[str]]) -> list[Any]:
             for msg in messages:
                 if list(joints(msg)) != names:
                     raise DemoError(f'{topic}: joints {list(joints(msg))}, expected {names}')
             return messages
 
-        self._rows = {'setpoints': [], 'feedforward': [], 'states': []}
+        self._rows: dict[str, list[tuple[Any, ...]]] = {'setpoints': [], 'feedforward': [],
+                                                        'states': []}
         for msg in checked('joint_setpoints_full', tracks['setpoints'].messages(),
                            lambda m: m.joint_names):
             p = msg.points[0]
@@ -284,10 +304,9 @@ class Recording:
             self._rows['states'].append((stamp_ns(msg.header.stamp), tuple(msg.position),
                                          tuple(msg.velocity), tuple(msg.effort)))
 
-    def arrays(self, topic):
+    def arrays(self, topic: str) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
         """(stamps [ns] (N,), (values (N, 3), ...)) of 'setpoints' (q, qd, qdd),
         'feedforward' (F) or 'states' (q, qd, F)."""
-        import numpy as np
         rows = self._rows[topic]
         if not rows:
             return np.zeros(0), ()
@@ -298,13 +317,14 @@ class Recording:
 # --- the acts --------------------------------------------------------------------------------
 
 
-def act_paper_move(demo):
+def act_paper_move(demo: Demo) -> ActResult:
     """Act 1: the paper's move P1 -> P2, with the feedforward and with the PD alone."""
     runs = []
     for index, feedforward in ((1, True), (2, False)):
         label = f'run {index}/2 (feedforward {"on" if feedforward else "off"})'
-        overrides = {'simulator_node': {'feedforward': feedforward},
-                     'trajectory_node': {'duration': demo.args.duration}}
+        overrides: dict[str, dict[str, Any]] = {
+            'simulator_node': {'feedforward': feedforward},
+            'trajectory_node': {'duration': demo.args.duration}}
         log_name = f'run{index}_{"ff" if feedforward else "pd"}'
         recording, start, end = run_move(demo, label, log_name, P2, overrides)
         runs.append(demo_report.MoveRun(recording, start, end, demo.args.settle))
@@ -316,17 +336,18 @@ TIME_OPTIMAL_LIMIT = 300.0   # N: the act's force limit on every drive (the defa
 FAST = {'max_velocity': [5.0] * 3, 'max_acceleration': [100.0] * 3}   # the drives decide
 
 
-def act_time_optimal(demo):
+def act_time_optimal(demo: Demo) -> ActResult:
     """Act 2: the paper's path as fast as 300 N drives allow (generator time_optimal), the
     trajectory node publishing the feedforward itself (exact q-ddot, no dynamics node),
     beside the shortest quintic within the same ratings."""
     from isoglide_ros.planning.feedforward import shortest_quintic
     from isoglide_ros.model.params import RobotParams
 
-    limits = {f'arm_{a}.drive.force_limit': TIME_OPTIMAL_LIMIT for a in 'abc'}
-    overrides = {'trajectory_node': {'generator': 'time_optimal', 'publish_feedforward': True,
-                                     **FAST, **limits},
-                 'simulator_node': limits}
+    limits = {f'arm_{a}.drive.force_limit': TIME_OPTIMAL_LIMIT for a in AXES}
+    overrides: dict[str, dict[str, Any]] = {
+        'trajectory_node': {'generator': 'time_optimal', 'publish_feedforward': True,
+                            **FAST, **limits},
+        'simulator_node': limits}
     recording, start, end = run_move(demo, 'time-optimal move', 'time_optimal', P2, overrides,
                                      nodes=('simulator_node', 'trajectory_node'))
     run = demo_report.MoveRun(recording, start, end, demo.args.settle)
@@ -340,11 +361,11 @@ def act_time_optimal(demo):
 TUNING_FILE = 'tuning_demo.yaml'   # the nominal robot, and a simulator_node section: the real
 TUNING_MOVE = 2.5   # s: the paper's path, the tuning act's check move (0.19 of 0.2 m/s)
 CHECK_HOLD = 0.5    # s at P1 before each check move (the demo's 90 s budget)
-EXCITATION = {'period': 10.0, 'periods': 1}   # s: 10 s identify it to 0.03 N here
-SHORT_EXCITATION = {'period': 6.0, 'periods': 1}   # --short (tests)
+EXCITATION: dict[str, Any] = {'period': 10.0, 'periods': 1}   # s: 10 s identify it to 0.03 N here
+SHORT_EXCITATION: dict[str, Any] = {'period': 6.0, 'periods': 1}   # --short (tests)
 
 
-def act_tuning(demo):
+def act_tuning(demo: Demo) -> ActResult:
     """Act 3: tune the parameter file from the robot's own log. The simulator plays a real
     robot off the nominal file (payload, masses, friction, noisy drives); the trajectory node
     plays an excitation, `record` logs joint_states, `identify` writes identified.yaml; then
@@ -381,8 +402,9 @@ def act_tuning(demo):
     for key, params_file, feedforward in (('nominal', nominal_file, True),
                                           ('identified', str(identified), True),
                                           ('PD alone', nominal_file, False)):
-        overrides = {'simulator_node': {'feedforward': feedforward},
-                     'trajectory_node': {'duration': TUNING_MOVE}}
+        overrides: dict[str, dict[str, Any]] = {
+            'simulator_node': {'feedforward': feedforward},
+            'trajectory_node': {'duration': TUNING_MOVE}}
         recording, start, end = run_move(demo, f'check ({key})', f'tuning_{key[:2].lower()}',
                                          P2, overrides, params_file=params_file,
                                          hold=min(CHECK_HOLD, demo.args.hold))
@@ -408,7 +430,7 @@ ACTS = {
 # --- main ------------------------------------------------------------------------------------
 
 
-def parse_args(argv):
+def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog='demo', description='The paper\'s move through trajectory_node -> dynamics_node '
         '-> simulator_node (three processes), with and without feedforward: peak forces, '
@@ -435,8 +457,9 @@ def parse_args(argv):
     parser.add_argument('--build-dir', default=str(DEFAULT_BUILD_DIR),
                         help='colcon workspace of --nodes build (default: build/demo_ws of '
                         'the source tree)')
-    parser.add_argument('--domain-id', type=int, default=1 + os.getpid() % 100,
-                        help='ROS_DOMAIN_ID of the demo (default: from the process id)')
+    parser.add_argument('--domain-id', type=int,
+                        help='ROS_DOMAIN_ID of the demo (default: ROS_DOMAIN_ID if set, else '
+                        'one from the process id)')
     parser.add_argument('--timeout', type=float, default=30.0,
                         help='longest wait for the nodes to start or stop [s] (default 30)')
     args = parser.parse_args(argv)
@@ -449,18 +472,44 @@ def parse_args(argv):
     return args
 
 
-def main(argv=None):
+def demo_domain(option: int | None, env: Mapping[str, str]) -> tuple[int, str]:
+    """(the ROS domain of the demo, where it comes from): --domain-id, else a set
+    ROS_DOMAIN_ID (so that `ros2 topic echo` beside the demo sees it), else one of its own
+    from the process id (1-100, apart from other runs).
+
+    Raises:
+        ValueError: ROS_DOMAIN_ID is set but not a whole number.
+    """
+    if option is not None:
+        return option, 'from --domain-id'
+    value = env.get('ROS_DOMAIN_ID', '').strip()
+    if value:
+        try:
+            return int(value), 'from the environment\'s ROS_DOMAIN_ID'
+        except ValueError:
+            raise ValueError(f'ROS_DOMAIN_ID={value!r} is not a domain number') from None
+    return 1 + os.getpid() % 100, ('a domain of its own: set ROS_DOMAIN_ID or --domain-id '
+                                   'to watch it with ros2 topic echo')
+
+
+def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(sys.argv[1:] if argv is None else argv)
     began = time.monotonic()
 
-    def progress(text):
+    def progress(text: str) -> None:
         print(f'[demo {time.monotonic() - began:5.1f} s] {text}', file=sys.stderr, flush=True)
 
+    try:
+        args.domain_id, whence = demo_domain(args.domain_id, os.environ)
+    except ValueError as error:
+        print(f'demo: {error}', file=sys.stderr)
+        return 2
     use_local_domain(args.domain_id)
+    progress(f'ROS_DOMAIN_ID={args.domain_id} ({whence}), this machine only')
     try:
         executables = find_executables(args.nodes, args.build_dir, progress)
         demo = Demo(args, executables, progress)
-        progress(f'nodes: {executables.how}; ROS_DOMAIN_ID={args.domain_id}')
+        progress(f'nodes: {executables.how}')
         results = [ACTS[name](demo) for name in args.acts]
     except (DemoError, GraphError, ValueError) as error:
         print(f'demo: {error}', file=sys.stderr)

@@ -1,14 +1,15 @@
 """`excitation` / ``ros2 run isoglide_ros excitation``: write an excitation trajectory.
 
-    excitation --params nominal.yaml --output excitation.yaml [--start Q Q Q] [--period 15]
-               [--periods 4] [--harmonics 5] [--max-velocity V] [--max-acceleration A]
-               [--max-excursion E] [--clearance C] [--spacing 0.1]
+    excitation --params-file nominal.yaml --output excitation.yaml [--start Q Q Q]
+               [--period 15] [--periods 4] [--harmonics 5] [--max-velocity V]
+               [--max-acceleration A] [--max-excursion E] [--clearance C] [--spacing 0.1]
 
 A finite Fourier series per axis from rest at --start back to rest there, its coefficients
-optimized for the condition number of the base regressor (isoglide_ros.identification.excitation), within
-the workspace (singularity margin plus --clearance), the drives' force and velocity limits
-and the kinematic limits given. Written as a trajectory_msgs/JointTrajectory YAML (positions,
-velocities, accelerations every --spacing s), as ``ros2 topic pub`` takes it:
+optimized for the condition number of the base regressor
+(isoglide_ros.identification.excitation), within the workspace (singularity margin plus
+--clearance), the drives' force and velocity limits and the kinematic limits given. Written
+as a trajectory_msgs/JointTrajectory YAML (positions, velocities, accelerations every
+--spacing s), as ``ros2 topic pub`` takes it:
 
     ros2 topic pub --once /joint_trajectory trajectory_msgs/msg/JointTrajectory \\
         "$(cat excitation.yaml)"
@@ -20,11 +21,14 @@ done, 1 no excitation within the limits or a bad parameter file, 2 usage.
 import argparse
 import os
 import sys
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import yaml
 
 from isoglide_ros.identification import excitation as ex
+from isoglide_ros.constants import AXES
 from isoglide_ros.errors import IsoglideError
 from isoglide_ros.identification.fit import WARN_CONDITION
 from isoglide_ros.model.paper import P1
@@ -34,12 +38,13 @@ ARGUMENT_LIMIT = 131072   # bytes: the longest single argument Linux passes (MAX
 MIN_POINTS_PER_CYCLE = 10  # of the top harmonic: the quintic spline through them follows it
 
 
-def parse_args(argv):
+def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog='excitation', description='Write an excitation trajectory (Fourier series per '
         'axis, optimized for identification) as a JointTrajectory YAML.',
         epilog='Limits take one value for every axis or three (a, b, c).')
-    parser.add_argument('--params', help='nominal parameter file (default: the default robot)')
+    parser.add_argument('--params-file', metavar='NOMINAL_YAML',
+                        help='nominal parameter file (default: the default robot)')
     parser.add_argument('--node', help='node section of the parameter file to overlay on /**')
     parser.add_argument('--output', required=True, help='JointTrajectory YAML to write')
     parser.add_argument('--start', type=float, nargs=3, default=list(P1), metavar='Q',
@@ -81,8 +86,9 @@ def parse_args(argv):
     return args
 
 
-def make_excitation(params, output, start=P1, spacing=ex.SPACING, coefficients=None,
-                    **options):
+def make_excitation(params: RobotParams, output: str, start: Sequence[float] = P1,
+                    spacing: float = ex.SPACING, coefficients: str | None = None,
+                    **options: Any) -> tuple[ex.FourierExcitation, float, int]:
     """Design the excitation for `params` and write its JointTrajectory YAML to `output`.
 
     Args:
@@ -99,7 +105,8 @@ def make_excitation(params, output, start=P1, spacing=ex.SPACING, coefficients=N
         f'Excitation trajectory for identification (isoglide_ros excitation): Fourier series, '
         f'{excitation.harmonics} harmonics\n'
         f'of a {excitation.period:g} s period, {excitation.periods} periods = '
-        f'{excitation.duration:g} s, from rest at q = {np.round(start, 6).tolist()} m back to it.\n'
+        f'{excitation.duration:g} s, from rest at q = {np.round(start, 6).tolist()} m back to '
+        'it.\n'
         f'Condition number of the base regressor over a period: {condition:.1f}; peak |qd| '
         f'{np.round(peak_v, 3).tolist()} m/s.\n'
         f'type: trajectory_msgs/msg/JointTrajectory; send it with\n'
@@ -112,10 +119,11 @@ def make_excitation(params, output, start=P1, spacing=ex.SPACING, coefficients=N
     return excitation, condition, size
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
-        params = RobotParams.from_yaml(args.params, args.node) if args.params else RobotParams()
+        params = (RobotParams.from_yaml(args.params_file, args.node) if args.params_file
+                  else RobotParams())
         excitation, condition, size = make_excitation(
             params, args.output, args.start, args.spacing, args.coefficients,
             period=args.period, periods=args.periods, harmonics=args.harmonics,
@@ -129,7 +137,7 @@ def main(argv=None):
     q, qd, qdd = excitation.at(t)
     print(f'excitation: {excitation.duration:g} s ({excitation.periods} x {excitation.period:g} '
           f's, {excitation.harmonics} harmonics), condition number {condition:.1f}')
-    for k, axis in enumerate('abc'):
+    for k, axis in enumerate(AXES):
         print(f'  axis {axis}: q in [{q[:, k].min():.4f}, {q[:, k].max():.4f}] m, '
               f'|qd| <= {np.abs(qd[:, k]).max():.3f} m/s, |qdd| <= {np.abs(qdd[:, k]).max():.3f} '
               f'm/s^2')

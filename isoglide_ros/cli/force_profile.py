@@ -18,24 +18,25 @@ Examples:
 import argparse
 import os
 import sys
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
+from isoglide_ros.constants import AXES
 from isoglide_ros.errors import DriveLimitError, IsoglideError, WorkspaceError
 from isoglide_ros.planning.feedforward import check_move, model_forces
 from isoglide_ros.model.paper import DURATION, P1, P2
 from isoglide_ros.model.params import RobotParams
-from isoglide_ros.cli.plots import plot_profiles
 from isoglide_ros.planning.time_optimal import plan_time_optimal
 from isoglide_ros.planning.trajectory import plan_quintic, plan_ruckig
 
-AXES = ('a', 'b', 'c')
 COLUMNS = (['t'] + [f'q_{j}' for j in AXES] + [f'qd_{j}' for j in AXES]
            + [f'qdd_{j}' for j in AXES] + [f'F_A{j}' for j in AXES])
 UNITS = ['s'] + ['m'] * 3 + ['m/s'] * 3 + ['m/s^2'] * 3 + ['N'] * 3
 
 
-def parse_args(argv):
+def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog='force_profile',
         description='Offline force profile of a move: CSV, PNG and the peak forces.',
@@ -87,7 +88,7 @@ def parse_args(argv):
     return args
 
 
-def plan(args, params):
+def plan(args: argparse.Namespace, params: RobotParams) -> Any:
     """The trajectory the arguments describe (from rest at --start)."""
     zero = np.zeros(3)
     if args.generator == 'ruckig':
@@ -102,7 +103,7 @@ def plan(args, params):
                         args.max_velocity, args.max_acceleration)
 
 
-def profile(params, trajectory, dt):
+def profile(params: RobotParams, trajectory: Any, dt: float) -> tuple[np.ndarray, ...]:
     """(t, q, qd, qdd, forces) sampled every dt [s], ends included, forces of the full
     model; the move is checked first (workspace and drive limits, check_move) and the
     samples against the drive limits too."""
@@ -113,13 +114,15 @@ def profile(params, trajectory, dt):
     return t, q, qd, qdd, model_forces(params, 'full', q, qd, qdd)
 
 
-def write_csv(path, t, q, qd, qdd, forces):
+def write_csv(path: str, t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+              forces: np.ndarray) -> None:
+    """The profile as CSV: t, q, qd, qdd and F_A per axis, a header with the units."""
     header = ','.join(f'{c} [{u}]' for c, u in zip(COLUMNS, UNITS))
     np.savetxt(path, np.column_stack([t, q, qd, qdd, forces]), delimiter=',',
                header=header, comments='', fmt='%.9g')
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
         params = (RobotParams.from_yaml(args.params_file, args.node) if args.params_file
@@ -153,6 +156,7 @@ def main(argv=None):
     csv_path = os.path.join(args.output, args.name + '.csv')
     png_path = os.path.join(args.output, args.name + '.png')
     write_csv(csv_path, t, q, qd, qdd, forces)
+    from isoglide_ros.cli.plots import plot_profiles   # matplotlib: not for --help
     plot_profiles(png_path, t, q, qd, qdd, forces, f'Isoglide T3: {title}',
                   force_limits=params.force_limits, velocity_limits=params.velocity_limits)
     print(f'\ncsv:  {csv_path} ({len(t)} samples every {t[1] - t[0]:.4g} s)\nplot: {png_path}')

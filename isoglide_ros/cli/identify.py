@@ -1,7 +1,8 @@
 """`identify` / ``ros2 run isoglide_ros identify``: tune the parameter file from a recorded run.
 
-    identify --bag RUN_DIR [--topic /joint_states] --params nominal.yaml --output identified.yaml
-    identify --csv run.csv --params nominal.yaml --output identified.yaml
+    identify --bag RUN_DIR [--topic /joint_states] --params-file nominal.yaml \\
+        --output identified.yaml
+    identify --csv run.csv --params-file nominal.yaml --output identified.yaml
 
 Reads the joint states of a run (a rosbag2 directory, MCAP or sqlite3, as ``ros2 bag
 record`` or this package's ``record`` writes it; or a CSV file), identifies the base
@@ -21,17 +22,21 @@ import datetime
 import os
 import sys
 import tempfile
+from collections.abc import Sequence
 
 from isoglide_ros.errors import IdentificationError, IsoglideError
-from isoglide_ros.identification.fit import CUTOFF, FILTER_ORDER, identify, write_params_file
+from isoglide_ros.identification.fit import (
+    CUTOFF, FILTER_ORDER, Identification, identify, write_params_file)
 from isoglide_ros.identification.report import plot_forces, report_text
 from isoglide_ros.model.params import RobotParams
-from isoglide_ros.io.bags import DEFAULT_TOPIC, read_csv, read_run
+from isoglide_ros.io.bags import DEFAULT_TOPIC
+from isoglide_ros.io.csv_runs import read_csv
+from isoglide_ros.io.run_files import read_run
 
 EXIT_PARAMETERS = 1
 
 
-def parse_args(argv):
+def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog='identify', description='Identify the robot\'s inertial and friction '
         'parameters from a recorded run and write the tuned parameter file.',
@@ -44,7 +49,7 @@ def parse_args(argv):
                         '<joint>/position, <joint>/velocity, <joint>/effort (SI units)')
     parser.add_argument('--topic', default=DEFAULT_TOPIC,
                         help=f'sensor_msgs/JointState topic of the bag (default {DEFAULT_TOPIC})')
-    parser.add_argument('--params', required=True, metavar='NOMINAL_YAML',
+    parser.add_argument('--params-file', required=True, metavar='NOMINAL_YAML',
                         help='the nominal parameter file (geometry, friction bands and what '
                              'the data cannot identify come from it)')
     parser.add_argument('--node', help='node section of the parameter file to overlay on /** '
@@ -70,9 +75,11 @@ def parse_args(argv):
     return args
 
 
-def run_identification(run_path, params_path, output, topic=DEFAULT_TOPIC, plot=None,
-                       cutoff=CUTOFF, order=FILTER_ORDER, node=None, bias_check=True,
-                       csv=None):
+def run_identification(run_path: str, params_path: str, output: str,
+                       topic: str = DEFAULT_TOPIC, plot: str | None = None,
+                       cutoff: float = CUTOFF, order: int = FILTER_ORDER,
+                       node: str | None = None, bias_check: bool = True,
+                       csv: bool | None = None) -> tuple[Identification, str]:
     """Read a run, identify, write the parameter file (and the PNG): the command without its
     argument parsing and exit status, for scripts (the demo).
 
@@ -127,7 +134,7 @@ def run_identification(run_path, params_path, output, topic=DEFAULT_TOPIC, plot=
     return result, report_text(result, params_path, output + (f', {plot}' if plot else ''))
 
 
-def _reserve(option, path, suffix):
+def _reserve(option: str, path: str, suffix: str) -> str:
     """A temporary file in the folder of `path`, renamed to it once written (no half file):
     made first, it shows that `path` can be written before the work starts."""
     if os.path.isdir(path):
@@ -142,11 +149,11 @@ def _reserve(option, path, suffix):
     return temporary
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
         _, report = run_identification(
-            args.bag or args.csv, args.params, args.output, args.topic, args.plot,
+            args.bag or args.csv, args.params_file, args.output, args.topic, args.plot,
             args.cutoff, args.order, args.node, not args.no_bias_check, bool(args.csv))
     except IdentificationError as error:
         print(f'identify: {error}', file=sys.stderr)

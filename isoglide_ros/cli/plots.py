@@ -1,15 +1,21 @@
 """PNG plots of motion and force profiles, in the layout of the paper's Figs. 4-7."""
 
+from collections.abc import Mapping, Sequence
+from typing import Any
+
 import matplotlib
+import numpy as np
 
 matplotlib.use('Agg')  # files only: no display needed
 import matplotlib.pyplot as plt  # noqa: E402
 
-JOINTS = ('a', 'b', 'c')
+from isoglide_ros.constants import AXES  # noqa: E402
 
 
-def plot_profiles(path, t, q, qd, qdd, forces, title, reference=None, force_limits=None,
-                  velocity_limits=None):
+def plot_profiles(path: str, t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                  forces: np.ndarray, title: str, reference: Mapping[str, float] | None = None,
+                  force_limits: Sequence[float] | None = None,
+                  velocity_limits: Sequence[float] | None = None) -> None:
     """Write q, qd, qdd (one row) and F_Aa, F_Ab, F_Ac (one row) against time.
 
     Args:
@@ -25,7 +31,7 @@ def plot_profiles(path, t, q, qd, qdd, forces, title, reference=None, force_limi
     for ax, values, label in zip(axes[0], (q, qd, qdd),
                                  ('position q [m]', 'velocity q̇ [m/s]',
                                   'acceleration q̈ [m/s²]')):
-        for k, joint in enumerate(JOINTS):
+        for k, joint in enumerate(AXES):
             ax.plot(t, values[:, k], label=f'q_{joint}')
         ax.set(xlabel='t [s]', ylabel=label)
         ax.grid(True, alpha=0.3)
@@ -33,10 +39,10 @@ def plot_profiles(path, t, q, qd, qdd, forces, title, reference=None, force_limi
     if velocity_limits is not None:
         for row, limit in enumerate(sorted(set(velocity_limits))):
             axis = [k for k in range(3) if velocity_limits[k] == limit]
-            label = '' if len(axis) == 3 else ' (' + ', '.join(f'q_{JOINTS[k]}' for k in axis)
+            label = '' if len(axis) == 3 else ' (' + ', '.join(f'q_{AXES[k]}' for k in axis)
             _limit_lines(axes[0][1], qd[:, axis], limit, 'red', 'm/s' + (label and label + ')'),
                          row)
-    for k, (ax, joint) in enumerate(zip(axes[1], JOINTS)):
+    for k, (ax, joint) in enumerate(zip(axes[1], AXES)):
         ax.plot(t, forces[:, k], color=f'C{k}')
         for label, value in (reference or {}).items():
             if f'F_A{joint}' in label:
@@ -52,7 +58,8 @@ def plot_profiles(path, t, q, qd, qdd, forces, title, reference=None, force_limi
     plt.close(fig)
 
 
-def _limit_lines(ax, values, limit, color, unit, row):
+def _limit_lines(ax: Any, values: np.ndarray, limit: float, color: str, unit: str,
+                 row: int) -> None:
     """+-limit as dotted lines on ax if they are near the values' scale (within twice their
     span), else the limit named in the lower left corner (line `row` of such notes)."""
     low, high = float(values.min()), float(values.max())
