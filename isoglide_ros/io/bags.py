@@ -255,10 +255,7 @@ def _decoded(reader: JointStateReader, raw: bytes, index: int, where: str) -> tu
     """The fields of message `index` (JointStateReader.fields), or IdentificationError."""
     try:
         return reader.fields(raw)
-    except ImportError as error:     # another encoding than XCDR1 little endian needs rclpy
-        raise IdentificationError('data', f'{where}: message {index} is not little-endian '
-                                  f'CDR, which only rclpy reads ({error})') from None
-    except (MessageError, RuntimeError) as error:   # rclpy raises RuntimeError
+    except MessageError as error:
         raise IdentificationError('data', f'{where}: message {index} is not a JointState in '
                                   f'CDR ({error})') from None
 

@@ -8,11 +8,11 @@ The layout is XCDR1, little endian (encapsulation 0x0001, what rmw_fastrtps writ
 the 4-byte encapsulation header, primitives are aligned to their size relative to the start
 of the payload, a string is a uint32 length (with its NUL) and its bytes, a sequence a uint32
 count and its elements. JointState: header (stamp: int32 sec, uint32 nanosec; frame_id
-string), name (sequence<string>), position, velocity, effort (sequence<double>). Any other
-encapsulation (big endian, XCDR2) is left to rclpy: :func:`read_joint_state` returns None,
-and :meth:`JointStateReader.fields` deserializes it with rclpy (imported there only: the
-module needs no ROS). This is the package's one JointState decoder: the nodes' hot topics
-and the bags that identification reads (:mod:`isoglide_ros.io.bags`) go through it.
+string), name (sequence<string>), position, velocity, effort (sequence<double>). Both byte
+orders of XCDR1 are read (encapsulation 0x0000 is big endian); any other encapsulation
+(XCDR2, which no Jazzy RMW writes for these types) is refused as malformed. No ROS needed:
+this is the package's one JointState decoder, for the nodes' hot topics and the bags that
+identification reads (:mod:`isoglide_ros.io.bags`).
 """
 
 import struct
@@ -21,8 +21,12 @@ from collections.abc import Sequence
 from isoglide_ros.errors import MessageError
 
 _LITTLE_ENDIAN_CDR = b'\x00\x01'
+_BIG_ENDIAN_CDR = b'\x00\x00'
 _UINT = struct.Struct('<I')
 _STAMP = struct.Struct('<iI')
+# byte order of each XCDR1 encapsulation: (uint32, stamp, struct prefix)
+_ORDERS = {_LITTLE_ENDIAN_CDR: (_UINT, _STAMP, '<'),
+           _BIG_ENDIAN_CDR: (struct.Struct('>I'), struct.Struct('>iI'), '>')}
 
 # (sec, nanosec, names, position, velocity, effort) of a JointState
 JointStateFields = tuple[int, int, tuple[str, ...], tuple[float, ...], tuple[float, ...],
@@ -35,10 +39,11 @@ def _align(offset: int, size: int) -> int:
 
 def read_stamp(raw: bytes) -> tuple[int, int]:
     """(sec, nanosec) of the header that a serialized message starts with; (0, 0) if the
-    bytes are not little-endian XCDR1 or too short."""
-    if raw[:2] != _LITTLE_ENDIAN_CDR or len(raw) < 12:
+    bytes are not XCDR1 or too short."""
+    order = _ORDERS.get(bytes(raw[:2]))
+    if order is None or len(raw) < 12:
         return 0, 0
-    return _STAMP.unpack_from(raw, 4)
+    return order[1].unpack_from(raw, 4)
 
 
 def _names_block(names: Sequence[str]) -> bytes:
@@ -63,42 +68,46 @@ class JointStateReader:
         self._expected = tuple(expected)
         self._block = _names_block(self._expected) if self._expected else None
 
-    def read(self, raw: bytes) -> JointStateFields | None:
-        """The fields of a serialized JointState (little-endian XCDR1).
+    def read(self, raw: bytes) -> JointStateFields:
+        """The fields of a serialized JointState (XCDR1, either byte order).
 
         Args:
             raw: the message's bytes, as a raw subscription hands them over.
 
         Returns:
             (sec, nanosec, names, position, velocity, effort): the stamp's two fields, the
-            names as a tuple of str, the three arrays as tuples of floats; or None if the
-            bytes are not little-endian XCDR1 (deserialize them with rclpy instead).
+            names as a tuple of str, the three arrays as tuples of floats.
 
         Raises:
-            MessageError('malformed'): the bytes end early or a length does not fit.
+            MessageError('malformed'): another encapsulation, the bytes end early or a
+                length does not fit.
         """
-        if raw[:2] != _LITTLE_ENDIAN_CDR:
-            return None
+        order = _ORDERS.get(bytes(raw[:2]))
+        if order is None:
+            raise MessageError('malformed', f'JointState: encapsulation 0x{bytes(raw[:2]).hex()}'
+                               ' is not XCDR1 (0x0000 or 0x0001)')
+        uint, stamp, prefix = order
         try:
-            sec, nanosec = _STAMP.unpack_from(raw, 4)
+            sec, nanosec = stamp.unpack_from(raw, 4)
             o = 12                                    # frame_id: length, chars
-            o += 4 + _UINT.unpack_from(raw, o)[0]
+            o += 4 + uint.unpack_from(raw, o)[0]
             o = _align(o - 4, 4) + 4
-            if self._block is not None and raw.startswith(self._block, o):
+            if (self._block is not None and prefix == '<'
+                    and raw.startswith(self._block, o)):
                 names = self._expected
                 o += len(self._block)
             else:
-                names, o = _read_names(raw, o)
+                names, o = _read_names(raw, o, uint)
             arrays = []
             for _ in range(3):
                 o = _align(o - 4, 4) + 4
-                count = _UINT.unpack_from(raw, o)[0]
+                count = uint.unpack_from(raw, o)[0]
                 o += 4
                 if count:
                     o = _align(o - 4, 8) + 4
                     if o + 8 * count > len(raw):
                         raise MessageError('malformed', 'JointState: an array runs past the end')
-                    arrays.append(struct.unpack_from(f'<{count}d', raw, o))
+                    arrays.append(struct.unpack_from(f'{prefix}{count}d', raw, o))
                     o += 8 * count
                 else:
                     arrays.append(())
@@ -107,27 +116,17 @@ class JointStateReader:
                                f'JointState: cannot read its bytes ({error})') from None
         return (sec, nanosec, names) + tuple(arrays)
 
-    def fields(self, raw: bytes) -> JointStateFields:
-        """read(raw), or, for another encoding, the same fields as rclpy deserializes them
-        (rclpy imported then; its RuntimeError for bytes it cannot read)."""
-        fields = self.read(raw)
-        if fields is None:
-            from rclpy.serialization import deserialize_message
-            from sensor_msgs.msg import JointState
-            msg = deserialize_message(raw, JointState)
-            fields = (msg.header.stamp.sec, msg.header.stamp.nanosec, tuple(msg.name),
-                      tuple(msg.position), tuple(msg.velocity), tuple(msg.effort))
-        return fields
+    fields = read   # the name the nodes use
 
 
-def _read_names(raw: bytes, o: int) -> tuple[tuple[str, ...], int]:
+def _read_names(raw: bytes, o: int, uint: struct.Struct = _UINT) -> tuple[tuple[str, ...], int]:
     """(names, offset after them) of the name sequence whose count is at `o`."""
-    count = _UINT.unpack_from(raw, o)[0]
+    count = uint.unpack_from(raw, o)[0]
     o += 4
     names = []
     for _ in range(count):
         o = _align(o - 4, 4) + 4
-        length = _UINT.unpack_from(raw, o)[0]
+        length = uint.unpack_from(raw, o)[0]
         if not 0 < length <= len(raw) - o - 4:
             raise MessageError('malformed', 'JointState: a joint name runs past the end')
         names.append(raw[o + 4:o + 3 + length].decode())

@@ -8,7 +8,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 
 from isoglide_ros.errors import MessageError
-from isoglide_ros.io.cdr import JointStateReader, JointStateWriter, read_joint_state
+from isoglide_ros.io.cdr import JointStateReader, JointStateWriter, read_joint_state, read_stamp
 
 
 def random_joint_state(rng):
@@ -83,10 +83,19 @@ def test_the_writer_writes_rclpys_bytes():
     assert read_joint_state(mine) == read_joint_state(theirs)
 
 
-def test_other_encodings_are_left_to_rclpy():
-    raw = bytearray(serialize_message(JointState()))
-    raw[1] = 0      # big-endian CDR
-    assert read_joint_state(bytes(raw)) is None
+def test_big_endian_is_read_and_other_encodings_are_malformed():
+    """XCDR1 in either byte order (no Jazzy RMW writes XCDR2 for JointState): the decoder
+    needs no rclpy, whatever the bag or the wire holds."""
+    from test_bags import big_endian_joint_state   # written from the CDR rules
+    arrays = ([1.0, -2.5, 3e-9], [0.25, 0.0, -1.0], [])
+    raw = big_endian_joint_state(7, 8, 'base', ['q_b', 'q_a', 'q_c'], arrays)
+    assert read_joint_state(raw) == (7, 8, ('q_b', 'q_a', 'q_c'), tuple(arrays[0]),
+                                     tuple(arrays[1]), ())
+    assert read_stamp(raw) == (7, 8)
+    xcdr2 = b'\x00\x07' + serialize_message(JointState())[2:]
+    with pytest.raises(MessageError, match='is not XCDR1') as error:
+        read_joint_state(xcdr2)
+    assert error.value.reason == 'malformed' and read_stamp(xcdr2) == (0, 0)
 
 
 @pytest.mark.parametrize('cut', [3, 9, 14, 30, 60, 139])
