@@ -1,4 +1,5 @@
-"""The q-double-dot reconstruction of isoglide_ros.planning.acceleration_estimator on analytic streams."""
+"""The q-double-dot reconstruction of isoglide_ros.planning.acceleration_estimator on
+analytic streams."""
 
 import math
 

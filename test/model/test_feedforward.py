@@ -5,7 +5,8 @@ plausibility bound, and the batch checks of a move (numpy and pytest only)."""
 import numpy as np
 import pytest
 
-from isoglide_ros.model.dynamics import drive_forces, forward_dynamics, gravity_forces, inverse_dynamics
+from isoglide_ros.model.dynamics import (
+    drive_forces, forward_dynamics, gravity_forces, inverse_dynamics)
 from isoglide_ros.errors import DriveLimitError, ImplausibleStateError, ParameterError
 from isoglide_ros.errors import OutOfReachError
 from isoglide_ros.planning.feedforward import (

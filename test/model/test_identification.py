@@ -20,7 +20,8 @@ from isoglide_ros.model.paper import P1, P2
 from isoglide_ros.model.params import RobotParams
 from isoglide_ros.identification.physical_parameters import (
     MIN_MASS, params_from_barycentric, physical_parameters, physical_violations)
-from isoglide_ros.identification.regressor import PARAMETER_NAMES, barycentric, base_parameters, regressor
+from isoglide_ros.identification.regressor import (
+    PARAMETER_NAMES, barycentric, base_parameters, regressor)
 from isoglide_ros.io.csv_runs import read_csv, write_csv
 from isoglide_ros.io.run_data import RunData
 from isoglide_ros.io.run_files import read_run

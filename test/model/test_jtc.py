@@ -1,6 +1,6 @@
-"""isoglide_ros.planning.jtc against a stand-in of JTC's interpolation (jtc_stand_in.py, written from
-ros2_controllers' documented behaviour): the spline JTC runs, the efforts it interpolates
-between the points of an annotated trajectory, and the refusals."""
+"""isoglide_ros.planning.jtc against a stand-in of JTC's interpolation (jtc_stand_in.py,
+written from ros2_controllers' documented behaviour): the spline JTC runs, the efforts it
+interpolates between the points of an annotated trajectory, and the refusals."""
 
 import dataclasses
 

@@ -1,5 +1,5 @@
-"""isoglide_ros.planning.time_optimal: the time-optimal timing of the straight path within the drive
-limits.
+"""isoglide_ros.planning.time_optimal: the time-optimal timing of the straight path within
+the drive limits.
 
 The references are independent of the planner: the model's forces at the sampled states
 (every limit at every sample, 1 kHz to 200 kHz), TOPP-RA (toppra, test/model/

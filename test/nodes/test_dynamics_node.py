@@ -488,7 +488,6 @@ def test_stream_from_the_trajectory_node(ros_context, executor, generator):
     from rclpy.qos import DurabilityPolicy
     from isoglide_ros.nodes.trajectory_node import TrajectoryNode
     rate = 100.0  # Hz
-    h = 1.0 / rate
     dynamics = {}
     ns = namespace()
     for source in ('differentiate', 'trajectory'):

@@ -1,5 +1,6 @@
-"""isoglide_ros.tools.process_graph: a node that dies is named with its log tail, a stop is bounded, and
-nothing of a graph outlives its driver's Ctrl-C (checked by process group, in /proc)."""
+"""isoglide_ros.tools.process_graph: a node that dies is named with its log tail, a stop is
+bounded, and nothing of a graph outlives its driver's Ctrl-C (checked by process group, in
+/proc)."""
 
 import json
 import os

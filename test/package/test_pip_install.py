@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from pkgtest import EXECUTABLES, PACKAGE, REPO, check_runs, clean_env
+from pkgtest import PACKAGE, REPO, check_runs, clean_env
 
 PYVER = f'python{sys.version_info.major}.{sys.version_info.minor}'
 # Left out of the copy that pip builds from: pip's in-tree build writes build/ and
