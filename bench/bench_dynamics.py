@@ -95,7 +95,7 @@ def main():
     one = (q[0], qd[0], qdd[0])
     assert np.allclose(inverse_dynamics(params, *one), base[0], atol=1e-9)
 
-    one_pass = dynamics._batch(params, q, qd, qdd, True, chunk=n)
+    one_pass = dynamics.batch_forces(params, q, qd, qdd, True, chunk=n)
     assert np.allclose(one_pass, ours, rtol=0, atol=1e-12 * np.abs(ours).max())
 
     rows = []
@@ -107,7 +107,7 @@ def main():
     t_batch_base = median_seconds(lambda: textbook_inverse_dynamics(params, q, qd, qdd), 1, 3)
     rows.append((f'batch of {n:.0e} states', f'{n / t_batch:.3g} states/s',
                  f'{n / t_batch_base:.3g} states/s', t_batch_base / t_batch))
-    t_pass = median_seconds(lambda: dynamics._batch(params, q, qd, qdd, True, chunk=n), 1, 5)
+    t_pass = median_seconds(lambda: dynamics.batch_forces(params, q, qd, qdd, True, chunk=n), 1, 5)
     rows.append(('batch, one pass', f'{n / t_batch:.3g} states/s', f'{n / t_pass:.3g} states/s',
                  t_pass / t_batch))
     print(f'inverse_dynamics, default robot, median of repeats ({np.__name__} {np.__version__})')

@@ -271,7 +271,7 @@ def main(argv=None):
     parser.add_argument('--rounds', type=int, default=6,
                         help='alternations of the subjects (more: fairer under load)')
     parser.add_argument('--depth', type=int, default=100,
-                        help="QoS depth everywhere, the node's qos_depth too (its default: 1000)")
+                        help="QoS depth everywhere, the node's QoS overrides too (its default: 1000)")
     parser.add_argument('--json', help='also write the figures to this file')
     parser.add_argument('--receive', metavar='PATH', help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -305,8 +305,10 @@ def main(argv=None):
             sys.executable, BASELINES, 'relay', '--input', f'{relay_ns}/joint_setpoints',
             '--output', f'{relay_ns}/joint_feedforward', '--depth', str(args.depth),
             '--namespace', relay_ns])
-        graph.start('dynamics_node', namespace=NAMESPACES['dynamics_node'],
-                    overrides={'qos_depth': args.depth})
+        ns = NAMESPACES['dynamics_node']
+        graph.start('dynamics_node', namespace=ns, overrides={
+            f'qos_overrides.{ns}/joint_setpoints.subscription.depth': args.depth,
+            f'qos_overrides.{ns}/joint_feedforward.publisher.depth': args.depth})
         graph.start_command('receiver', [sys.executable, __file__, '--receive', path,
                                          '--depth', str(args.depth)])
         try:

@@ -86,7 +86,6 @@ def batch_forces(params: 'RobotParams', q: FloatArray, qd: FloatArray, qdd: Floa
     return out
 
 
-_batch = batch_forces   # the name bench/bench_dynamics.py uses
 
 
 def _forces(params: 'RobotParams', q: ArrayLike, qd: ArrayLike, qdd: ArrayLike,

@@ -75,7 +75,7 @@ def given_sections(node, cli_args=None, args=None):
                 continue
             values = _flatten(body['ros__parameters'])
             if '*' in str(section):
-                if not _matches(str(section), fqn):
+                if not section_matches(str(section), fqn):
                     continue
                 wildcard.update(values)
             elif '/' + str(section).lstrip('/') == fqn:
@@ -120,7 +120,7 @@ def _ros_arguments(arguments):
     return files, assignments
 
 
-def _matches(pattern, fqn):
+def section_matches(pattern, fqn):
     """rcl's node-name wildcards: '*' one token, '**' any number of tokens."""
     pattern = '/' + pattern.lstrip('/')
     if pattern == '/**':

@@ -11,7 +11,7 @@ outlives a failed test or a Ctrl-C.
     from isoglide_ros.tools.process_graph import NodeGraph
 
     with NodeGraph(find_executables('source'), log_dir='out/logs') as graph:
-        graph.start('dynamics_node', overrides={'qos_depth': 100})
+        graph.start('dynamics_node', overrides={'stale_after': 0.1})
         graph.wait_for_publishers(['joint_feedforward'], timeout=30)
         ...                                  # graph.check() raises if a node died
         codes = graph.stop()                 # {'dynamics_node': 0}

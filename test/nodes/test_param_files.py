@@ -4,7 +4,7 @@
 import pytest
 from rclpy.node import Node
 
-from isoglide_ros.nodes.param_files import _matches, own_sections_first
+from isoglide_ros.nodes.param_files import section_matches, own_sections_first
 from isoglide_ros.nodes.parameters import robot_params_of
 from isoglide_ros.nodes.simulator_node import SimulatorNode
 
@@ -69,8 +69,8 @@ def test_wildcards_and_namespaces(ros_context, tmp_path):
         assert list(overrides['gravity'].value) == [0.0, 0.0, -9.8]
     finally:
         node.destroy_node()
-    assert _matches('/**', '/a/b') and _matches('/**/b', '/a/b') and _matches('/*/b', '/a/b')
-    assert not _matches('/*/b', '/b') and _matches('/**/b', '/b') and not _matches('/a/*', '/b/c')
+    assert section_matches('/**', '/a/b') and section_matches('/**/b', '/a/b') and section_matches('/*/b', '/a/b')
+    assert not section_matches('/*/b', '/b') and section_matches('/**/b', '/b') and not section_matches('/a/*', '/b/c')
 
 
 def test_the_tuning_demo_file(ros_context):
