@@ -271,7 +271,7 @@ def main(argv=None):
     parser.add_argument('--rounds', type=int, default=6,
                         help='alternations of the subjects (more: fairer under load)')
     parser.add_argument('--depth', type=int, default=100,
-                        help="QoS depth everywhere, the node's QoS overrides too (its default: 1000)")
+                        help="QoS depth everywhere, the node's too (its default: 1000)")
     parser.add_argument('--json', help='also write the figures to this file')
     parser.add_argument('--receive', metavar='PATH', help=argparse.SUPPRESS)
     args = parser.parse_args(argv)

@@ -69,8 +69,9 @@ def test_wildcards_and_namespaces(ros_context, tmp_path):
         assert list(overrides['gravity'].value) == [0.0, 0.0, -9.8]
     finally:
         node.destroy_node()
-    assert section_matches('/**', '/a/b') and section_matches('/**/b', '/a/b') and section_matches('/*/b', '/a/b')
-    assert not section_matches('/*/b', '/b') and section_matches('/**/b', '/b') and not section_matches('/a/*', '/b/c')
+    matches = section_matches
+    assert matches('/**', '/a/b') and matches('/**/b', '/a/b') and matches('/*/b', '/a/b')
+    assert not matches('/*/b', '/b') and matches('/**/b', '/b') and not matches('/a/*', '/b/c')
 
 
 def test_the_tuning_demo_file(ros_context):
