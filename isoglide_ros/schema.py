@@ -16,12 +16,11 @@ import difflib
 import math
 import numbers
 from dataclasses import dataclass
-from typing import Any, TypeVar
-from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+from collections.abc import Mapping, Sequence
 
 from isoglide_ros.errors import ParameterError
 
-T = TypeVar('T')
 # what an array parameter may arrive as: YAML lists, ROS messages' array.array, tuples
 SEQUENCES = (list, tuple, array.array)
 # rule -> the constraint as a descriptor and the docs say it
@@ -217,10 +216,13 @@ def coerce(name: str, value: Any, meta: Mapping, default: Any = None) -> Any:
             what = f'an array of {size} numbers' if size else 'an array of numbers'
             raise ParameterError(f'{name}: expected {what}, got {_shown(value)}')
         return tuple(number(name, v) for v in value)
-    if rule in ('elbow', 'integer'):
+    if rule == 'elbow':
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or value not in (-1, 1):
+            raise ParameterError(f'{name}: elbow must be -1 or 1, got {value!r}')
+        return int(float(value))
+    if rule == 'integer':
         if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-            if not (isinstance(value, float) and value.is_integer() and rule == 'elbow'):
-                raise ParameterError(f'{name}: expected an integer, got {value!r}')
+            raise ParameterError(f'{name}: expected an integer, got {value!r}')
         return int(value)
     return number(name, value)
 
@@ -268,7 +270,8 @@ def broken_rule(meta: Mapping, value: Any, values: Mapping[str, Any]) -> str | N
     if rule == 'flag':
         return None if isinstance(value, bool) else 'must be true or false'
     if rule == 'elbow':
-        return None if value in (-1, 1) and not isinstance(value, bool) else 'must be -1 or 1'
+        return None if value in (-1, 1) and not isinstance(value, bool) else \
+            'elbow must be -1 or 1'
     items = value if (size is not None or rule == 'triples') else (value,)
     if size is not None and len(items) != size:
         return f'expected an array of {size} numbers'
@@ -306,14 +309,6 @@ _NUMBER_RULES: dict = {
     'integer': lambda v, m, vs: _in_range(v, m, vs) if m['limits'] else None,
 }
 
-
-def replace(instance: T, **changes: Any) -> T:
-    """dataclasses.replace, validated as any construction."""
-    return dataclasses.replace(instance, **changes)  # type: ignore[type-var]
-
-
-Checker = Callable[[Any], None]
-
 __all__ = ['ParameterSpec', 'RULE_TEXT', 'SEQUENCES', 'build', 'broken_rule', 'check_fields',
-           'coerce', 'from_flat', 'merge', 'nested', 'number', 'parameter_specs', 'replace',
+           'coerce', 'from_flat', 'merge', 'nested', 'number', 'parameter_specs',
            'setting', 'unknown_name', 'validate']

@@ -7,41 +7,25 @@ declare their parameters from that list. Constructing a dataclass validates it, 
 ``RobotParams`` is never partly valid.
 """
 
-import array
 import dataclasses
 import functools
-import math
-import numbers
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, NamedTuple, TypeVar
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
+from isoglide_ros import schema
 from isoglide_ros.errors import ParameterError
+from isoglide_ros.schema import ParameterSpec, validate
+from isoglide_ros.schema import merge as deep_merge
+from isoglide_ros.schema import setting as _spec
 
 if TYPE_CHECKING:
     from _typeshed import DataclassInstance
 
     from isoglide_ros.model.arm import ArmConstants
-
-_Section = TypeVar('_Section', bound='DataclassInstance')
-
-# what an array parameter may arrive as: YAML lists, ROS messages' array.array, Python tuples
-_SEQUENCES = (list, tuple, array.array)
-
-
-def _spec(default: Any, unit: str, description: str, rule: str, size: int | None = None,
-          limits: tuple[float, float] | None = None) -> Any:
-    """A schema field: `rule` is one of 'positive', 'nonnegative', 'finite', 'elbow',
-    'names', 'fraction'; `size` is the length of an array field; `limits` the range shown
-    in the ROS parameter descriptor (advisory: validation is done by `rule`)."""
-    meta = {'unit': unit, 'description': description, 'rule': rule,
-            'size': size, 'limits': limits}
-    if isinstance(default, (tuple, list)):
-        return field(default=tuple(default), metadata=meta)
-    return field(default=default, metadata=meta)
 
 
 @dataclass(frozen=True)
@@ -57,7 +41,7 @@ class LinkParams:
                            'through the centre of mass', 'nonnegative', limits=(0.0, 1000.0))
 
     def __post_init__(self) -> None:
-        _validate(self)
+        validate(self)
 
 
 @dataclass(frozen=True)
@@ -69,7 +53,7 @@ class PlatformParams:
         (0.2, 0.2, 0.2), 'm', 'l4 = (l4a, l4b, l4c): E = q - l4 (eq. 1)', 'finite', size=3)
 
     def __post_init__(self) -> None:
-        _validate(self)
+        validate(self)
 
 
 @dataclass(frozen=True)
@@ -84,7 +68,7 @@ class DriveParams:
                                   limits=(0.0, 100.0))
 
     def __post_init__(self) -> None:
-        _validate(self)
+        validate(self)
 
 
 @dataclass(frozen=True)
@@ -101,7 +85,7 @@ class FrictionParams:
                                  limits=(0.0, 10.0))
 
     def __post_init__(self) -> None:
-        _validate(self)
+        validate(self)
 
 
 @dataclass(frozen=True)
@@ -123,7 +107,7 @@ class ArmParams:
     friction: FrictionParams = field(default_factory=FrictionParams)
 
     def __post_init__(self) -> None:
-        _validate(self)
+        validate(self)
 
 
 @dataclass(frozen=True)
@@ -145,7 +129,7 @@ class RobotParams:
         'is refused', 'fraction', limits=(0.0, 1.0))
 
     def __post_init__(self) -> None:
-        _validate(self)
+        validate(self)
 
     @property
     def arms(self) -> tuple[ArmParams, ArmParams, ArmParams]:
@@ -183,7 +167,7 @@ class RobotParams:
         Keys outside the schema at the top level are ignored (they are other nodes'
         parameters); unknown keys inside ``platform``, ``arm_*`` or a link are refused.
         """
-        return _build(cls, values, prefix)
+        return schema.build(cls, values, prefix, strict=False)
 
     @classmethod
     def from_flat(cls, values: Mapping[str, Any]) -> 'RobotParams':
@@ -247,153 +231,10 @@ def with_arms(params: RobotParams,
     return dataclasses.replace(params, **arms)
 
 
-class ParameterSpec(NamedTuple):
-    """One leaf of the schema, named as ROS 2 names it."""
-
-    name: str
-    default: Any
-    unit: str
-    description: str
-    rule: str
-    size: int | None
-    limits: tuple[float, float] | None
-
-    def get(self, params: RobotParams) -> Any:
-        """This parameter's value in a RobotParams (a tuple becomes a list, as ROS has it)."""
-        value: Any = params
-        for key in self.name.split('.'):
-            value = getattr(value, key)
-        return list(value) if isinstance(value, tuple) else value
-
-
 def parameter_specs(cls: 'type[DataclassInstance]' = RobotParams, prefix: str = '',
                     instance: 'DataclassInstance | None' = None) -> list[ParameterSpec]:
     """Every leaf parameter of the schema, with its default in the default robot."""
-    instance = cls() if instance is None else instance
-    specs = []
-    for f in dataclasses.fields(cls):
-        value = getattr(instance, f.name)
-        if dataclasses.is_dataclass(value) and not isinstance(value, type):
-            specs += parameter_specs(type(value), prefix + f.name + '.', value)
-        else:
-            meta = f.metadata
-            default = list(value) if isinstance(value, tuple) else value
-            specs.append(ParameterSpec(prefix + f.name, default, meta['unit'],
-                                       meta['description'], meta['rule'], meta['size'],
-                                       meta['limits']))
-    return specs
-
-
-def deep_merge(base: Mapping[str, Any], overlay: Mapping[str, Any]) -> dict[str, Any]:
-    """A copy of `base` with `overlay` on top: mappings in both are merged key by key
-    (as a node's section of a parameter file overlays the ``/**`` section), any other value
-    of `overlay` replaces `base`'s."""
-    merged = dict(base)
-    for key, value in overlay.items():
-        if isinstance(value, dict) and isinstance(merged.get(key), dict):
-            merged[key] = deep_merge(merged[key], value)
-        else:
-            merged[key] = value
-    return merged
-
-
-def _build(cls: type[_Section], values: object, prefix: str) -> _Section:
-    """Build dataclass `cls` from a nested dict, coercing and checking every leaf."""
-    if not isinstance(values, dict):
-        raise ParameterError(f'{prefix.rstrip(".") or "parameters"}: expected a mapping, '
-                             f'got {values!r}')
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    if prefix:  # inside platform, arm_* or a link a typo must not pass silently
-        unknown = sorted(set(values) - set(fields))
-        if unknown:
-            raise ParameterError(f'{prefix}{unknown[0]}: unknown parameter '
-                                 f'(expected one of {", ".join(sorted(fields))})')
-    defaults = cls()
-    kwargs: dict[str, Any] = {}
-    for name, f in fields.items():
-        default = getattr(defaults, name)
-        if name not in values:
-            kwargs[name] = default
-        elif dataclasses.is_dataclass(default) and not isinstance(default, type):
-            section = values[name]
-            if not isinstance(section, dict):
-                raise ParameterError(f'{prefix}{name}: expected a mapping, got {section!r}')
-            # start from this section's own default (the arms differ by their elbow)
-            kwargs[name] = _build(type(default),
-                                  deep_merge(dataclasses.asdict(default), section),
-                                  prefix + name + '.')
-        else:
-            kwargs[name] = _coerce(prefix + name, values[name], f.metadata)
-    _check_fields(cls, kwargs, prefix)
-    return cls(**kwargs)
-
-
-def _coerce(name: str, value: object, meta: Mapping[str, Any]) -> Any:
-    """Turn a YAML/ROS value into the schema's type, or raise naming the parameter."""
-    size = meta['size']
-    if meta['rule'] == 'names':
-        if (not isinstance(value, _SEQUENCES) or len(value) != size
-                or not all(isinstance(v, str) for v in value)):
-            raise ParameterError(f'{name}: expected {size} strings, got {value!r}')
-        return tuple(value)
-    if size is not None:
-        if not isinstance(value, _SEQUENCES) or len(value) != size:
-            raise ParameterError(f'{name}: expected an array of {size} numbers, got {value!r}')
-        return tuple(_number(name, v) for v in value)
-    if meta['rule'] == 'elbow':
-        if isinstance(value, bool) or not isinstance(value, numbers.Real) or value not in (-1, 1):
-            raise ParameterError(f'{name}: elbow must be -1 or 1, got {value!r}')
-        return 1 if float(value) > 0 else -1
-    return _number(name, value)
-
-
-def _number(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ParameterError(f'{name}: expected a number, got {value!r}')
-    return float(value)
-
-
-def _validate(obj: 'DataclassInstance') -> None:
-    """Check one dataclass on construction (names read ``LinkParams.mass`` here; built from
-    a file or ROS parameters, the names are the dotted parameter names)."""
-    values = {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
-    _check_fields(type(obj), values, type(obj).__name__ + '.')
-
-
-def _check_fields(cls: 'type[DataclassInstance]', values: Mapping[str, Any],
-                  prefix: str) -> None:
-    for f in dataclasses.fields(cls):
-        if 'rule' not in f.metadata:
-            continue
-        value = values[f.name]
-        reason = _broken_rule(f.metadata, value, values)
-        if reason:
-            raise ParameterError(f'{prefix}{f.name}: {reason}, got {value!r}')
-
-
-def _broken_rule(meta: Mapping[str, Any], value: Any, values: Mapping[str, Any]) -> str | None:
-    rule, size = meta['rule'], meta['size']
-    if rule == 'names':
-        if len(value) != size or len(set(value)) != size or not all(value):
-            return f'expected {size} distinct non-empty names'
-        return None
-    if rule == 'elbow':
-        return None if value in (-1, 1) and not isinstance(value, bool) else 'must be -1 or 1'
-    numbers = value if size is not None else (value,)
-    if size is not None and len(numbers) != size:
-        return f'expected an array of {size} numbers'
-    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-               for v in numbers):
-        return 'must be finite (no NaN or inf)'
-    if rule == 'positive' and not value > 0:
-        return 'must be > 0'
-    if rule == 'nonnegative' and not value >= 0:
-        return 'must be >= 0'
-    if rule == 'fraction' and not 0 < value < 1:
-        return 'must be in (0, 1)'
-    if rule == 'com' and not 0 <= value <= values['length']:
-        return f'centre of mass must lie on the link, in [0, length = {values["length"]}]'
-    return None
+    return schema.parameter_specs(cls, prefix, instance)
 
 
 __all__ = ['ArmParams', 'DriveParams', 'FrictionParams', 'LinkParams', 'ParameterSpec',
