@@ -7,7 +7,9 @@ VENV := .venv
 VPY := $(VENV)/bin/python
 STAMP := $(VENV)/.requirements.stamp
 TESTS ?= test
-PYTEST_ARGS ?=
+# two workers, each test file on one (a module's fixtures run once): the node tests mostly
+# wait on DDS, so two halve the wall time on two cores; PYTEST_ARGS= runs them in one
+PYTEST_ARGS ?= -n 2 --dist loadfile
 
 # The ROS wheels' .pth re-execs each venv python once with LD_LIBRARY_PATH set and marks
 # the environment with this guard; an inherited guard (from another venv's python) would

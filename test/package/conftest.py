@@ -18,6 +18,7 @@ def pytest_generate_tests(metafunc):
 
 @pytest.fixture
 def ros_env(request):
-    """Env vars that keep DDS traffic on this machine, in a domain of this test's own."""
-    domain = 1 + zlib.crc32(request.node.nodeid.encode()) % 100
+    """Env vars that keep DDS traffic on this machine, in a domain of this test's own (60-99:
+    apart from the node tests' 20-59, which may run beside them under pytest-xdist)."""
+    domain = 60 + zlib.crc32(request.node.nodeid.encode()) % 40
     return {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'ROS_DOMAIN_ID': str(domain)}
