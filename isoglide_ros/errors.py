@@ -25,25 +25,29 @@ class StateError(IsoglideError):
     """A state (q, qd, qdd or a force) has the wrong shape or is not finite."""
 
 
-class MessageError(StateError):
-    """A message that cannot become a state; `reason` is one of reasons.MESSAGE_REASONS
-    (a name outside the registry raises ValueError where the error is made)."""
+class ReasonedError(StateError):
+    """An input dropped for a registered reason (reasons.py); `reason` is one of the
+    subclass's REASONS (a name outside them raises ValueError where the error is made)."""
+
+    REASONS: tuple = ()
 
     def __init__(self, reason: 'Reason | str', message: str) -> None:
         super().__init__(message)
         self.reason = Reason(reason)
-        if self.reason not in MESSAGE_REASONS:
-            raise ValueError(f'{self.reason}: not a message reason')
+        if self.reason not in self.REASONS:
+            raise ValueError(f'{self.reason}: not a reason of {type(self).__name__}')
 
 
-class StampError(StateError):
-    """A setpoint whose stamp cannot be served; `reason` is one of reasons.STAMP_REASONS."""
+class MessageError(ReasonedError):
+    """A message that cannot become a state (reasons.MESSAGE_REASONS)."""
 
-    def __init__(self, reason: 'Reason | str', message: str) -> None:
-        super().__init__(message)
-        self.reason = Reason(reason)
-        if self.reason not in STAMP_REASONS:
-            raise ValueError(f'{self.reason}: not a stamp reason')
+    REASONS = MESSAGE_REASONS
+
+
+class StampError(ReasonedError):
+    """A setpoint whose stamp cannot be served (reasons.STAMP_REASONS)."""
+
+    REASONS = STAMP_REASONS
 
 
 class ImplausibleStateError(StateError):
@@ -123,6 +127,6 @@ class IdentificationError(IsoglideError):
 
 __all__ = [
     'DriveLimitError', 'IdentificationError', 'ImplausibleStateError', 'IsoglideError',
-    'MessageError', 'OutOfReachError', 'ParameterError',
+    'MessageError', 'OutOfReachError', 'ParameterError', 'ReasonedError',
     'SingularityError', 'StampError', 'StateError', 'TrajectoryError', 'WorkspaceError',
 ]

@@ -14,8 +14,9 @@ modules (tuning constants and defaults stay in their modules too). A module is i
 when one of its names is first used: scipy's optimizers and filters take half a second.
 """
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from isoglide_ros.lazy import lazy_exports
 
 if TYPE_CHECKING:
     from isoglide_ros.identification.excitation import (
@@ -59,17 +60,5 @@ _EXPORTS = {
                   'unit'),
     'report': ('plot_forces', 'report_text'),
 }
-_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
-assert sorted(_MODULE_OF) == sorted(__all__), 'identification: __all__ and _EXPORTS differ'
-
 if not TYPE_CHECKING:   # (the type checker reads the imports above instead)
-    def __getattr__(name: str) -> Any:
-        """A re-exported name: imports its module on first use."""
-        if name not in _MODULE_OF:
-            raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
-        value = getattr(importlib.import_module(f'{__name__}.{_MODULE_OF[name]}'), name)
-        globals()[name] = value     # found directly from now on
-        return value
-
-    def __dir__() -> list[str]:
-        return sorted(set(globals()) | set(__all__))
+    __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, __all__)

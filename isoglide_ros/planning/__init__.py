@@ -7,15 +7,21 @@
   not re-exported);
 - :mod:`~isoglide_ros.planning.jtc`: a JointTrajectory as ros2_control's JTC runs it, efforts;
 - :mod:`~isoglide_ros.planning.feedforward`: a state's drive command, a move's drive checks;
-- :mod:`~isoglide_ros.planning.acceleration_estimator`: qdd from stamped velocities.
+- :mod:`~isoglide_ros.planning.acceleration_estimator`: qdd from stamped velocities;
+- :mod:`~isoglide_ros.planning.planner`: ``plan(generator, params, start, goal, limits)``;
+- the policies of a setpoint stream: :mod:`~isoglide_ros.planning.setpoint_clock` (the grid of
+  planned times), :mod:`~isoglide_ros.planning.stamp_filter` (which stamps reach the model),
+  :mod:`~isoglide_ros.planning.motion` (what the stream follows),
+  :mod:`~isoglide_ros.planning.takeover` (JTC's take-over of a whole trajectory).
 
 The package re-exports its modules' public names (tuning constants and defaults stay in
 their modules). A module is imported when one of its names is first used: a setpoint
 stream needs feedforward alone, not Ruckig and the time-optimal planner.
 """
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from isoglide_ros.lazy import lazy_exports
 
 if TYPE_CHECKING:
     from isoglide_ros.planning.acceleration_estimator import (
@@ -27,7 +33,13 @@ if TYPE_CHECKING:
     from isoglide_ros.planning.jtc import (
         KINDS, AnnotatedTrajectory, JointTrajectorySpline, annotate_trajectory,
         check_trajectory, move_trajectory)
+    from isoglide_ros.planning.motion import Motion
     from isoglide_ros.planning.move import Move
+    from isoglide_ros.planning.planner import (
+        GENERATORS, Limits, plan, plan_trajectory, refusal_fields, resends_goal)
+    from isoglide_ros.planning.setpoint_clock import SetpointClock, Tick
+    from isoglide_ros.planning.stamp_filter import StampFilter
+    from isoglide_ros.planning.takeover import Tolerances, TrajectoryArrays, take_over
     from isoglide_ros.planning.time_optimal import TimeOptimalTrajectory, plan_time_optimal
     from isoglide_ros.planning.trajectory import (
         QuinticTrajectory, Remainder, RuckigTrajectory, as_vector, axis_limits, check_path,
@@ -41,7 +53,9 @@ __all__ = [
     'shortest_quintic', 'state_command',
     'KINDS', 'AnnotatedTrajectory', 'JointTrajectorySpline', 'annotate_trajectory',
     'check_trajectory', 'move_trajectory',
-    'Move',
+    'Motion', 'Move',
+    'GENERATORS', 'Limits', 'plan', 'plan_trajectory', 'refusal_fields', 'resends_goal',
+    'SetpointClock', 'Tick', 'StampFilter', 'Tolerances', 'TrajectoryArrays', 'take_over',
     'TimeOptimalTrajectory', 'plan_time_optimal',
     'QuinticTrajectory', 'Remainder', 'RuckigTrajectory', 'as_vector', 'axis_limits',
     'check_path', 'first_workspace_failure', 'holding', 'path_spacing', 'plan_quintic',
@@ -57,24 +71,18 @@ _EXPORTS = {
                     'model_forces', 'shortest_quintic', 'state_command'),
     'jtc': ('KINDS', 'AnnotatedTrajectory', 'JointTrajectorySpline', 'annotate_trajectory',
             'check_trajectory', 'move_trajectory'),
+    'motion': ('Motion',),
     'move': ('Move',),
+    'planner': ('GENERATORS', 'Limits', 'plan', 'plan_trajectory', 'refusal_fields',
+                'resends_goal'),
+    'setpoint_clock': ('SetpointClock', 'Tick'),
+    'stamp_filter': ('StampFilter',),
+    'takeover': ('Tolerances', 'TrajectoryArrays', 'take_over'),
     'time_optimal': ('TimeOptimalTrajectory', 'plan_time_optimal'),
     'trajectory': ('QuinticTrajectory', 'Remainder', 'RuckigTrajectory', 'as_vector',
                    'axis_limits', 'check_path', 'first_workspace_failure', 'holding',
                    'path_spacing', 'plan_quintic', 'plan_ruckig', 'raise_path_failure',
                    'sample_path'),
 }
-_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
-assert sorted(_MODULE_OF) == sorted(__all__), 'planning: __all__ and _EXPORTS differ'
-
 if not TYPE_CHECKING:   # (the type checker reads the imports above instead)
-    def __getattr__(name: str) -> Any:
-        """A re-exported name: imports its module on first use."""
-        if name not in _MODULE_OF:
-            raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
-        value = getattr(importlib.import_module(f'{__name__}.{_MODULE_OF[name]}'), name)
-        globals()[name] = value     # found directly from now on
-        return value
-
-    def __dir__() -> list[str]:
-        return sorted(set(globals()) | set(__all__))
+    __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, __all__)
