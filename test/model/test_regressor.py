@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import reference as ref_model
-from conftest import params_of, random_robot, reachable_states
+from robots import params_of, random_robot, reachable_states
 from isoglide_ros.model.dynamics import drive_forces
 from isoglide_ros.identification.excitation import FourierExcitation
 from isoglide_ros.model.params import FrictionParams, RobotParams
