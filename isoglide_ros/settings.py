@@ -11,13 +11,14 @@ from typing import Any
 from collections.abc import Mapping
 
 from isoglide_ros.errors import ParameterError
-from isoglide_ros.model.paper import DURATION, P1, P2
+from isoglide_ros.model.paper import DURATION, P1
 from isoglide_ros.planning.feedforward import MODEL_TERMS
 from isoglide_ros.planning.planner import GENERATORS
 from isoglide_ros.schema import from_flat, parameter_specs, setting, validate
 
 
 ACCELERATION_SOURCES = ('differentiate', 'trajectory')
+START_FROM = ('measured', 'initial_position')
 MIN_EFFORT_TOLERANCE = 1e-4   # N: finer asks for thousands of points, below any drive's use
 
 
@@ -53,10 +54,38 @@ class TrajectoryNodeSettings:
     duration: float = setting(DURATION, 's', 'quintic move duration; 0: the shortest within '
                               'max_velocity and max_acceleration; a duration that breaks a '
                               'limit is refused', 'range', limits=(0.0, 7000.0))
-    initial_position: tuple = setting(P1, 'm', 'joint position q (a, b, c) held at start',
-                                      'finite', size=3, read_only=True)
-    goals: tuple = setting(P2, 'm', 'start-up joint goals, run once in order: a flat list '
-                           'q1a, q1b, q1c, q2a, ... (empty: none)', 'triples', read_only=True)
+    start_from: str = setting(
+        'measured', '-', 'where the stream starts on activation: measured (hold the first '
+        'fresh joint_states; nothing is published until one comes) or initial_position (for '
+        'runs without joint_states)', 'choice', choices=START_FROM, read_only=True)
+    initial_position: tuple = setting(P1, 'm', 'joint position q (a, b, c) held at start '
+                                      'with start_from initial_position', 'finite', size=3,
+                                      read_only=True)
+    goals: tuple = setting((), 'm', 'start-up joint goals, run once in order from where the '
+                           'stream starts: a flat list q1a, q1b, q1c, q2a, ... (empty: none)',
+                           'triples', read_only=True)
+    path_tolerance: float = setting(
+        0.02, 'm', 'largest following error per axis while moving: the measured q at its '
+        'stamp against the setpoint planned for that stamp; beyond, the move is aborted '
+        '(0: not checked)', 'range', limits=(0.0, 1.0))
+    goal_tolerance: float = setting(
+        0.005, 'm', 'largest distance per axis to the goal, at rest, by goal_time after the '
+        'planned end; beyond, the move is aborted (0: not checked)', 'range',
+        limits=(0.0, 1.0))
+    goal_time: float = setting(
+        1.0, 's', 'how long after the planned end the robot may take to settle within '
+        'goal_tolerance (0: the goal is not checked)', 'range', limits=(0.0, 60.0))
+    state_timeout: float = setting(
+        0.2, 's', 'oldest joint_states accepted while moving (by receive time), and the '
+        'freshness a state needs to start from; beyond, the move is aborted (0: not '
+        'checked)', 'range', limits=(0.0, 10.0))
+    stopped_velocity_tolerance: float = setting(
+        0.01, 'm/s', 'largest |qd| per axis of a robot at rest, for the goal check', 'range',
+        limits=(1e-6, 1.0))
+    autostart: bool = setting(
+        True, '-', 'configure and activate at start (ros2 run as one command); false: wait '
+        'for the lifecycle transitions (ros2 lifecycle set, a launch file)', 'flag',
+        read_only=True)
     publish_feedforward: bool = setting(
         False, '-', 'also publish joint_feedforward (position, velocity, effort = the drive '
         'forces) for each setpoint, from its exact planned qdd, as the dynamics node would: '
@@ -176,6 +205,6 @@ def setting_names(cls: type) -> tuple:
     return tuple(spec.name for spec in parameter_specs(cls))
 
 
-__all__ = ['ACCELERATION_SOURCES', 'DynamicsNodeSettings', 'GENERATORS',
+__all__ = ['ACCELERATION_SOURCES', 'START_FROM', 'DynamicsNodeSettings', 'GENERATORS',
            'MIN_EFFORT_TOLERANCE', 'NODE_SETTINGS', 'SimulatorNodeSettings',
            'TrajectoryNodeSettings', 'setting_names', 'settings_from_flat']

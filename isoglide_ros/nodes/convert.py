@@ -18,10 +18,12 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from isoglide_ros.constants import NS_PER_S
-from isoglide_ros.errors import MessageError, TrajectoryError
+from isoglide_ros.errors import IsoglideError, MessageError, TrajectoryError
+from isoglide_ros.model.kinematics import inverse_geometry
 from isoglide_ros.io.cdr import read_stamp
 from isoglide_ros.model.joints import joint_indices, joint_permutation
 from isoglide_ros.planning.jtc import KINDS
+from isoglide_ros.planning.supervisor import MeasuredState
 from isoglide_ros.planning.takeover import TrajectoryArrays
 
 
@@ -284,6 +286,45 @@ def planned_stamp(msg):
         return None
     points = getattr(msg, 'points', None)
     return stamp_ns(stamp) + (duration_ns(points[0].time_from_start) if points else 0)
+
+
+def read_goal(source, msg, params):
+    """The goal a goal message gives (joints matched by name): q (3,) [m] of a joint_goal
+    (JointState) or a cartesian_goal (PointStamped: the platform point E, q = E + l4), or
+    (TrajectoryArrays, header stamp [ns]) of a joint_trajectory (JointTrajectory).
+
+    Raises:
+        IsoglideError: the message cannot be a goal; its text starts with what it was.
+    """
+    try:
+        if source == 'joint_goal':
+            return joint_state_arrays(msg, params.joint_names, fields=('position',))[0]
+        if source == 'cartesian_goal':
+            point = (msg.point.x, msg.point.y, msg.point.z)
+            source = f'cartesian_goal E={list(point)}'
+            return inverse_geometry(params, point)
+        source = f'{source} of {len(msg.points)} points'
+        return trajectory_arrays(msg, params.joint_names), stamp_ns(msg.header.stamp)
+    except IsoglideError as error:
+        error.args = (f'{source}: {error}',)   # the same error: its fields stay
+        raise
+
+
+def measured_state(reader, raw, joint_names, received):
+    """A serialized sensor_msgs/JointState as a supervisor's MeasuredState: q and qd of
+    `joint_names` (other joints ignored; no velocities: 0), stamped with its header stamp,
+    or the receive time `received` [ns] if that is 0.
+
+    Raises:
+        MessageError: a joint missing, a field's length wrong, a value not finite.
+    """
+    sec, nanosec, names, position, velocity, _ = reader.fields(raw)
+    fields = [('position', position)] + ([('velocity', velocity)] if len(velocity) else [])
+    picked = pick_joints(names, fields, joint_names, extra_joints=True)
+    q = np.array(picked[0])
+    qd = np.array(picked[1]) if len(picked) > 1 else np.zeros(len(q))
+    stamp = sec * NS_PER_S + nanosec
+    return MeasuredState(stamp or received, received, q, qd)
 
 
 def stamp_ns(stamp):

@@ -83,9 +83,10 @@ def publish_status(node: Node, publisher: Any, name: str, level: int, message: s
 def level_of(errors: Mapping[str, int], warnings: Mapping[str, int],
              quiet: str) -> tuple:
     """(level, message) of a report: ERROR naming the nonzero `errors` counts, else WARN
-    naming the nonzero `warnings`, else OK with `quiet` ({text: count} dicts)."""
+    naming the nonzero `warnings`, else OK with `quiet` ({text: count} dicts; a count of
+    True names the text alone)."""
     for level, counts in ((ERROR, errors), (WARN, warnings)):
-        named = [f'{n} {text}' for text, n in counts.items() if n]
+        named = [text if n is True else f'{n} {text}' for text, n in counts.items() if n]
         if named:
             return level, '; '.join(named)
     return OK, quiet
@@ -94,14 +95,16 @@ def level_of(errors: Mapping[str, int], warnings: Mapping[str, int],
 class StatusTopic:
     """``~/status`` (diagnostic_msgs/DiagnosticStatus, transient local: a late subscriber
     gets the last one): `message` is the field 'state', `values` every key of `keys`;
-    published when a field changes. A state in `warn_states` has level WARN."""
+    published when a field changes. `levels` ({state: 'warn' or 'error'}) gives a state's
+    level, OK for the others."""
 
-    def __init__(self, node: Node, keys: Iterable[str], warn_states: Iterable[str]) -> None:
+    def __init__(self, node: Node, keys: Iterable[str], levels: Mapping[str, str]) -> None:
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._pub = node.create_publisher(DiagnosticStatus, '~/status', latched)
         self._name = node.get_fully_qualified_name()
         self._keys = tuple(keys)
-        self._warn = frozenset(warn_states)
+        self._levels = {state: {'warn': WARN, 'error': ERROR}[level]
+                        for state, level in levels.items()}
         self.fields: dict[str, str] = {}
 
     def get(self, key: str, default: str = '') -> str:
@@ -114,7 +117,7 @@ class StatusTopic:
         self.fields = status
         state = status.get('state', '')
         self._pub.publish(DiagnosticStatus(
-            level=WARN if state in self._warn else OK, name=self._name, message=state,
+            level=self._levels.get(state, OK), name=self._name, message=state,
             hardware_id=HARDWARE_ID,
             values=[KeyValue(key=k, value=status.get(k, '')) for k in self._keys]))
 

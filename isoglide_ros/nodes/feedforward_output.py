@@ -16,6 +16,7 @@ from isoglide_ros.nodes.convert import pick_joints
 from isoglide_ros.planning.acceleration_estimator import AccelerationEstimator
 from isoglide_ros.planning.feedforward import state_command
 from isoglide_ros.io.cdr import JointStateWriter
+from isoglide_ros.nodes.lifecycle import publisher
 from isoglide_ros.reasons import FLAG_REASONS as FLAGS, REFUSE_REASONS, Reason
 
 
@@ -36,7 +37,7 @@ class FeedforwardOutput:
         self.model = model
         self.last_state = None
         self._counters = counters
-        self._pub = node.create_publisher(JointState, topic, qos,
+        self._pub = publisher(node, JointState, topic, qos,
                                           qos_overriding_options=qos_overriding_options)
         self._writer = JointStateWriter(model.params.joint_names)
         self._writer_names = model.params.joint_names

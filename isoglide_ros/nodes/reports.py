@@ -20,10 +20,13 @@ def trajectory_report(node: Any, publisher: Any, name: str) -> None:
     window, total = node.counters.take_window(), node.counters.total
     planned, output, settings = node.planned, node.output, node.settings
     level, message = level_of(
-        {'setpoints without force': sum(window[r] for r in REFUSE_REASONS),
+        {'moves aborted': window['aborts'],
+         'setpoints without force': sum(window[r] for r in REFUSE_REASONS),
          'moves not published on planned_trajectory':
              planned.failed_since_report() if planned else 0},
-        {'ticks skipped (late)': window['skipped_ticks'],
+        {'no fresh joint_states: nothing published':
+             node.status.get('state') == 'waiting_for_state',
+         'ticks skipped (late)': window['skipped_ticks'],
          'efforts clipped to the force limit': window[Reason.FORCE_SATURATED]},
         node.status.get('state'))
     values = {
@@ -34,6 +37,8 @@ def trajectory_report(node: Any, publisher: Any, name: str) -> None:
         'ticks': total['ticks'],
         'skipped ticks': total['skipped_ticks'],
         'skipped ticks in the period': window['skipped_ticks'],
+        'aborts': total['aborts'],
+        'reason': node.status.get('reason'),
         'publish_feedforward': output is not None,
         'publish_planned_trajectory': planned is not None,
     }

@@ -12,6 +12,7 @@ from trajectory_msgs.msg import JointTrajectory
 from isoglide_ros.constants import NS_PER_S
 from isoglide_ros.io.cdr import JointStateWriter, SetpointTrajectoryWriter
 from isoglide_ros.nodes.feedforward_output import FeedforwardOutput
+from isoglide_ros.nodes.lifecycle import publisher
 from isoglide_ros.nodes.parameters import qos_overrides, qos_parameters
 
 DEPTH = 1000   # a reliable reader may stall 1 s at 1 kHz and lose nothing
@@ -28,10 +29,10 @@ class SetpointOutput:
 
     def __init__(self, node: Node, feedforward: FeedforwardOutput | None) -> None:
         with qos_parameters(node, 'joint_setpoints'):
-            self._setpoints = node.create_publisher(JointState, 'joint_setpoints', DEPTH,
+            self._setpoints = publisher(node, JointState, 'joint_setpoints', DEPTH,
                                                     qos_overriding_options=qos_overrides())
         with qos_parameters(node, 'joint_setpoints_full'):
-            self._full = node.create_publisher(JointTrajectory, 'joint_setpoints_full', DEPTH,
+            self._full = publisher(node, JointTrajectory, 'joint_setpoints_full', DEPTH,
                                                qos_overriding_options=qos_overrides())
         self.feedforward = feedforward
         self._writers: Any = None   # (names, JointState writer, JointTrajectory writer)

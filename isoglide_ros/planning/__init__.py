@@ -12,7 +12,8 @@
 - the policies of a setpoint stream: :mod:`~isoglide_ros.planning.setpoint_clock` (the grid of
   planned times), :mod:`~isoglide_ros.planning.stamp_filter` (which stamps reach the model),
   :mod:`~isoglide_ros.planning.motion` (what the stream follows),
-  :mod:`~isoglide_ros.planning.takeover` (JTC's take-over of a whole trajectory).
+  :mod:`~isoglide_ros.planning.takeover` (JTC's take-over of a whole trajectory),
+  :mod:`~isoglide_ros.planning.supervisor` (whether the robot follows: tolerances, timeout).
 
 The package re-exports its modules' public names (tuning constants and defaults stay in
 their modules). A module is imported when one of its names is first used: a setpoint
@@ -40,7 +41,10 @@ if TYPE_CHECKING:
     from isoglide_ros.planning.setpoint_clock import SetpointClock, Tick
     from isoglide_ros.planning.stamp_filter import StampFilter
     from isoglide_ros.planning.takeover import Tolerances, TrajectoryArrays, take_over
-    from isoglide_ros.planning.time_optimal import TimeOptimalTrajectory, plan_time_optimal
+    from isoglide_ros.planning.supervisor import (
+        MeasuredState, SupervisionLimits, Supervisor, Violation)
+    from isoglide_ros.planning.time_optimal import (
+        TimeOptimalTrajectory, plan_stop, plan_time_optimal)
     from isoglide_ros.planning.trajectory import (
         QuinticTrajectory, Remainder, RuckigTrajectory, as_vector, axis_limits, check_path,
         first_workspace_failure, holding, path_spacing, plan_quintic, plan_ruckig,
@@ -56,7 +60,8 @@ __all__ = [
     'Motion', 'Move',
     'GENERATORS', 'Limits', 'plan', 'plan_trajectory', 'refusal_fields', 'resends_goal',
     'SetpointClock', 'Tick', 'StampFilter', 'Tolerances', 'TrajectoryArrays', 'take_over',
-    'TimeOptimalTrajectory', 'plan_time_optimal',
+    'MeasuredState', 'SupervisionLimits', 'Supervisor', 'Violation',
+    'TimeOptimalTrajectory', 'plan_stop', 'plan_time_optimal',
     'QuinticTrajectory', 'Remainder', 'RuckigTrajectory', 'as_vector', 'axis_limits',
     'check_path', 'first_workspace_failure', 'holding', 'path_spacing', 'plan_quintic',
     'plan_ruckig', 'raise_path_failure', 'sample_path',
@@ -78,7 +83,8 @@ _EXPORTS = {
     'setpoint_clock': ('SetpointClock', 'Tick'),
     'stamp_filter': ('StampFilter',),
     'takeover': ('Tolerances', 'TrajectoryArrays', 'take_over'),
-    'time_optimal': ('TimeOptimalTrajectory', 'plan_time_optimal'),
+    'supervisor': ('MeasuredState', 'SupervisionLimits', 'Supervisor', 'Violation'),
+    'time_optimal': ('TimeOptimalTrajectory', 'plan_stop', 'plan_time_optimal'),
     'trajectory': ('QuinticTrajectory', 'Remainder', 'RuckigTrajectory', 'as_vector',
                    'axis_limits', 'check_path', 'first_workspace_failure', 'holding',
                    'path_spacing', 'plan_quintic', 'plan_ruckig', 'raise_path_failure',

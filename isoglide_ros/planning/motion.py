@@ -1,14 +1,15 @@
 """What a setpoint stream follows: a move on planned time, or a position held at rest."""
 
+import collections
 from typing import Any
 
 import numpy as np
 
-from isoglide_ros.model.types import State
-
 from isoglide_ros.constants import NS_PER_S, q_text
+from isoglide_ros.model.types import State
 from isoglide_ros.planning.trajectory import Remainder, holding
 
+HISTORY = 8   # segments kept for planned_at: a measured state is a few ms old at most
 
 
 class Motion:
@@ -28,6 +29,9 @@ class Motion:
         self.hold = np.array(hold, dtype=float)
         self.move: Any = None
         self.start = 0
+        # (planned start [ns], move or None, held q) of what the stream followed lately
+        self._segments: collections.deque = collections.deque(maxlen=HISTORY)
+        self._segments.append((-1, None, self.hold))
 
     @property
     def end(self) -> int | None:
@@ -42,9 +46,25 @@ class Motion:
             return self.hold, np.zeros(3), np.zeros(3)
         return self.move.at((t - self.start) / NS_PER_S)
 
+    def planned_at(self, t: int) -> State:
+        """(q, qd, qdd) that was planned for time t [ns], also before the last replan (what
+        a measured state stamped t is compared with)."""
+        for start, move, hold in reversed(self._segments):
+            if start <= t:
+                break
+        if move is None:
+            return hold, np.zeros(3), np.zeros(3)
+        return move.at((t - start) / NS_PER_S)
+
     def follow(self, move: Any, start: int) -> None:
         """Follow `move` from planned time `start` [ns] (it replaces the running one)."""
         self.move, self.start = move, start
+        self._segments.append((start, move, self.hold))
+
+    def hold_at(self, q: Any, t: int) -> None:
+        """Hold `q` at rest from planned time `t` [ns] (a start from a measured state)."""
+        self.move, self.hold = None, np.array(q, dtype=float)
+        self._segments.append((t, None, self.hold))
 
     def arrive_by(self, t: int) -> int | None:
         """If the move is over by planned time t [ns], hold its goal and return its end
@@ -54,11 +74,15 @@ class Motion:
             return None
         self.hold = np.array(self.move.goal, dtype=float)
         self.move = None
+        self._segments.append((end, None, self.hold))
         return end
 
     def shift(self, ns: int) -> None:
         """Move the planned times by `ns` (the stream's clock was re-anchored)."""
         self.start += ns
+        self._segments = collections.deque(
+            ((start + ns, move, hold) for start, move, hold in self._segments),
+            maxlen=HISTORY)
 
     def rest(self, t: int | None) -> tuple[str, Any]:
         """(what, a move) of what is left from planned time `t` [ns] on, for the checks of a

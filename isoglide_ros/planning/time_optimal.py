@@ -41,7 +41,8 @@ from isoglide_ros.errors import TrajectoryError
 from isoglide_ros.model.dynamics import inverse_dynamics
 from isoglide_ros.model.types import ArrayLike, FloatArray, State
 from isoglide_ros.planning.line_timing import Line, LineLimits, OutOfRange, Timing
-from isoglide_ros.planning.trajectory import as_vector, axis_limits
+from isoglide_ros.planning.move import Move
+from isoglide_ros.planning.trajectory import as_vector, axis_limits, holding
 
 if TYPE_CHECKING:
     from isoglide_ros.model.params import RobotParams
@@ -191,6 +192,29 @@ def plan_time_optimal(params: 'RobotParams', start_q: ArrayLike, start_qd: Array
     stop = brake.end
     return _assemble(start, end, [brake, _require(_move(limits, stop, end, 0.0))],
                      braking=brake.duration)
+
+
+def plan_stop(params: 'RobotParams', start_q: ArrayLike, start_qd: ArrayLike,
+              start_qdd: ArrayLike) -> Move:
+    """The shortest stop from a moving state: time-optimal braking to rest along its
+    velocity's line within the drives' force and velocity ratings (a stop is for the
+    drives' limits, not for max_acceleration's comfort); at rest already, a hold of q.
+
+    Returns:
+        A move whose goal is where it stops (q and qd continuous at its start; qdd steps,
+        as at any switch of a bang-bang profile).
+
+    Raises:
+        TrajectoryError, WorkspaceError: as plan_time_optimal's braking (the line to rest
+            leaves the workspace, or the drives cannot stop it).
+    """
+    q0, qd0, qdd0 = (as_vector(n, v) for n, v in zip(
+        ('start_q', 'start_qd', 'start_qdd'), (start_q, start_qd, start_qdd)))
+    vmax = np.array(params.velocity_limits, dtype=float)
+    if np.all(np.abs(qd0) <= REST * vmax):
+        return holding(q0)
+    brake = _brake(LineLimits(params, vmax, None), q0, qd0)
+    return _assemble((q0, qd0, qdd0), brake.end, [brake], braking=brake.duration)
 
 
 class _Piece:
@@ -379,4 +403,4 @@ def _braking_guess(limits: LineLimits, q0: FloatArray, direction: FloatArray,
     return 1.5 * speed ** 2 / (2 * min(decel, 1e6)) + 1e-9
 
 
-__all__ = ['TimeOptimalTrajectory', 'plan_time_optimal']
+__all__ = ['TimeOptimalTrajectory', 'plan_stop', 'plan_time_optimal']

@@ -161,6 +161,8 @@ class Simulator:
         t: simulated time [s]; q, qd: positions [m] and velocities [m/s] (tuples of 3);
         force: the drive forces [N] at (t, q, qd) under the last command (tuple of 3),
             saturated at params.force_limits.
+        external_force: a force on each slider from outside [N] (tuple of 3: a collision,
+            a stuck axis), added to the drives' until replaced.
     """
 
     params: 'RobotParams'
@@ -170,6 +172,7 @@ class Simulator:
     rate: float = DEFAULT_RATE
     t: float = 0.0
     force: tuple[float, ...] = field(default=_ZERO, init=False)
+    external_force: tuple[float, ...] = field(default=_ZERO, init=False)
 
     def __post_init__(self) -> None:
         if not (isinstance(self.rate, (int, float)) and math.isfinite(self.rate)
@@ -199,7 +202,7 @@ class Simulator:
         params, drive, dt = self.params, self.drive, self.dt
         limits = params.force_limits
         at = _command_at(command)
-        t, q, qd = self.t, self.q, self.qd
+        t, q, qd, external = self.t, self.q, self.qd, self.external_force
         half = 0.5 * dt
 
         def stage(time: float, dq: Sequence[float], dqd: Sequence[float], scale: float,
@@ -209,7 +212,7 @@ class Simulator:
             model = model or _model(params, qs, qds)
             force = drive.force(at(time), qs, qds, limits)
             friction = state_friction(params, qds)
-            return qds, _qdd(model, [force[j] - friction[j] for j in range(3)])
+            return qds, _qdd(model, [force[j] + external[j] - friction[j] for j in range(3)])
 
         v1, a1 = stage(t, _ZERO, _ZERO, 0.0, self._model)
         v2, a2 = stage(t + half, v1, a1, half)

@@ -517,7 +517,9 @@ def test_stream_from_the_trajectory_node(ros_context, executor, generator):
     trajectory = TrajectoryNode(
         context=ros_context, namespace=ns, cli_args=['--ros-args', '--params-file', CONFIG],
         parameter_overrides=[Parameter('goals', value=[]), Parameter('rate', value=rate),
-                             Parameter('generator', value=generator)]
+                             Parameter('generator', value=generator),
+                             Parameter('start_from', value='initial_position'),
+                             Parameter('state_timeout', value=0.0)]
         + [Parameter(k, value=v) for k, v in TRAJECTORY_LIMITS.items()])
     executor.add_node(trajectory)
     assert spin_until(executor, lambda: goal.get_subscription_count() and all(

@@ -202,6 +202,8 @@ def test_goal_example_moves_the_trajectory_node_and_the_forces_follow(ros_contex
     executor.add_node(TrajectoryNode(
         context=ros_context, namespace=ns, cli_args=['--ros-args', '--params-file', CONFIG],
         parameter_overrides=[Parameter('goals', value=[]), Parameter('rate', value=100.0),
+                             Parameter('start_from', value='initial_position'),
+                             Parameter('state_timeout', value=0.0),
                              Parameter('max_velocity', value=[1.0] * 3),
                              Parameter('max_acceleration', value=[10.0] * 3),
                              Parameter('duration', value=0.5)]))
@@ -274,6 +276,8 @@ def test_trajectory_examples_are_played_by_the_trajectory_node(ros_context, exec
     executor.add_node(TrajectoryNode(
         context=ros_context, namespace=ns, cli_args=['--ros-args', '--params-file', CONFIG],
         parameter_overrides=[Parameter('goals', value=[]), Parameter('rate', value=100.0),
+                             Parameter('start_from', value='initial_position'),
+                             Parameter('state_timeout', value=0.0),
                              Parameter('initial_position', value=list(initial))]))
     _, msg = load_example(EXAMPLES / name)
     pub = rig.create_publisher(JointTrajectory, 'joint_trajectory', 10)

@@ -21,7 +21,8 @@ STOP_WITHIN = 5.0  # s
 def test_sigint_stops_every_node_of_a_running_pipeline(node_graph, round_):
     namespace = f'/shutdown_{os.getpid()}_{round_}'
     for name in NODES:
-        overrides = {'duration': 2.0} if name == 'trajectory_node' else {}
+        overrides = {'duration': 2.0, 'goals': [0.95, 1.05, 0.65]} \
+            if name == 'trajectory_node' else {}
         node_graph.start(name, namespace=namespace, overrides=overrides)
     time.sleep(3.0 + 0.4 * round_)   # start-up, then the move under way
     node_graph.check('starting up')

@@ -17,8 +17,8 @@ from rclpy.parameter_client import AsyncParameterClient
 from rosgraph_msgs.msg import Clock
 
 from trajectory_harness import (
-    FAST, NAMES, NAMESPACE, NS, P1, P2, PARAMS, Q_SINGULAR, ZERO, Harness, paper_profile,
-    trajectory_starter)
+    FAST, NAMES, NAMESPACE, NS, P1, P2, PARAMS, Q_SINGULAR, STANDALONE, ZERO, Harness,
+    paper_profile, trajectory_starter)
 from isoglide_ros.errors import ParameterError
 from isoglide_ros.model.kinematics import passive_angles
 from isoglide_ros.nodes.convert import time_msg
@@ -276,7 +276,8 @@ def test_stamps_follow_the_simulated_clock(ros_context, executor):
                           cli_args=['--ros-args', '-r', f'/clock:={NAMESPACE}/clock'],
                           parameter_overrides=[
         Parameter('use_sim_time', value=True), Parameter('rate', value=rate),
-        Parameter('goals', value=[])])
+        Parameter('goals', value=[]), Parameter('start_from', value='initial_position'),
+        Parameter('state_timeout', value=0.0)])
     executor.add_node(node)
     h.wait(lambda: clock.get_subscription_count() > 0, 'the /clock subscription')
     h.spin(0.2)
@@ -307,7 +308,7 @@ def test_stamps_follow_the_simulated_clock(ros_context, executor):
 def test_runs_as_its_own_process(ros_context, executor, node_graph):
     h = Harness(ros_context, executor)
     process = node_graph.start('trajectory_node', namespace=NAMESPACE, overrides={
-        'rate': 100.0, 'duration': 0.5, 'max_velocity': [1.0, 1.0, 1.0],
+        **STANDALONE, 'rate': 100.0, 'duration': 0.5, 'max_velocity': [1.0, 1.0, 1.0],
         'max_acceleration': [10.0, 10.0, 10.0]})
     h.wait(lambda: h.status() == 'arrived' and len(h.states) > 10
            and list(h.states[-1].position) == list(P2), 'the paper move', timeout=30.0)

@@ -105,9 +105,16 @@ class Harness:
                   for f in ('positions', 'velocities', 'accelerations')))
 
 
+# a trajectory node alone, no robot: it starts at initial_position (P1) and, as before the
+# measured start, runs the paper's move once (P2) unless a test gives other goals
+STANDALONE = {'start_from': 'initial_position', 'state_timeout': 0.0, 'goals': list(P2)}
+
+
 def trajectory_starter(ros_context, executor):
-    """start(**parameters) -> (Harness, TrajectoryNode) on the shared parameter file."""
+    """start(**parameters) -> (Harness, TrajectoryNode) on the shared parameter file,
+    standalone (STANDALONE, overridden by `parameters`)."""
     def make(**parameters):
+        parameters = {**STANDALONE, **parameters}
         harness = Harness(ros_context, executor)
         node = TrajectoryNode(
             context=ros_context, namespace=NAMESPACE,
