@@ -27,6 +27,12 @@ def _diagnostics_period() -> Any:
                    read_only=True)
 
 
+def _autostart() -> Any:
+    return setting(True, '-', 'configure and activate at start (ros2 run as one command); '
+                   'false: wait for the lifecycle transitions (ros2 lifecycle set, a launch '
+                   'file)', 'flag', read_only=True)
+
+
 def _model_terms(what: str) -> Any:
     return setting('full', '-', f'{what}: full (rigid body and friction: what the drives '
                    'deliver), rigid_body (inverse dynamics without friction) or gravity_only '
@@ -82,10 +88,7 @@ class TrajectoryNodeSettings:
     stopped_velocity_tolerance: float = setting(
         0.01, 'm/s', 'largest |qd| per axis of a robot at rest, for the goal check', 'range',
         limits=(1e-6, 1.0))
-    autostart: bool = setting(
-        True, '-', 'configure and activate at start (ros2 run as one command); false: wait '
-        'for the lifecycle transitions (ros2 lifecycle set, a launch file)', 'flag',
-        read_only=True)
+    autostart: bool = _autostart()
     publish_feedforward: bool = setting(
         False, '-', 'also publish joint_feedforward (position, velocity, effort = the drive '
         'forces) for each setpoint, from its exact planned qdd, as the dynamics node would: '
@@ -144,6 +147,7 @@ class DynamicsNodeSettings:
         'the efforts stays within this of the model\'s force along the spline; 0: the '
         'points as given, efforts at the points only', 'range', limits=(0.0, 1000.0),
         zero_or_at_least=MIN_EFFORT_TOLERANCE)
+    autostart: bool = _autostart()
 
     def __post_init__(self) -> None:
         validate(self)

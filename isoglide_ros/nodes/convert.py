@@ -288,6 +288,26 @@ def planned_stamp(msg):
     return stamp_ns(stamp) + (duration_ns(points[0].time_from_start) if points else 0)
 
 
+def read_setpoint(msg, reader, joint_names):
+    """A setpoint as (stamp [ns], time_from_start [ns], q, qd, qdd or None), lists of 3 in
+    the order of `joint_names`: the serialized bytes of a JointState (read by `reader`;
+    position and velocity, no qdd) or a one-point JointTrajectory (positions, velocities,
+    accelerations).
+
+    Raises:
+        MessageError: joints, lengths, values, or a trajectory without exactly one point.
+    """
+    if reader is not None:   # the bytes DDS carries (raw subscription): no message built
+        sec, nanosec, names, position, velocity, _ = reader.fields(msg)
+        q, qd = pick_joints(names, (('position', position), ('velocity', velocity)),
+                            joint_names)
+        return sec * NS_PER_S + nanosec, 0, q, qd, None
+    if len(msg.points) != 1:
+        raise MessageError('point_count', f'{len(msg.points)} points, expected 1')
+    offset, q, qd, qdd = trajectory_point_arrays(msg, joint_names, lists=True)
+    return stamp_ns(msg.header.stamp), offset, q, qd, qdd
+
+
 def read_goal(source, msg, params):
     """The goal a goal message gives (joints matched by name): q (3,) [m] of a joint_goal
     (JointState) or a cartesian_goal (PointStamped: the platform point E, q = E + l4), or

@@ -1,37 +1,32 @@
 """The dynamics node: joint setpoints in, feedforward forces out (``ros2 run isoglide_ros
-dynamics_node``).
+dynamics_node``), a managed (lifecycle) node.
 
-For each setpoint it publishes on ``joint_feedforward`` a JointState with the setpoint's
-stamp, position and velocity copied and effort = (F_Aa, F_Ab, F_Ac) [N]. Its input
-(``acceleration_source``) is ``joint_setpoints`` (JointState: qdd reconstructed over the
-stamps, planning.acceleration_estimator) or ``joint_setpoints_full`` (JointTrajectory, one
-point with accelerations: exact). Setpoints out of order, too close, stale or bad are
-dropped and counted by reason (planning.stamp_filter, reasons.py); states no drive may be
-commanded are refused, forces beyond a rating clipped (nodes.feedforward_output). Whole
-trajectories on ``trajectory_in`` come back on ``trajectory_out`` with efforts
-(nodes.trajectory_annotator). doc/nodes.md describes topics and parameters
-(isoglide_ros.settings.DynamicsNodeSettings).
+Each setpoint (``joint_setpoints``, qdd reconstructed over the stamps; or
+``joint_setpoints_full``, exact) gets its drive forces on ``joint_feedforward``; bad, stale
+or out-of-order setpoints are dropped and counted by reason, states no drive may be
+commanded refused (planning.stamp_filter, nodes.feedforward_output). Whole trajectories on
+``trajectory_in`` come back on ``trajectory_out`` with efforts. doc/nodes.md describes its
+topics and parameters (settings.py).
 """
 
 import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from isoglide_ros.constants import NS_PER_S
 from isoglide_ros.errors import MessageError, StampError
 from isoglide_ros.io.cdr import JointStateReader
-from isoglide_ros.nodes.convert import (
-    pick_joints, planned_stamp, stamp_ns, trajectory_point_arrays)
+from isoglide_ros.nodes.convert import planned_stamp, read_setpoint
 from isoglide_ros.nodes.diagnostics import Counters
 from isoglide_ros.nodes.draining import create_draining_subscription
 from isoglide_ros.nodes.feedforward_output import COUNTER_KEYS, FeedforwardOutput
+from isoglide_ros.nodes.lifecycle import ManagedNode
 from isoglide_ros.nodes.parameters import (
-    declare_node_parameters, guard_robot, guard_settings, qos_overrides, qos_parameters)
+    declare_node_parameters, guard_robot, guard_settings, qos_overrides, qos_parameters,
+    robot_params_of, settings_of, stream_qos)
 from isoglide_ros.nodes.reports import dynamics_report
 from isoglide_ros.nodes.run import run
 from isoglide_ros.nodes.trajectory_annotator import TrajectoryAnnotator
@@ -49,64 +44,74 @@ OUTPUT_TOPIC = 'joint_feedforward'
 DEPTH = 1000   # rides out a 0.5 s stall at 2 kHz (a backlog is served newest first)
 
 
-def setpoint_qos() -> QoSProfile:
-    """Reliable, keep last DEPTH, volatile; the topics' QoS overrides may change it."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
-                      reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
-
-
-class DynamicsNode(Node):
+class DynamicsNode(ManagedNode):
     """Feedforward forces for a stream of joint setpoints; `kwargs` go to rclpy's Node."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NAME, **kwargs)
-        params, self.settings = declare_node_parameters(self, DynamicsNodeSettings,
-                                                        kwargs.get('cli_args'))
-        s = self.settings
+        _, self.settings = declare_node_parameters(self, DynamicsNodeSettings,
+                                                   kwargs.get('cli_args'))
         self.counters = Counters(self.get_logger(), DROP_REASONS + COUNTER_KEYS + (
             Reason.INTERNAL_ERROR,) + OVERLOAD_REASONS + (
             'received', 'published', 'stamp_zero', 'start_samples'))
-        self._stamps = StampFilter(round(s.min_stamp_spacing * NS_PER_S),
-                                   round(s.stale_after * NS_PER_S))
-        self._estimator = AccelerationEstimator(s.stamp_gap_timeout)
-        out_qos, in_qos = setpoint_qos(), setpoint_qos()
-        with qos_parameters(self, OUTPUT_TOPIC):
-            self.output = FeedforwardOutput(self, OUTPUT_TOPIC, out_qos,
-                                            self._feedforward(params, -1), self.counters,
-                                            qos_overriding_options=qos_overrides())
         guard_robot(self, self._apply_robot, check=self._check_robot)
         guard_settings(self, DynamicsNodeSettings, self._apply_settings)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.output: Any = None
+        self.trajectories: Any = None
+        self.input_topic = INPUT_TOPICS[self.settings.acceleration_source]
+        self.qos_text = ''
+        self.latencies: list[int] = []
+        self.window_start = time.monotonic()
+        self.create_timer(self.settings.diagnostics_period, self._publish_diagnostics)
+        self.start(self.settings.autostart)
+
+    # --- lifecycle ------------------------------------------------------------------
+
+    def configure(self) -> None:
+        params, s = robot_params_of(self), settings_of(self, DynamicsNodeSettings)
+        self.settings = s
+        self._stamps = StampFilter(round(s.min_stamp_spacing * NS_PER_S),
+                                   round(s.stale_after * NS_PER_S))
+        self._estimator = AccelerationEstimator(s.stamp_gap_timeout)
+        if self.output is not None:       # configured before: the new robot, same topics
+            self.output.model = self._feedforward(params)
+            return
+        with qos_parameters(self, OUTPUT_TOPIC):
+            self.output = FeedforwardOutput(self, OUTPUT_TOPIC, stream_qos(DEPTH),
+                                            self._feedforward(params, -1), self.counters,
+                                            qos_overriding_options=qos_overrides())
         self.trajectories = TrajectoryAnnotator(self, lambda: self.output.model,
                                                 s.effort_tolerance)
-        self.input_topic = INPUT_TOPICS[s.acceleration_source]
         self._reader: JointStateReader | None = None
-        if s.acceleration_source == 'differentiate':   # raw: its bytes are read directly
-            self._handle, msg_type, raw = self._setpoint, JointState, True
+        raw = s.acceleration_source == 'differentiate'   # raw: its bytes are read directly
+        msg_type = JointState if raw else JointTrajectory
+        if raw:
             self._reader = JointStateReader(params.joint_names)
-        else:
-            self._handle, msg_type, raw = self._setpoint_full, JointTrajectory, False
         self.output.warm_up(self._reader)   # before the first setpoint waits for it
         with qos_parameters(self, self.input_topic):
             self._sub = create_draining_subscription(
-                self, msg_type, self.input_topic, self._on_batch, in_qos, batch=True,
-                on_lost=self._lost, raw=raw, qos_overriding_options=qos_overrides())
+                self, msg_type, self.input_topic, self._on_batch, stream_qos(DEPTH),
+                batch=True, on_lost=self._lost, raw=raw,
+                qos_overriding_options=qos_overrides())
         qos = self._sub.qos_profile
         self.qos_text = (f'{qos.reliability.name.lower()}, keep last {qos.depth}, '
                          f'{qos.durability.name.lower()}')
-        self.latencies: list[int] = []
-        self.window_start = time.monotonic()
-        self.create_timer(s.diagnostics_period, self._publish_diagnostics)
         self.get_logger().info(
             f'{self.input_topic} -> {OUTPUT_TOPIC} ({self.qos_text}), model {s.model_terms}, '
             f'joints {list(params.joint_names)}; trajectory_in -> trajectory_out '
             f'(effort_tolerance {s.effort_tolerance:g} N)')
 
+    def activate(self) -> None:
+        self._stamps.last = None          # a new stream: the history starts again
+        self._estimator.reset()
+
     # --- parameters -----------------------------------------------------------------
 
     def _apply_settings(self, settings: DynamicsNodeSettings) -> None:
         old, self.settings = self.settings, settings
+        if self.output is None:   # not configured: configure reads the parameters
+            return
         if (settings.model_terms, settings.max_acceleration) != (old.model_terms,
                                                                  old.max_acceleration):
             self.output.model = self._feedforward(self.output.model.params)
@@ -124,9 +129,12 @@ class DynamicsNode(Node):
 
     def _check_robot(self, params: Any) -> None:
         """Refuse a robot under which the last setpoint would get no force."""
-        self.output.check(self._feedforward(params))
+        if self.output is not None:
+            self.output.check(self._feedforward(params))
 
     def _apply_robot(self, params: Any) -> None:
+        if self.output is None:   # not configured: configure reads the parameters
+            return
         self.output.model = self._feedforward(params)
         if self._reader is not None:   # its shortcut reads the robot's joint names
             self._reader = JointStateReader(params.joint_names)
@@ -135,7 +143,10 @@ class DynamicsNode(Node):
 
     def _on_batch(self, msgs: list) -> None:
         """The setpoints of one wake-up, oldest first; when the node has fallen behind, the
-        older ones are stale: published now, their force would reach the drive too late."""
+        older ones are stale: published now, their force would reach the drive too late.
+        Inactive, the node takes no setpoint."""
+        if not self.active:
+            return
         if len(msgs) == 1:
             return self._guarded(msgs[0], True)
         planned = [planned_stamp(msg) for msg in msgs]
@@ -151,56 +162,39 @@ class DynamicsNode(Node):
     def _guarded(self, msg: Any, serve: bool) -> None:
         """The last line of defence: a bug met by one message must not stop the stream."""
         try:
-            self._handle(msg, serve)
+            self._setpoint(msg, serve)
         except Exception as error:  # noqa: BLE001 (counted, logged, the node goes on)
             self.counters.problem(Reason.INTERNAL_ERROR, f'no force for this setpoint: '
                                   f'{type(error).__name__}: {error}', error=True)
 
-    def _setpoint(self, msg: bytes, serve: bool) -> None:
-        """sensor_msgs/JointState: position, velocity; qdd from the velocity history.
-        Without `serve` (stale) the velocity enters the history, no force is published."""
-        start = time.perf_counter_ns()
-        self.counters.count('received')
-        assert self._reader is not None   # the JointState input's
-        try:   # the bytes DDS carries (raw subscription): no Python message built
-            sec, nanosec, names, position, velocity, _ = self._reader.fields(msg)
-            q, qd = pick_joints(names, (('position', position), ('velocity', velocity)),
-                                self.output.model.params.joint_names)
-        except MessageError as error:
-            return self.counters.problem(error.reason, f'setpoint dropped: {error}')
-        stamp = self._admit(sec * NS_PER_S + nanosec, 0, 'the acceleration history restarts')
-        if stamp is None:
-            return
-        qdd, order = self._estimator.update(stamp, qd)
-        if order in (START_ASSUMED, START_TWO_POINT):
-            self.counters.count('start_samples')
-        if not serve:
-            return self._stale(stamp)
-        if not self._publish(stamp, q, qd, qdd, start):
-            self._estimator.undo()   # a refused setpoint never becomes history
-
-    def _setpoint_full(self, msg: JointTrajectory, serve: bool) -> None:
-        """trajectory_msgs/JointTrajectory with one point: exact (q, qd, qdd)."""
+    def _setpoint(self, msg: Any, serve: bool) -> None:
+        """One setpoint: a JointState's qdd from the velocity history, a JointTrajectory's
+        exact. Without `serve` (stale) a velocity still enters the history, no force is
+        published."""
         start = time.perf_counter_ns()
         self.counters.count('received')
         try:
-            if len(msg.points) != 1:
-                raise MessageError(Reason.POINT_COUNT, f'{len(msg.points)} points, expected 1')
-            offset, q, qd, qdd = trajectory_point_arrays(
-                msg, self.output.model.params.joint_names, lists=True)
+            stamp, offset, q, qd, qdd = read_setpoint(msg, self._reader,
+                                                      self.output.model.params.joint_names)
         except MessageError as error:
             return self.counters.problem(error.reason, f'setpoint dropped: {error}')
-        stamp = self._admit(stamp_ns(msg.header.stamp), offset, 'a new stream starts')
-        if stamp is None:
+        planned = self._admit(stamp, offset)
+        if planned is None:
             return
+        estimated = qdd is None
+        if estimated:
+            qdd, order = self._estimator.update(planned, qd)
+            if order in (START_ASSUMED, START_TWO_POINT):
+                self.counters.count('start_samples')
         if not serve:
-            return self._stale(stamp)
-        self._publish(stamp, q, qd, qdd, start)
+            return self._stale(planned)
+        if not self._publish(planned, q, qd, qdd, start) and estimated:
+            self._estimator.undo()   # a refused setpoint never becomes history
 
-    def _admit(self, stamp: int, offset: int, restart: str) -> int | None:
+    def _admit(self, stamp: int, offset: int) -> int | None:
         """The setpoint's planned time [ns] if it may reach the model; else it is dropped
-        and counted (an older one restarts the stream: `restart` says what that means). A
-        zero stamp is replaced by the receive time, as ROS tools do."""
+        and counted (an older one restarts the stream). A zero stamp is replaced by the
+        receive time, as ROS tools do."""
         if stamp == 0:
             stamp = self.get_clock().now().nanoseconds
             self.counters.count('stamp_zero')
@@ -209,6 +203,8 @@ class DynamicsNode(Node):
             planned = self._stamps.planned(stamp, offset)
             self._stamps.admit(planned)
         except StampError as error:
+            restart = ('the acceleration history restarts' if self._reader is not None
+                       else 'a new stream starts')
             then = f'; {restart} with the next setpoint' * (
                 error.reason == Reason.STAMP_BACKWARDS)
             if error.reason == Reason.STAMP_BACKWARDS:
@@ -235,7 +231,8 @@ class DynamicsNode(Node):
         dynamics_report(self, self._diagnostics, DIAGNOSTIC_NAME)
 
     def destroy_node(self) -> None:
-        self.trajectories.stop()   # a running annotation ends before its publisher goes
+        if self.trajectories is not None:
+            self.trajectories.stop()   # a running annotation ends before its publisher goes
         super().destroy_node()
 
 

@@ -19,7 +19,7 @@ from rcl_interfaces.msg import (
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import HistoryPolicy, QoSProfile
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import InvalidQosOverridesError, QoSOverridingOptions
 
 from isoglide_ros.errors import IsoglideError, ParameterError
@@ -253,6 +253,14 @@ def guard_settings(node: Node, settings_class: type, apply: Callable[[Any], None
                           lambda changes: settings_of(node, settings_class, changes),
                           apply, check)
 
+def stream_qos(depth: int) -> QoSProfile:
+    """A setpoint stream's QoS: reliable, keep last `depth`, volatile (its overrides may
+    change it)."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
 def qos_overrides() -> QoSOverridingOptions:
     """rclpy's QoS overrides of history, depth and reliability for a topic: parameters
     ``qos_overrides.<topic>.<publisher|subscription>.<policy>`` (read-only), checked."""
@@ -283,4 +291,4 @@ def qos_parameters(node: Node, topic: str) -> Iterator[None]:
 
 __all__ = ['ParameterGuard', 'accept_integers', 'check_given_names', 'declare_node_parameters',
            'declare_robot_parameters', 'descriptor', 'guard_robot', 'guard_settings',
-           'qos_overrides', 'qos_parameters', 'robot_params_of', 'settings_of']
+           'qos_overrides', 'qos_parameters', 'robot_params_of', 'settings_of', 'stream_qos']

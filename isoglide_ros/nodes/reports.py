@@ -59,15 +59,16 @@ def dynamics_report(node: Any, publisher: Any, name: str) -> None:
     counters = node.counters
     window, total = counters.take_window(), counters.total
     latencies, node.latencies = node.latencies, []
-    trajectories = node.trajectories
+    trajectories, output = node.trajectories, node.output
     suffix = f' in the last {elapsed:.1f} s'
     level, message = level_of(
         {'setpoints without force': sum(window[r] for r in REFUSE_REASONS + (
             Reason.INTERNAL_ERROR,)),
-         'trajectories refused': trajectories.refused_since_report()},
+         'trajectories refused': trajectories.refused_since_report() if trajectories else 0},
         {'setpoints dropped': sum(window[r] for r in DROP_REASONS + OVERLOAD_REASONS),
          'efforts clipped to the force limit': window[Reason.FORCE_SATURATED]},
-        'ok' if window['received'] else 'no setpoints')
+        ('ok' if window['received'] else 'no setpoints') if node.active else
+        ('inactive' if output else 'unconfigured'))
     if level != OK:
         message += suffix
     p50, p99, top = (np.percentile(np.array(latencies) * 1e-3, (50, 99, 100))
@@ -87,12 +88,12 @@ def dynamics_report(node: Any, publisher: Any, name: str) -> None:
         'stale (no force, the node behind)': total[Reason.STALE],
         'queue drops': total[Reason.QUEUE_DROPS],
         f'refused {Reason.INTERNAL_ERROR}': total[Reason.INTERNAL_ERROR],
-        **node.output.diagnostics(),
+        **(output.diagnostics() if output else {}),
         'stamped with receive time': total['stamp_zero'],
         'acceleration start samples': total['start_samples'],
         'last error': counters.last_error,
         'min stamp spacing [us]': f'{node.settings.min_stamp_spacing * 1e6:g}',
-        **trajectories.diagnostics(),
+        **(trajectories.diagnostics() if trajectories else {}),
     }
     publish_status(node, publisher, name, level, message, values)
 

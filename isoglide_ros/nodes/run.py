@@ -3,7 +3,8 @@
 A node that cannot start (a parameter file missing or malformed, a parameter refused)
 says why in one line and exits 1. SIGINT and SIGTERM, however many arrive (a terminal's
 Ctrl-C reaches the whole process group, and ``ros2 launch`` sends its own on top), stop
-the node with exit status 0.
+the node with exit status 0; a managed node is deactivated first (the trajectory node brakes
+a running move to rest), within STOP_TIMEOUT.
 """
 
 import gc
@@ -106,6 +107,8 @@ def run(node_class: Callable[[], Any], args: list[str] | None = None) -> None:
         executor.add_node(node)
         while rclpy.ok() and not stop:
             executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+        if rclpy.ok() and hasattr(node, 'stop_before_exit'):
+            node.stop_before_exit()   # a managed node brakes a running move first
     except IsoglideError as error:  # refuse to start with an invalid robot
         rclpy.logging.get_logger(name).fatal(str(error))
         sys.exit(1)

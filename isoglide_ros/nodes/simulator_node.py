@@ -22,7 +22,7 @@ from sensor_msgs.msg import JointState
 from isoglide_ros.constants import NS_PER_S
 from isoglide_ros.errors import IsoglideError, MessageError, ParameterError
 from isoglide_ros.io.cdr import JointStateReader, JointStateWriter
-from isoglide_ros.nodes.convert import pick_joints
+from isoglide_ros.nodes.convert import joint_state_arrays, pick_joints
 from isoglide_ros.nodes.diagnostics import ERROR, OK, WARN, Throttle, publish_status
 from isoglide_ros.nodes.draining import create_draining_subscription, drain
 from isoglide_ros.nodes.parameters import (
@@ -35,6 +35,7 @@ from isoglide_ros.sim.simulator import Command, Drive, SensorNoise, Simulator
 NAME = 'simulator_node'
 COMMAND_TOPIC = 'joint_feedforward'
 STATE_TOPIC = 'joint_states'
+EXTERNAL_TOPIC = 'external_force'   # a push from outside, effort [N] per joint
 DIAGNOSTIC_NAME = 'isoglide_ros: simulator_node'
 COMMAND_DEPTH = 1000   # commands kept through a 1 s stall at 1 kHz; only the newest acts
 BEHIND = ('slipped_steps', 'late_commands', 'superseded_commands', 'queue_drops')
@@ -70,6 +71,7 @@ class SimulatorNode(Node):
             self._sub = create_draining_subscription(
                 self, JointState, COMMAND_TOPIC, self._command_in, COMMAND_DEPTH, raw=True,
                 on_lost=self._lost, qos_overriding_options=qos_overrides())
+        self.create_subscription(JointState, EXTERNAL_TOPIC, self._external_force, 10)
         self.create_timer(1.0 / s.publish_rate, self._on_tick)
         self.create_timer(s.diagnostics_period, self._publish_diagnostics)
         self.get_logger().info(
@@ -102,6 +104,7 @@ class SimulatorNode(Node):
         try:
             self.simulation.simulator = Simulator(params, sim.drive, sim.q, sim.qd,
                                                   rate=sim.rate, t=sim.t)
+            self.simulation.simulator.external_force = sim.external_force
         except IsoglideError as error:   # keep the pose, on the new robot, stopped
             sim.params = params
             self.simulation.fault = ('the new robot parameters refuse the current state: '
@@ -126,6 +129,17 @@ class SimulatorNode(Node):
         self.counts['commands'] += 1
         self.simulation.command(sec * NS_PER_S + nanosec, self.get_clock().now().nanoseconds,
                                 Command(tuple(position), tuple(velocity), tuple(effort)))
+
+    def _external_force(self, msg: JointState) -> None:
+        """A force on the sliders from outside (a collision, a stuck axis) [N], added to
+        the drives' until the next one replaces it."""
+        try:
+            (effort,) = joint_state_arrays(msg, self.simulation.simulator.params.joint_names,
+                                           fields=('effort',))
+        except MessageError as error:
+            return self._warn('external_force', f'{EXTERNAL_TOPIC} dropped: {error}')
+        self.simulation.simulator.external_force = tuple(effort.tolist())
+        self.get_logger().info(f'{EXTERNAL_TOPIC}: {effort.tolist()} N')
 
     def _on_tick(self) -> None:
         drain(self._sub, self._command_in, COMMAND_DEPTH)   # what came since the last wake-up

@@ -28,6 +28,7 @@ from isoglide_ros.reasons import TRAJECTORY_REASONS, Reason
 from isoglide_ros.planning.jtc import JointTrajectorySpline, annotate_trajectory
 from isoglide_ros.nodes.convert import annotated_message, trajectory_arrays
 from isoglide_ros.nodes.diagnostics import Counters
+from isoglide_ros.nodes.lifecycle import publisher
 from isoglide_ros.nodes.worker import Worker
 
 INPUT_TOPIC, OUTPUT_TOPIC = 'trajectory_in', 'trajectory_out'
@@ -51,6 +52,7 @@ class TrajectoryAnnotator:
     def __init__(self, node, model, effort_tolerance):
         self.effort_tolerance = effort_tolerance
         self._model = model
+        self._node = node
         self._logger = node.get_logger()
         # touched by the worker thread only; the executor's thread reads .total
         self.counters = Counters(self._logger, REFUSE_REASONS + (
@@ -59,11 +61,14 @@ class TrajectoryAnnotator:
         self.last_time = None          # s, its wall time in the worker
         self.queue_full = 0            # counted in the executor's thread
         self._reported = 0             # refusals up to the last report
-        self._pub = node.create_publisher(JointTrajectory, OUTPUT_TOPIC, QOS)
+        self._pub = publisher(node, JointTrajectory, OUTPUT_TOPIC, QOS)
         self._worker = Worker(f'{node.get_name()} trajectories', DEPTH, self._crashed)
         node.create_subscription(JointTrajectory, INPUT_TOPIC, self._received, QOS)
 
     def _received(self, msg):
+        if not getattr(self._node, 'active', True):
+            self._logger.warn('trajectory_in ignored: the node is not active')
+            return
         if not self._worker.submit(self._annotate, msg):
             self.queue_full += 1
             self._logger.error(f'trajectory refused: {DEPTH} trajectories wait already '

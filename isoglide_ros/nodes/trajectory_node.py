@@ -18,6 +18,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
+from isoglide_ros.constants import NS_PER_S
 from isoglide_ros.errors import IsoglideError, ParameterError
 from isoglide_ros.io.cdr import JointStateReader
 from isoglide_ros.model.kinematics import passive_angles
@@ -96,7 +97,8 @@ class TrajectoryNode(ManagedNode):
         s = self.settings
         start = s.initial_position if s.start_from == 'initial_position' else None
         self.stream = Stream(self._robot, s, start, self.status.set, self._log,
-                             accepted=self._accepted)
+                             accepted=self._accepted,
+                             now=lambda: self.get_clock().now().nanoseconds)
         self._timer = self.create_timer(1.0 / s.rate, self._tick)
         self.get_logger().info(
             f'joint_setpoints, joint_setpoints_full at {s.rate:g} Hz, {s.generator}, from '
@@ -107,10 +109,12 @@ class TrajectoryNode(ManagedNode):
         stream = self.stream
         if stream is not None and stream.moving:
             stream.stop('deactivating')
-            period = 1.0 / self.settings.rate
-            while stream.moving:
-                time.sleep(period)
-                self._tick()
+            period = round(NS_PER_S / self.settings.rate)
+            while stream.moving:       # each setpoint of the stop, none skipped
+                self._tick(catch_up=True)
+                last = stream.grid.last or 0
+                time.sleep(max(0, last + period - self.get_clock().now().nanoseconds)
+                           / NS_PER_S)
         if self._timer is not None:
             self.destroy_timer(self._timer)
         self._timer, self.stream = None, None
@@ -196,12 +200,12 @@ class TrajectoryNode(ManagedNode):
 
     # --- the stream -----------------------------------------------------------------
 
-    def _tick(self) -> None:
+    def _tick(self, catch_up: bool = False) -> None:
         stream = self.stream
         if stream is None:
             return
         aborts = stream.aborts
-        setpoint = stream.tick(self.get_clock().now().nanoseconds)
+        setpoint = stream.tick(self.get_clock().now().nanoseconds, catch_up)
         self.counters.count('aborts', stream.aborts - aborts)
         if setpoint is None or self._outputs is None:
             return

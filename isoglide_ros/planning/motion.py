@@ -41,20 +41,17 @@ class Motion:
         return self.start + round(self.move.duration * NS_PER_S)
 
     def state_at(self, t: int) -> State:
-        """(q, qd, qdd) at planned time t [ns]: on the move, or at rest where it holds."""
-        if self.move is None:
-            return self.hold, np.zeros(3), np.zeros(3)
-        return self.move.at((t - self.start) / NS_PER_S)
-
-    def planned_at(self, t: int) -> State:
-        """(q, qd, qdd) that was planned for time t [ns], also before the last replan (what
-        a measured state stamped t is compared with)."""
+        """(q, qd, qdd) planned for time t [ns]: on the move, or at rest where it holds; a
+        time before the running move's start (a stop planned for the next tick, a measured
+        state stamped before a replan) is on what ran then."""
         for start, move, hold in reversed(self._segments):
             if start <= t:
                 break
         if move is None:
             return hold, np.zeros(3), np.zeros(3)
         return move.at((t - start) / NS_PER_S)
+
+    planned_at = state_at   # what a measured state stamped t is compared with
 
     def follow(self, move: Any, start: int) -> None:
         """Follow `move` from planned time `start` [ns] (it replaces the running one)."""

@@ -39,9 +39,11 @@ class SetpointClock:
         self._t0: int | None = None
         self._k = 0
 
-    def tick(self, now: int) -> Tick | None:
+    def tick(self, now: int, catch_up: bool = False) -> Tick | None:
         """The setpoint due at clock time `now` [ns]; None if there is none: the clock not
-        started (0, simulated time not received yet) or a second tick within one period."""
+        started (0, simulated time not received yet) or a second tick within one period.
+        With `catch_up` the next grid point, however late (a stop streamed in a loop of its
+        own: none of its setpoints is skipped)."""
         if now == 0:
             return None
         skipped = shift = 0
@@ -53,12 +55,21 @@ class SetpointClock:
         elif now < self.last:
             return None
         else:
-            k = max(self._k + 1, int((now - self._t0) * self.rate // NS_PER_S))
+            k = self._k + 1 if catch_up else max(
+                self._k + 1, int((now - self._t0) * self.rate // NS_PER_S))
             skipped = k - self._k - 1
             self._k = k
         t = self._t0 + round(self._k * NS_PER_S / self.rate)
         self.last = t
         return Tick(t, skipped, shift)
+
+    def next_after(self, t: int) -> int:
+        """The first grid time at or after `t` [ns] (the last setpoint's if none yet)."""
+        if self._t0 is None or self.last is None:
+            return t
+        period = NS_PER_S / self.rate
+        k = max(self._k + 1, -(-(t - self._t0) * self.rate // NS_PER_S))
+        return self._t0 + round(k * period)
 
     def set_rate(self, rate: float) -> None:
         """A new rate from the next setpoint: the new grid continues from the last one."""

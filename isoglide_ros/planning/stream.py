@@ -60,11 +60,13 @@ class Stream:
         report: called with ~/status fields whenever they change.
         log: log(level, text), level 'info', 'warn' or 'error'.
         accepted: accepted(move, start [ns]) of every goal's move (not the stops).
+        now: the clock [ns] (for stops asked between two ticks); default the last tick's.
     """
 
     def __init__(self, params: Any, settings: Any, start: Any,
                  report: Callable[..., None], log: Callable[[str, str], None],
-                 accepted: Callable[[Any, int], None] | None = None) -> None:
+                 accepted: Callable[[Any, int], None] | None = None,
+                 now: Callable[[], int] | None = None) -> None:
         self.params, self.settings = params, settings
         self.grid = SetpointClock(settings.rate)
         self.supervisor = Supervisor(SupervisionLimits.of(settings))
@@ -75,6 +77,7 @@ class Stream:
         self.state = ''
         self._on_report, self._log = report, log
         self._accepted = accepted
+        self.now = now or (lambda: self.grid.last or 0)
         if start is not None:
             self._begin(start, 'holding')
         else:
@@ -112,12 +115,12 @@ class Stream:
 
     # --- the tick ---------------------------------------------------------------------
 
-    def tick(self, now: int) -> Setpoint | None:
+    def tick(self, now: int, catch_up: bool = False) -> Setpoint | None:
         """The setpoint due at clock time `now` [ns], or None (none due, or still waiting
-        for a fresh measured state)."""
+        for a fresh measured state); `catch_up`: the next one, however late."""
         if self.motion is None and not self._start_from_measured(now):
             return None
-        tick = self.grid.tick(now)
+        tick = self.grid.tick(now, catch_up)
         if tick is None:
             return None
         motion = self.motion
@@ -198,11 +201,14 @@ class Stream:
                      **refusal_fields(None))
 
     def stop(self, reason: str, t: int | None = None) -> float:
-        """Brake to rest from the setpoint of planned time `t` [ns] (default: the last one)
-        within the drives' ratings, then hold there; the stop's duration [s]."""
+        """Brake to rest from the setpoint of planned time `t` [ns] within the drives'
+        ratings, then hold there; the stop's duration [s]. Default `t`: the grid time two
+        periods after `now` (the clock), so that the stop's first setpoints are not already
+        past when its planning ends."""
         if self.motion is None or self.grid.last is None:
             return 0.0
-        t = self.grid.last if t is None else t
+        if t is None:   # two periods ahead: planning a stop takes a few ms
+            t = self.grid.next_after(self.now() + 2 * round(NS_PER_S / self.settings.rate))
         state: State = self.motion.state_at(t)
         self.queue = []
         self.supervisor.release()
