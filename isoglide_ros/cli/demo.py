@@ -50,10 +50,16 @@ SHORT_DURATION = 3.0     # s: the shortest quintic P1 -> P2 within the trajector
 SIMULATOR_DELAY = 0.25   # s: the simulated time lags the clock so, to absorb CPU starvation
 # every move of the demo: the goal comes from the demo, the simulator absorbs starvation
 # and reports its counts often enough to be read right after a move
+# The trajectory node supervises with its defaults but for two: this 2-core machine stalls a
+# process for up to 0.3 s now and then (a stalled move is played again), and the
+# time-optimal act runs at the drives' peak, where the PD has no headroom (7-17 mm).
 NODE_OVERRIDES: dict[str, dict[str, Any]] = {
     'simulator_node': {'delay': SIMULATOR_DELAY, 'diagnostics_period': 0.2},
     'dynamics_node': {},
-    'trajectory_node': {'goals': []}}
+    'trajectory_node': {'state_timeout': 1.0, 'path_tolerance': 0.05}}
+# the PD alone sags under gravity by design: its runs are not supervised
+UNSUPERVISED = {'path_tolerance': 0.0, 'goal_tolerance': 0.0}
+START = (0.76, 0.86, 0.84)   # m: where the robot stands before act 1 (not P1)
 
 
 MOVE_ATTEMPTS = 3   # a move the machine held up is played again
@@ -101,7 +107,9 @@ def run_move(demo: Demo, label: str, log_name: str, goal: Any,
              overrides: Mapping[str, Mapping[str, Any]] | None = None,
              nodes: Sequence[str] = NODES, params_file: str | None = None,
              bag: Path | None = None, hold: float | None = None,
-             attempts: int = MOVE_ATTEMPTS) -> tuple['Recording', int, int]:
+             attempts: int = MOVE_ATTEMPTS, approach: Any = None,
+             during: Callable[[Any, int], None] | None = None
+             ) -> tuple['Recording', int, int]:
     """One move on a fresh graph of the nodes: start them, hold `--hold` s, send `goal`,
     record until `--settle` s after the move's planned end, stop them.
 
@@ -126,6 +134,10 @@ def run_move(demo: Demo, label: str, log_name: str, goal: Any,
             from before the goal to the end.
         hold: time at P1 before the goal [s] (default --hold).
         attempts: how many times a held-up move is played at most.
+        approach: a joint goal sent first, from where the robot stands (the trajectory node
+            starts from the measured state), the move starting once it arrived there.
+        during: during(recorder, move start [ns]) is called at each step of the move (a
+            disturbance to send).
 
     Returns:
         (Recording, move start [ns], move planned end [ns]).
@@ -139,13 +151,17 @@ def run_move(demo: Demo, label: str, log_name: str, goal: Any,
             shutil.rmtree(bag)
         name = log_name if attempt == 1 else f'{log_name}_again{attempt - 1}'
         recording, start, end, disturbed = _play_move(demo, label, name, goal, overrides,
-                                                      nodes, params_file, bag, hold)
+                                                      nodes, params_file, bag, hold,
+                                                      approach, during)
         what = [f'{n} {k.replace("_", " ")} at the simulator' for k, n in disturbed.items()]
         t, _ = recording.arrays('feedforward')
         t = t[(t >= start) & (t <= end + int(demo.args.settle * NS_PER_S))]
         gap = np.max(np.diff(t)) / NS_PER_S if len(t) > 1 else math.inf
         if gap > MAX_COMMAND_GAP:
             what.append(f'{gap * 1e3:.0f} ms without a force')
+        aborted = [s for s in recording.statuses if s.message == 'aborted']
+        if aborted and during is None:   # starved, the robot did not follow
+            what.append(f'aborted: {status_value(aborted[-1], "reason")}')
         if not what:
             break
         if attempt == attempts:
@@ -158,7 +174,8 @@ def run_move(demo: Demo, label: str, log_name: str, goal: Any,
 
 def _play_move(demo: Demo, label: str, log_name: str, goal: Any,
                overrides: Mapping[str, Mapping[str, Any]] | None, nodes: Sequence[str],
-               params_file: str | None, bag: Path | None, hold: float | None
+               params_file: str | None, bag: Path | None, hold: float | None,
+               approach: Any = None, during: Callable[[Any, int], None] | None = None
                ) -> tuple['Recording', int, int, dict[str, int]]:
     """run_move's one attempt; also {count: n} of DISTURBANCES that grew during the move."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -227,6 +244,13 @@ def _play_move(demo: Demo, label: str, log_name: str, goal: Any,
                     spin_until(graph, lambda: 'subscribed to /joint_states' in
                                graph['record'].output(), args.timeout, 'starting record')
                 hold = args.hold if hold is None else hold
+                if approach is not None:   # from where it stands to the move's start
+                    assert not trajectory, 'an approach goes before a joint goal'
+                    goal_pub.publish(joint_state(demo.joint_names, 0, position=approach))
+                    spin_until(graph, lambda: status[-1].message == 'moving', 10.0,
+                               'sending the approach goal')
+                    spin_until(graph, lambda: status[-1].message == 'arrived', args.timeout,
+                               'approaching P1 from where the robot stands')
                 hold_until = time.monotonic() + hold
                 spin_until(graph, lambda: time.monotonic() >= hold_until, hold + 5,
                            'holding P1')
@@ -247,8 +271,12 @@ def _play_move(demo: Demo, label: str, log_name: str, goal: Any,
                         else 0.0
                     return f'moving, t = {min(max(done, 0.0), duration):4.1f} / {duration:g} s'
 
-                spin_until(graph, lambda: recorded(end + int(args.settle * NS_PER_S)),
-                           duration + args.settle + args.timeout, moving)
+                def step_move() -> bool:
+                    if during is not None:
+                        during(recorder, start)
+                    return recorded(end + int(args.settle * NS_PER_S))
+
+                spin_until(graph, step_move, duration + args.settle + args.timeout, moving)
                 recorded_at = time.time_ns()
                 spin_until(graph, lambda: simulator[-1][0] >= recorded_at, args.timeout,
                            'reading the simulator\'s counts')
@@ -265,7 +293,9 @@ def _play_move(demo: Demo, label: str, log_name: str, goal: Any,
     demo.progress(f'{label}: done, nodes stopped cleanly')
     disturbed = {k: int(after[k]) - int(before[k]) for k in DISTURBANCES
                  if int(after[k]) > int(before[k])}
-    return Recording(tracks, demo.joint_names), start, end, disturbed
+    recording = Recording(tracks, demo.joint_names)
+    recording.statuses = list(status)   # the trajectory node's ~/status, in order
+    return recording, start, end, disturbed
 
 
 def status_value(status: Any, key: str) -> str:
@@ -289,6 +319,7 @@ class Recording:
                     raise DemoError(f'{topic}: joints {list(joints(msg))}, expected {names}')
             return messages
 
+        self.statuses: list[Any] = []
         self._rows: dict[str, list[tuple[Any, ...]]] = {'setpoints': [], 'feedforward': [],
                                                         'states': []}
         for msg in checked('joint_setpoints_full', tracks['setpoints'].messages(),
@@ -325,8 +356,13 @@ def act_paper_move(demo: Demo) -> ActResult:
         overrides: dict[str, dict[str, Any]] = {
             'simulator_node': {'feedforward': feedforward},
             'trajectory_node': {'duration': demo.args.duration}}
+        if feedforward:   # the robot stands elsewhere: the stream starts there, goes to P1
+            overrides['simulator_node']['initial_position'] = list(START)
+        else:
+            overrides['trajectory_node'].update(UNSUPERVISED)
         log_name = f'run{index}_{"ff" if feedforward else "pd"}'
-        recording, start, end = run_move(demo, label, log_name, P2, overrides)
+        recording, start, end = run_move(demo, label, log_name, P2, overrides,
+                                         approach=P1 if feedforward else None)
         runs.append(demo_report.MoveRun(recording, start, end, demo.args.settle))
     files = demo_report.write_paper_outputs(runs, demo.output)
     return ActResult(lambda: demo_report.print_paper_table(runs), files)
@@ -404,7 +440,8 @@ def act_tuning(demo: Demo) -> ActResult:
                                           ('PD alone', nominal_file, False)):
         overrides: dict[str, dict[str, Any]] = {
             'simulator_node': {'feedforward': feedforward},
-            'trajectory_node': {'duration': TUNING_MOVE}}
+            'trajectory_node': {'duration': TUNING_MOVE,
+                                **({} if feedforward else UNSUPERVISED)}}
         recording, start, end = run_move(demo, f'check ({key})', f'tuning_{key[:2].lower()}',
                                          P2, overrides, params_file=params_file,
                                          hold=min(CHECK_HOLD, demo.args.hold))
@@ -419,11 +456,18 @@ def act_tuning(demo: Demo) -> ActResult:
     return ActResult(lambda: demo_report.print_tuning_table(summary, runs, report), files)
 
 
+def act_push(demo: Demo) -> ActResult:
+    """Act 4: a push the drives cannot hold, during a move: the abort, the stop."""
+    from isoglide_ros.cli.demo_safety import act_push as play
+    return play(demo)
+
+
 # Acts in the order they play; each takes the Demo and returns an ActResult.
 ACTS = {
     'paper': act_paper_move,
     'time_optimal': act_time_optimal,
     'tuning': act_tuning,
+    'push': act_push,
 }
 
 
