@@ -108,7 +108,7 @@ def run_move(demo: Demo, label: str, log_name: str, goal: Any,
              nodes: Sequence[str] = NODES, params_file: str | None = None,
              bag: Path | None = None, hold: float | None = None,
              attempts: int = MOVE_ATTEMPTS, approach: Any = None,
-             during: Callable[[Any, int], None] | None = None
+             during: Callable[[Any, int, list], None] | None = None
              ) -> tuple['Recording', int, int]:
     """One move on a fresh graph of the nodes: start them, hold `--hold` s, send `goal`,
     record until `--settle` s after the move's planned end, stop them.
@@ -136,8 +136,8 @@ def run_move(demo: Demo, label: str, log_name: str, goal: Any,
         attempts: how many times a held-up move is played at most.
         approach: a joint goal sent first, from where the robot stands (the trajectory node
             starts from the measured state), the move starting once it arrived there.
-        during: during(recorder, move start [ns]) is called at each step of the move (a
-            disturbance to send).
+        during: during(recorder, move start [ns], the ~/status messages so far) is called at
+            each step of the move (a disturbance to send).
 
     Returns:
         (Recording, move start [ns], move planned end [ns]).
@@ -175,7 +175,7 @@ def run_move(demo: Demo, label: str, log_name: str, goal: Any,
 def _play_move(demo: Demo, label: str, log_name: str, goal: Any,
                overrides: Mapping[str, Mapping[str, Any]] | None, nodes: Sequence[str],
                params_file: str | None, bag: Path | None, hold: float | None,
-               approach: Any = None, during: Callable[[Any, int], None] | None = None
+               approach: Any = None, during: Callable[[Any, int, list], None] | None = None
                ) -> tuple['Recording', int, int, dict[str, int]]:
     """run_move's one attempt; also {count: n} of DISTURBANCES that grew during the move."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -273,7 +273,7 @@ def _play_move(demo: Demo, label: str, log_name: str, goal: Any,
 
                 def step_move() -> bool:
                     if during is not None:
-                        during(recorder, start)
+                        during(recorder, start, status)
                     return recorded(end + int(args.settle * NS_PER_S))
 
                 spin_until(graph, step_move, duration + args.settle + args.timeout, moving)

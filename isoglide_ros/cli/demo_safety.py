@@ -1,24 +1,25 @@
-"""The demo's push act: a move on the simulated robot, a push the drives cannot hold (2000 N
-on axis c against 600 N drives, the simulator's external_force), the trajectory node
-aborting on its path tolerance and braking to rest within the drives' ratings."""
+"""The demo's push act: a move on the simulated robot, a push the drives cannot hold (1000 N
+up on axis c: its 600 N drive, which holds 250 N of gravity, cannot pull back 750 N), the
+trajectory node aborting on its path tolerance and braking to rest within the drives'
+ratings; the push ends once the abort is seen (a collision that ends)."""
 
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from isoglide_ros.cli.demo import (
-    ActResult, Demo, run_move, status_value)
+from isoglide_ros.cli.demo import ActResult, Demo, run_move, status_value
 from isoglide_ros.cli.demo_report import MoveRun
 from isoglide_ros.constants import AXES, NS_PER_S
 from isoglide_ros.model.paper import P1, P2
 from isoglide_ros.model.params import RobotParams
-from isoglide_ros.settings import TrajectoryNodeSettings
+from isoglide_ros.settings import SimulatorNodeSettings, TrajectoryNodeSettings
 
 GOAL = tuple(0.5 * (a + b) for a, b in zip(P1, P2))   # m: half the paper's path
 DURATION = 2.0     # s
 PUSH_AT = 0.6      # s into the move
-PUSH = (0.0, 0.0, 2000.0)   # N on the sliders: axis c pushed beyond its drive's 600 N
+PUSH = (0.0, 0.0, 1000.0)   # N on the sliders: axis c pushed beyond its drive's 600 N
+DELAY = SimulatorNodeSettings().delay   # s: the simulator's own
 
 
 def act_push(demo: Demo) -> ActResult:
@@ -28,43 +29,54 @@ def act_push(demo: Demo) -> ActResult:
     defaults = TrajectoryNodeSettings()
     pushed: list[Any] = []
 
-    def push(recorder: Any, start: int) -> None:
+    def push(recorder: Any, start: int, status: list) -> None:
         if not pushed:
             pushed.append(recorder.publisher('external_force', JointState))
         now = recorder.node.get_clock().now().nanoseconds
+        names = list(demo.joint_names)
         if len(pushed) == 1 and now - start >= PUSH_AT * NS_PER_S:
-            pushed[0].publish(JointState(name=list(demo.joint_names), effort=list(PUSH)))
+            pushed[0].publish(JointState(name=names, effort=list(PUSH)))
+            pushed.append(now)
+        elif len(pushed) == 2 and status and status[-1].message == 'aborted':
+            pushed[0].publish(JointState(name=names, effort=[0.0, 0.0, 0.0]))
             pushed.append(now)
 
+    # the node's own delay, not the demo's 0.25 s: the states come back as fast as a drive's
     overrides = {'trajectory_node': {'duration': DURATION, 'publish_feedforward': True,
-                                     'path_tolerance': defaults.path_tolerance}}
+                                     'path_tolerance': defaults.path_tolerance},
+                 'simulator_node': {'delay': DELAY}}
     recording, start, end = run_move(demo, 'push', 'push', np.array(GOAL), overrides,
                                      nodes=('simulator_node', 'trajectory_node'),
                                      during=push, attempts=1)
     run = MoveRun(recording, start, end, demo.args.settle)
     aborted = [s for s in recording.statuses if s.message == 'aborted']
     abort = aborted[-1] if aborted else None
-    pushed_at = (pushed[1] - start) / NS_PER_S if len(pushed) > 1 else float('nan')
+    # on the setpoints' timeline: the simulated robot runs DELAY behind the clock
+    pushed_at = ((pushed[1] - start) / NS_PER_S - DELAY if len(pushed) > 1
+                 else float('nan'))
     params = RobotParams.from_yaml(demo.params_file)
     path = Path(demo.output) / 'demo_push.png'
-    abort_at = float(status_value(abort, 'failing_time')) if abort else float('nan')
-    plot_push(str(path), run, params, pushed_at, abort_at)
+    nan = float('nan')
+    seen_at = float(status_value(abort, 'failing_time')) if abort else nan   # its stamp
+    stop_at = (int(status_value(abort, 'start_time')) - start) / NS_PER_S if abort else nan
+    stop_for = float(status_value(abort, 'duration')) if abort else nan
+    plot_push(str(path), run, params, pushed_at, stop_at)
 
     def report() -> None:
-        print('\na push the drives cannot hold: 2000 N on axis c during a move, drives of '
-              f'{params.force_limits[2]:g} N')
+        print(f'\na push the drives cannot hold: {PUSH[2]:g} N up on axis c during a move, '
+              f'drives of {params.force_limits[2]:g} N')
         if abort is None:
             print('  the move was NOT aborted')
             return
-        rest = np.flatnonzero(~np.any(run.qd_sp, axis=1) & (run.t_sp > abort_at))
-        stop = run.t_sp[rest[0]] - abort_at if len(rest) else float('nan')
-        print(f'  pushed at t = {pushed_at:.3f} s; aborted at t = {abort_at:.3f} s on axis '
+        print(f'  pushed at t = {pushed_at:.3f} s; aborted at t = {stop_at:.3f} s on axis '
               f'{status_value(abort, "failing_axis")}: '
               f'{float(status_value(abort, "failing_value").split()[0]) * 1e3:.1f} mm '
-              f'following error (path_tolerance {defaults.path_tolerance * 1e3:g} mm)')
-        print(f'  braked to rest within the ratings in {stop * 1e3:.0f} ms, then held; the '
-              f'largest force commanded: {np.abs(run.force_ff).max():.1f} N of '
-              f'{min(params.force_limits):g} N')
+              f'following error in the joint_states of t = {seen_at:.3f} s (path_tolerance '
+              f'{defaults.path_tolerance * 1e3:g} mm)')
+        print(f'  braked to rest within the ratings in {stop_for * 1e3:.0f} ms, then held; '
+              f'the largest force commanded: {np.abs(run.force_ff).max():.1f} N of '
+              f'{min(params.force_limits):g} N (t: the setpoints\' planned time from the '
+              'move\'s start)')
     return ActResult(report, [(path, 'the push: following error, forces, the abort')])
 
 

@@ -121,14 +121,12 @@ class RealTimeSimulation:
 
     def measured(self, now: int) -> tuple[int, tuple]:
         """(stamp [ns], (q, qd, force)) of what the drives report at clock time `now`:
-        braked at rest before the first command, braked where it stopped after a fault,
-        else the state and the applied (saturated) force."""
+        braked at rest before the first command and where it stopped after a fault (stamped
+        `delay` behind the clock), else the state and the applied (saturated) force."""
         sim = self.simulator
         zero = (0.0,) * 3
-        if self.start is None:
+        if self.start is None or self.fault:   # braked: stamped on the clock, as it runs
             return now - self.delay, (sim.q, zero, zero)
-        if self.fault:
-            return self.now(), (sim.q, zero, zero)
         return self.now(), (sim.q, sim.qd, sim.applied_force(self._in_force()))
 
 

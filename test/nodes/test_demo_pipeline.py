@@ -1,4 +1,4 @@
-"""A short run of the demo: its three acts on node processes, their tables and files."""
+"""A short run of the demo: its acts on node processes, their tables and files."""
 
 import os
 import re
@@ -136,3 +136,18 @@ def test_the_tuning_act_identifies_the_real_robot_and_tracks_better(short_demo):
     for name in ('excitation.yaml', 'identified_forces.png', 'demo_tuning.png'):
         assert (out / name).stat().st_size > 10_000, name
     assert (out / 'tuning_run' / 'metadata.yaml').is_file()
+
+
+def test_the_push_act_aborts_on_axis_c_and_stops_within_the_ratings(short_demo):
+    """A push on axis c its 600 N drive cannot hold: the trajectory node aborts on its path
+    tolerance, names axis c, brakes to rest; no force beyond the ratings is commanded."""
+    out, stdout, _ = short_demo
+    line = next(line for line in stdout.splitlines() if 'aborted at t =' in line)
+    pushed, aborted = (float(v) for v in re.findall(r't = (\d+\.\d+) s', line))
+    assert 'on axis c' in line and 0 < aborted - pushed < 0.5, line
+    error = float(re.search(r'(\d+\.\d+) mm following error', line).group(1))
+    assert error > 20.0                                   # the default path_tolerance
+    peak, limit = (float(v) for v in re.findall(
+        r'largest force commanded: (\d+\.\d+) N of (\d+) N', stdout)[0])
+    assert peak <= limit
+    assert (out / 'demo_push.png').stat().st_size > 10_000
