@@ -8,27 +8,38 @@ import runpy
 import sys
 import types
 
+from lifecycle_msgs.msg import Transition
+
 import pytest
 
 from pkgtest import PACKAGE, REPO
 
 LAUNCH_FILE = REPO / 'launch' / 'isoglide.launch.py'
 
-# Jazzy's classes the file may use, with the keywords they take (launch 3.4, launch_ros 0.26;
-# Node passes the ExecuteProcess keywords on).
+# Jazzy's classes the file may use, with the keywords they take (launch 3.4, launch_ros 0.26,
+# read in their jazzy branches; Node passes the ExecuteProcess keywords on, LifecycleNode
+# takes Node's with name and namespace required).
+NODE_KEYWORDS = ('executable', 'package', 'name', 'namespace', 'exec_name', 'parameters',
+                 'remappings', 'ros_arguments', 'arguments', 'output', 'emulate_tty',
+                 'condition', 'respawn', 'respawn_delay', 'sigterm_timeout', 'sigkill_timeout')
 API = {
     'launch': {'LaunchDescription': ('initial_entities',)},
     'launch.actions': {'DeclareLaunchArgument': ('name', 'default_value', 'description',
                                                  'choices'),
-                       'OpaqueFunction': ('function', 'args', 'kwargs')},
+                       'OpaqueFunction': ('function', 'args', 'kwargs'),
+                       'EmitEvent': ('event', 'condition'),
+                       'RegisterEventHandler': ('event_handler', 'condition')},
+    'launch.events': {'matches_action': ('target_action',)},
     'launch.conditions': {'IfCondition': ('predicate_expression',),
                           'UnlessCondition': ('predicate_expression',)},
     'launch.substitutions': {'LaunchConfiguration': ('variable_name', 'default'),
                              'PathJoinSubstitution': ('substitutions',)},
-    'launch_ros.actions': {'Node': (
-        'executable', 'package', 'name', 'namespace', 'exec_name', 'parameters',
-        'remappings', 'ros_arguments', 'arguments', 'output', 'emulate_tty', 'condition',
-        'respawn', 'respawn_delay', 'sigterm_timeout', 'sigkill_timeout')},
+    'launch_ros.actions': {'Node': NODE_KEYWORDS, 'LifecycleNode': NODE_KEYWORDS},
+    'launch_ros.event_handlers': {'OnStateTransition': (
+        'entities', 'target_lifecycle_node', 'transition', 'start_state', 'goal_state',
+        'matcher')},
+    'launch_ros.events.lifecycle': {'ChangeState': ('lifecycle_node_matcher',
+                                                    'transition_id')},
     'launch_ros.substitutions': {'FindPackageShare': ('package',)},
     'launch_ros.parameter_descriptions': {'ParameterValue': ('value', 'value_type')},
 }
@@ -94,10 +105,14 @@ def test_imports_only_jazzy_launch_api():
             a.name.startswith('launch') for a in node.names), 'use from-imports'
 
 
+def nodes_of(description):
+    return of_type(description, 'Node') + of_type(description, 'LifecycleNode')
+
+
 def test_starts_the_three_nodes_with_the_params_file(description):
-    nodes = of_type(description, 'Node')
+    nodes = nodes_of(description)
     executables = [n['executable'] for n in nodes]
-    assert executables == ['trajectory_node', 'dynamics_node', 'simulator_node']
+    assert executables == ['simulator_node', 'dynamics_node', 'trajectory_node']
     assert set(executables) <= entry_points(), 'an executable that setup.py does not install'
     for node in nodes:
         assert node['package'] == PACKAGE
@@ -113,15 +128,15 @@ def test_starts_the_three_nodes_with_the_params_file(description):
 def test_fused_mode_moves_the_feedforward_into_the_trajectory_node(description):
     """publish_feedforward:=true sets the trajectory node's parameter (as a bool) and does
     not start the dynamics node; both read the one argument."""
-    nodes = {n['executable']: n for n in of_type(description, 'Node')}
-    (extra,) = nodes['trajectory_node']['parameters'][1:]
+    nodes = {n['executable']: n for n in nodes_of(description)}
+    extra, _ = nodes['trajectory_node']['parameters'][1:]
     value = extra['publish_feedforward']
     assert type(value).__name__ == 'ParameterValue' and value['value_type'] is bool
     assert value['value']['variable_name'] == 'publish_feedforward'
     condition = nodes['dynamics_node']['condition']
     assert type(condition).__name__ == 'UnlessCondition'
     assert condition['predicate_expression']['variable_name'] == 'publish_feedforward'
-    assert nodes['dynamics_node']['parameters'][1:] == []
+    assert nodes['dynamics_node']['parameters'][1:] == [{'autostart': False}]
 
 
 def test_arguments_are_declared_and_described(description):
@@ -141,13 +156,34 @@ def test_a_missing_params_file_stops_the_launch_before_any_node(description, tmp
     shuts down and exits 1; the check comes before the nodes, which are not started."""
     entities = description['initial_entities']
     (check,) = of_type(description, 'OpaqueFunction')
-    assert entities.index(check) < min(entities.index(n) for n in of_type(description, 'Node'))
+    assert entities.index(check) < min(entities.index(n) for n in nodes_of(description))
     context = types.SimpleNamespace(launch_configurations={'params_file': str(
         tmp_path / 'missing.yaml')})
     with pytest.raises(RuntimeError, match=r'params_file:=\S+missing\.yaml: no such'):
         check['function'](context)
     context.launch_configurations['params_file'] = str(REPO / 'config' / 'isoglide_t3.yaml')
     assert check['function'](context) == []
+
+
+def test_the_managed_nodes_are_configured_then_activated_by_launch(description):
+    """The dynamics and trajectory nodes start unconfigured (autostart false); launch emits
+    their configure, and activate once each went from configuring to inactive."""
+    managed = {n['executable']: n for n in of_type(description, 'LifecycleNode')}
+    assert set(managed) == {'dynamics_node', 'trajectory_node'}
+    for node in managed.values():
+        assert node['parameters'][-1] == {'autostart': False}
+    emitted = [e['event'] for e in of_type(description, 'EmitEvent')]
+    configures = [e for e in emitted if e['transition_id'] == Transition.TRANSITION_CONFIGURE]
+    assert sorted(e['lifecycle_node_matcher']['target_action']['executable']
+                  for e in configures) == sorted(managed)
+    handlers = [h['event_handler'] for h in of_type(description, 'RegisterEventHandler')]
+    for handler in handlers:
+        assert (handler['start_state'], handler['goal_state']) == ('configuring', 'inactive')
+        (activate,) = handler['entities']
+        assert activate['event']['transition_id'] == Transition.TRANSITION_ACTIVATE
+        assert activate['event']['lifecycle_node_matcher']['target_action'] is \
+            handler['target_lifecycle_node']
+    assert sorted(h['target_lifecycle_node']['executable'] for h in handlers) == sorted(managed)
 
 
 def test_default_params_file_is_installed(description):
