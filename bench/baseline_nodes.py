@@ -15,6 +15,12 @@ shutdown), so beside a package node only the work differs:
     python bench/baseline_nodes.py relay --input /ns/joint_setpoints \
         --output /ns/joint_feedforward [--depth 100] [--namespace /ns]
     python bench/baseline_nodes.py timer --namespace /ns --rate 1000
+    python bench/baseline_nodes.py states --namespace /ns --rate 1000
+
+  states  publishes joint_states (JointState: q, qd, stamped now) at a rate, as
+          joint_state_broadcaster does, from the newest joint_setpoints it received (P1
+          before any): a robot that follows perfectly, the measured state a trajectory node
+          starts from and supervises (its input, not a baseline).
 """
 
 import argparse
@@ -79,6 +85,34 @@ def timer_main(namespace, rate):
     run(timer, args=[])
 
 
+def states_main(namespace, rate):
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+
+    from isoglide_ros.model.paper import P1
+    from isoglide_ros.nodes.run import run
+
+    def states():
+        node = Node('states_feeder', namespace=namespace)
+        pub = node.create_publisher(JointState, 'joint_states', SETPOINT_DEPTH)
+        clock = node.get_clock()
+        msg = JointState(name=NAMES, position=list(P1), velocity=[0.0] * 3)
+
+        def follow(setpoint):
+            msg.position, msg.velocity = setpoint.position, setpoint.velocity
+
+        node.create_subscription(JointState, 'joint_setpoints', follow, SETPOINT_DEPTH)
+
+        def tick():
+            msg.header.stamp = clock.now().to_msg()
+            pub.publish(msg)
+
+        node.create_timer(1.0 / rate, tick)
+        return node
+
+    run(states, args=[])
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     sub = parser.add_subparsers(dest='node', required=True)
@@ -90,9 +124,14 @@ def main(argv=None):
     timer = sub.add_parser('timer')
     timer.add_argument('--namespace', required=True)
     timer.add_argument('--rate', type=float, required=True)
+    states = sub.add_parser('states')
+    states.add_argument('--namespace', required=True)
+    states.add_argument('--rate', type=float, required=True)
     args = parser.parse_args(argv)
     if args.node == 'relay':
         relay_main(args.input, args.output, args.depth, args.namespace)
+    elif args.node == 'states':
+        states_main(args.namespace, args.rate)
     else:
         timer_main(args.namespace, args.rate)
     return 0

@@ -1,7 +1,9 @@
 """The trajectory node's setpoint stream (rate, period jitter) and the cost of a replan.
 
 Stream: for each rate (500 Hz, 1 kHz) the node runs as its own process on the shared
-parameter file, doing its default job (the paper's quintic P1 -> P2 in 10 s, then holding);
+parameter file, with joint_states at 1 kHz coming in (bench/baseline_nodes.py `states`, as a
+joint_state_broadcaster publishes them: the node starts from them and supervises its move),
+running the paper's quintic P1 -> P2 in 10 s as a start-up goal, then holding;
 this process receives `joint_setpoints` with a bare wait-set loop (no executor) and notes
 each arrival (CLOCK_REALTIME, ns, the clock of the node's stamps). After 0.5 s of warm-up,
 over `--seconds` (10 s):
@@ -46,6 +48,7 @@ BASELINES = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'baseline_n
 CONFIG = str(Executables.source().params_file)
 SUBJECTS = ('trajectory_node', 'trajectory_node fused', 'timer')
 RATES = (500, 1000)   # Hz
+STATES_RATE = 1000.0  # Hz of the joint_states coming in
 WARMUP = 0.5          # s, not measured
 NAMESPACE = f'/bench_trajectory_{os.getpid()}'   # apart from other runs on the same domain
 TIMER_NAMESPACE = NAMESPACE + '_timer'
@@ -129,15 +132,19 @@ def check_stream(stamps, positions, start):
 def stream_figures(rate, seconds, node):
     """The trajectory node's stream at `rate`: its figures, and the CpuCount of the node
     and of the timer baseline (run after it, on the same terms)."""
+    from isoglide_ros.model.paper import P2
     cpu = {}
+    job = {'rate': float(rate), 'goals': list(P2)}
     with NodeGraph(Executables.source()) as graph:
-        process = graph.start('trajectory_node', namespace=NAMESPACE,
-                              overrides={'rate': float(rate)})
+        for k, ns in enumerate((NAMESPACE, NAMESPACE + '_f')):
+            graph.start_command(f'states{k}', [sys.executable, BASELINES, 'states',
+                                               '--namespace', ns, '--rate', str(STATES_RATE)])
+        process = graph.start('trajectory_node', namespace=NAMESPACE, overrides=job)
         stamps, arrivals, positions, start, cpu['trajectory_node'] = receive(
             node, seconds, NAMESPACE, process)
-        graph.stop()
+        graph.stop(['trajectory_node'])
         fused = graph.start('fused', executable='trajectory_node', namespace=NAMESPACE + '_f',
-                            overrides={'rate': float(rate), 'publish_feedforward': True})
+                            overrides={**job, 'publish_feedforward': True})
         cpu['trajectory_node fused'] = receive(node, seconds, NAMESPACE + '_f', fused)[4]
         graph.stop(['fused'])
         timer = graph.start_command('timer', [sys.executable, BASELINES, 'timer',
@@ -191,7 +198,11 @@ def replan_figures(repeat=200):
     try:
         node = TrajectoryNode(context=context, namespace=NAMESPACE,
                               cli_args=['--ros-args', '--params-file', CONFIG],
-                              parameter_overrides=[Parameter('generator', value='ruckig')])
+                              parameter_overrides=[
+                                  Parameter('generator', value='ruckig'),
+                                  Parameter('goals', value=list(P2)),
+                                  Parameter('start_from', value='initial_position'),
+                                  Parameter('state_timeout', value=0.0)])
         node.get_logger().set_level(LoggingSeverity.WARN)
         node._tick()                                 # start the paper move
         names = list(params.joint_names)
@@ -201,9 +212,9 @@ def replan_figures(repeat=200):
             node._tick()                             # the move goes on: replan mid-move
             msg = JointState(name=names, position=goal.tolist())
             start = time.perf_counter()
-            node._on_joint_goal(msg)
+            node._on_goal('joint_goal', msg)
             callback.append(time.perf_counter() - start)
-            assert node._status['state'] == 'moving', node._status
+            assert node.status.get('state') == 'moving', node.status.fields
         timings['node joint_goal callback'] = callback
         node.destroy_node()
     finally:

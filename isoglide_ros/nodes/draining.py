@@ -92,3 +92,36 @@ def create_draining_subscription(node, msg_type, topic, handler, qos, batch=Fals
     draining.subscription = subscription
     subscription.drain = draining
     return subscription
+
+
+class StateTaker:
+    """A topic whose messages a node takes when it wants them, not when they come: the
+    subscription lives on a reader node of its own that no executor spins (no wake-up per
+    message), resolved through the node's own name rules (its remappings apply).
+
+    Args:
+        node: the node that takes them.
+        topic: the topic, as the node names it.
+        depth: messages kept between two takes (1: the newest only, DDS drops the rest).
+    """
+
+    def __init__(self, node, topic, depth=1):
+        from rclpy.node import Node
+        from sensor_msgs.msg import JointState
+
+        self._reader = Node(f'{node.get_name()}_{topic.strip("/").replace("/", "_")}_reader',
+                            namespace=node.get_namespace(), context=node.context,
+                            start_parameter_services=False, enable_rosout=False)
+        self.drain = Drain()
+        self.drain.subscription = self._reader.create_subscription(
+            JointState, node.resolve_topic_name(topic), lambda msg: None, depth, raw=True)
+        self._depth = depth
+
+    def newest(self):
+        """The newest message waiting (serialized bytes), or None; the older are dropped."""
+        taken = self.drain.take(self._depth)
+        return taken[-1] if taken else None
+
+    def destroy(self):
+        self._reader.destroy_node()
+

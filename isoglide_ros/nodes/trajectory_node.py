@@ -24,7 +24,7 @@ from isoglide_ros.io.cdr import JointStateReader
 from isoglide_ros.model.kinematics import passive_angles
 from isoglide_ros.nodes.convert import measured_state, read_goal
 from isoglide_ros.nodes.diagnostics import Counters, StatusTopic, Throttle
-from isoglide_ros.nodes.draining import create_draining_subscription
+from isoglide_ros.nodes.draining import StateTaker, create_draining_subscription
 from isoglide_ros.nodes.feedforward_output import COUNTER_KEYS, FeedforwardOutput
 from isoglide_ros.nodes.lifecycle import ManagedNode
 from isoglide_ros.nodes.parameters import (
@@ -86,8 +86,7 @@ class TrajectoryNode(ManagedNode):
             self.planned = PlannedTrajectoryPublisher(self) if s.publish_planned_trajectory \
                 else None
             self._reader = JointStateReader(self._robot.joint_names)
-            create_draining_subscription(self, JointState, STATE_TOPIC, self._on_state, DEPTH,
-                                         raw=True)
+            self._states = StateTaker(self, STATE_TOPIC)
             for topic, msg_type in GOALS.items():
                 create_draining_subscription(self, msg_type, topic,
                                              functools.partial(self._on_goal, topic), 10)
@@ -162,12 +161,14 @@ class TrajectoryNode(ManagedNode):
 
     # --- inputs ---------------------------------------------------------------------
 
-    def _on_state(self, raw: bytes) -> None:
-        if self.stream is not None:
+    def _take_states(self, stream: Stream) -> None:
+        """The newest joint_states waiting (taken in the tick: at 1 kHz an executor wake-up
+        per message would cost more than the rest of the tick)."""
+        raw = self._states.newest()
+        if raw is not None:
             try:
-                self.stream.measure(measured_state(
-                    self._reader, raw, self._robot.joint_names,
-                    self.get_clock().now().nanoseconds))
+                stream.measure(measured_state(self._reader, raw, self._robot.joint_names,
+                                              self.get_clock().now().nanoseconds))
             except IsoglideError as error:
                 self.counters.warn('bad_state', f'{STATE_TOPIC} dropped: {error}')
 
@@ -205,6 +206,7 @@ class TrajectoryNode(ManagedNode):
         if stream is None:
             return
         aborts = stream.aborts
+        self._take_states(stream)
         setpoint = stream.tick(self.get_clock().now().nanoseconds, catch_up)
         self.counters.count('aborts', stream.aborts - aborts)
         if setpoint is None or self._outputs is None:
@@ -235,6 +237,8 @@ class TrajectoryNode(ManagedNode):
     def destroy_node(self) -> None:
         if self.planned is not None:
             self.planned.stop()   # a running job ends before its publisher goes
+        if self._outputs is not None:
+            self._states.destroy()
         super().destroy_node()
 
 
