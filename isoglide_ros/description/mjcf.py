@@ -1,0 +1,1 @@
+def mjcf_text(*a, **k): raise NotImplementedError
