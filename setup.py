@@ -56,6 +56,8 @@ setup(
             'record = isoglide_ros.nodes.record_node:main',
             'identify = isoglide_ros.cli.identify:main',
             'excitation = isoglide_ros.cli.excitation:main',
+            'describe = isoglide_ros.cli.describe:main',
+            'robot_state_node = isoglide_ros.nodes.robot_state_node:main',
         ],
     },
 )

@@ -8,6 +8,8 @@ The package is layered; each layer imports only the ones above it in this list:
 - :mod:`isoglide_ros.identification`: the parameter file from recorded runs;
 - :mod:`isoglide_ros.io`: bags, CSV files and serialized messages (no ROS needed);
 - :mod:`isoglide_ros.sim`: a simulated robot;
+- :mod:`isoglide_ros.description`: the robot as URDF, xacro and MJCF, its passive joints,
+  TF and force arrows;
 - :mod:`isoglide_ros.nodes` (rclpy), :mod:`isoglide_ros.cli` (commands) and
   :mod:`isoglide_ros.tools` (the process graph of the demo, benches and tests).
 

@@ -4,7 +4,8 @@
   :mod:`~isoglide_ros.cli.demo_report`): the whole chain on a simulated robot;
 - ``force_profile``: the forces of a move, offline (CSV, PNG);
 - ``excitation``: an excitation trajectory for identification;
-- ``identify``: the parameter file from a recorded run.
+- ``identify``: the parameter file from a recorded run;
+- ``describe``: the robot description (URDF, xacro, MJCF) from the parameter file.
 
 What scripts use of them is exported here, and imported on first use: importing this
 package loads neither matplotlib nor the identification.

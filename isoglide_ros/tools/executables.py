@@ -37,6 +37,8 @@ ENTRY_POINTS = {
     'record': 'isoglide_ros.nodes.record_node',
     'identify': 'isoglide_ros.cli.identify',
     'excitation': 'isoglide_ros.cli.excitation',
+    'describe': 'isoglide_ros.cli.describe',
+    'robot_state_node': 'isoglide_ros.nodes.robot_state_node',
 }
 MODES = ('auto', 'installed', 'build', 'source')
 SOURCE_TREE = Path(__file__).resolve().parents[2]

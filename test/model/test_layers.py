@@ -1,7 +1,7 @@
 """The layers as the package's docstring states them: model/, planning/, identification/,
-io/ and sim/ (and the top-level errors, reasons, constants, schema, settings) import no ROS;
-a fresh interpreter imports each of them with rclpy and every ROS message package
-blocked."""
+io/, sim/ and description/ (and the top-level errors, reasons, constants, schema,
+settings) import no ROS; a fresh interpreter imports each of them with rclpy and every ROS
+message package blocked."""
 
 import ast
 import os
@@ -12,10 +12,11 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[2] / 'isoglide_ros'
-ROS_FREE = ('model', 'planning', 'identification', 'io', 'sim')
+ROS_FREE = ('model', 'planning', 'identification', 'io', 'sim', 'description')
 TOP_LEVEL = ('errors', 'reasons', 'constants', 'schema', 'settings')
 ROS = ('rclpy', 'rcl_interfaces', 'rosidl_parser', 'builtin_interfaces', 'sensor_msgs',
        'trajectory_msgs', 'geometry_msgs', 'diagnostic_msgs', 'std_msgs', 'ament_index_python',
+       'visualization_msgs', 'tf2_msgs',
        'isoglide_ros.nodes', 'isoglide_ros.cli', 'isoglide_ros.tools')
 
 

@@ -20,7 +20,8 @@ PACKAGE = 'isoglide_ros'
 # until you do); a check on a module that does not exist fails.
 CHECK = {'demo': 'help', 'force_profile': 'help', 'trajectory_node': 'spin',
          'dynamics_node': 'spin', 'simulator_node': 'spin', 'record': 'help',
-         'identify': 'help', 'excitation': 'help'}
+         'identify': 'help', 'excitation': 'help', 'describe': 'help',
+         'robot_state_node': 'spin'}
 EXECUTABLES = {name: (module, CHECK.get(name))
                for name, module in executables.ENTRY_POINTS.items()}
 

@@ -7,7 +7,8 @@ from pkgtest import PACKAGE, REPO
 
 EXEC_DEPENDS = [
     'rclpy', 'builtin_interfaces', 'rcl_interfaces', 'std_msgs', 'sensor_msgs',
-    'geometry_msgs', 'trajectory_msgs', 'diagnostic_msgs',
+    'geometry_msgs', 'trajectory_msgs', 'diagnostic_msgs', 'visualization_msgs', 'tf2_msgs',
+    'robot_state_publisher',
     'python3-numpy', 'python3-yaml', 'python3-matplotlib', 'python3-ruckig-pip',
     'python3-scipy', 'python3-rosbags-pip',
 ]
@@ -16,7 +17,8 @@ EXEC_DEPENDS = [
 ROSDISTRO_KEYS = {'python3-numpy', 'python3-yaml', 'python3-matplotlib', 'python3-pytest',
                   'python3-scipy', 'python3-rosbags-pip', 'python3-toppra-pip'}
 ROS_PACKAGES = {'rclpy', 'builtin_interfaces', 'rcl_interfaces', 'std_msgs', 'sensor_msgs',
-                'geometry_msgs', 'trajectory_msgs', 'diagnostic_msgs'}
+                'geometry_msgs', 'trajectory_msgs', 'diagnostic_msgs', 'visualization_msgs',
+                'tf2_msgs', 'robot_state_publisher'}
 
 
 @pytest.fixture(scope='module')
