@@ -158,11 +158,35 @@ class SimulatorNodeSettings:
                                  f'got {self.publish_rate:g}')
 
 
+@dataclass(frozen=True)
+class RobotStateNodeSettings:
+    """robot_state_node: the active joints in; every joint, TF, the description and the
+    force arrows out (doc/description.md)."""
+
+    publish_tf: bool = setting(
+        True, '-', 'publish the tree\'s transforms on /tf and /tf_static, as '
+        'robot_state_publisher would from full_joint_states (false where it runs)', 'flag',
+        read_only=True)
+    publish_robot_description: bool = setting(
+        True, '-', 'publish the URDF made from the robot parameters on robot_description '
+        '(transient local; false where robot_state_publisher publishes it)', 'flag',
+        read_only=True)
+    publish_period: float = setting(
+        0.05, 's', 'shortest spacing of /tf and of the force arrows (full_joint_states goes '
+        'out for every joint state)', 'range', limits=(0.0, 10.0))
+    arrow_length: float = setting(0.4, 'm', 'length of a force arrow at its drive\'s '
+                                  'force_limit', 'range', limits=(0.01, 10.0))
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
 # node name -> its settings schema (the executables of the package that take parameters)
 NODE_SETTINGS: Mapping[str, type] = {
     'trajectory_node': TrajectoryNodeSettings,
     'dynamics_node': DynamicsNodeSettings,
     'simulator_node': SimulatorNodeSettings,
+    'robot_state_node': RobotStateNodeSettings,
 }
 
 
@@ -177,5 +201,6 @@ def setting_names(cls: type) -> tuple:
 
 
 __all__ = ['ACCELERATION_SOURCES', 'DynamicsNodeSettings', 'GENERATORS',
-           'MIN_EFFORT_TOLERANCE', 'NODE_SETTINGS', 'SimulatorNodeSettings',
+           'MIN_EFFORT_TOLERANCE', 'NODE_SETTINGS', 'RobotStateNodeSettings',
+           'SimulatorNodeSettings',
            'TrajectoryNodeSettings', 'setting_names', 'settings_from_flat']

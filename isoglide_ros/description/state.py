@@ -74,7 +74,7 @@ def link_poses(description: Description, positions: Mapping[str, float]
                ) -> dict[str, FloatArray]:
     """Every link's frame in the base frame (4 x 4) at the joint `positions` (all movable
     joints named), composed along the tree from the base."""
-    poses = {BASE: np.eye(4)}
+    poses: dict[str, FloatArray] = {BASE: np.eye(4)}
     for joint in description.joints:
         value = 0.0 if joint.kind == 'fixed' else float(positions[joint.name])
         poses[joint.child] = poses[joint.parent] @ joint.transform(value)

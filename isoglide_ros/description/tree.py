@@ -31,7 +31,7 @@ from isoglide_ros.constants import AXES
 from isoglide_ros.errors import ParameterError
 from isoglide_ros.model.arm import ARM_AXES
 from isoglide_ros.model.params import ArmParams, LinkParams, RobotParams
-from isoglide_ros.model.types import FloatArray
+from isoglide_ros.model.types import ArrayLike, FloatArray
 
 BASE = 'base_link'
 PLATFORM = 'platform'
@@ -199,7 +199,7 @@ def axes_of(arm: int) -> FloatArray:
     return np.stack([eye[u], eye[w], eye[e]], axis=1)
 
 
-def rpy_of(rotation: FloatArray) -> tuple[float, float, float]:
+def rpy_of(rotation: ArrayLike) -> tuple[float, float, float]:
     """URDF roll, pitch, yaw of a rotation matrix (fixed axes x, y, z)."""
     r = np.asarray(rotation, dtype=float)
     pitch = math.asin(max(-1.0, min(1.0, -r[2, 0])))
@@ -212,7 +212,7 @@ def rpy_of(rotation: FloatArray) -> tuple[float, float, float]:
     return (roll, pitch, yaw)
 
 
-def quaternion_of(rotation: FloatArray) -> tuple[float, float, float, float]:
+def quaternion_of(rotation: ArrayLike) -> tuple[float, float, float, float]:
     """(w, x, y, z) of a rotation matrix, w >= 0 (Shepperd's method)."""
     r = np.asarray(rotation, dtype=float)
     trace = r[0, 0] + r[1, 1] + r[2, 2]

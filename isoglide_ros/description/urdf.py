@@ -19,7 +19,8 @@ topics and the initial positions; `xacro` with its defaults gives :func:`urdf_te
 """
 
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
+from collections.abc import Iterable
+from typing import Any
 from dataclasses import dataclass
 
 from isoglide_ros.description.tree import Description, Joint, Link, Origin, Shape
@@ -43,12 +44,13 @@ class Hardware:
     initial_positions: tuple[float, float, float] = P1   # m: the state before any command
 
 
-def number(value: float) -> str:
+def number(value: Any) -> str:
     """A float as the shortest text that reads back exactly."""
     return repr(float(value)) if float(value) != 0.0 else '0.0'
 
 
-def numbers(values: Sequence[float]) -> str:
+def numbers(values: Iterable[Any]) -> str:
+    """Numbers separated by spaces, each as `number` writes it."""
     return ' '.join(number(v) for v in values)
 
 
