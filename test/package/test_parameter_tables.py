@@ -17,7 +17,7 @@ def test_every_table_is_generated_from_its_schema():
 def test_each_schema_has_one_table_with_every_parameter():
     assert sorted(parameter_tables.blocks(TEXT)) == sorted(parameter_tables.schemas())
     for name, cls in parameter_tables.schemas().items():
-        block = TEXT.split(f'<!-- BEGIN parameters {name}')[1].split('<!-- END')[0]
+        block = TEXT.split(f'<!-- BEGIN parameters {name} ')[1].split('<!-- END')[0]
         listed = re.findall(r'^\| `([^`]+)`', block, re.M)
         assert listed == [spec.name for spec in parameter_specs(cls)], name
 
