@@ -1,12 +1,15 @@
 """The drive forces as arrows on the sliders, scaled and coloured against the drive limits
 (no ROS: the robot_state node turns them into visualization_msgs/MarkerArray).
 
-Arrow j starts at the slider's joint B_j and points along e_j, as the force the drive
-applies to its slider: length ``full_length`` x F_j / force_limit_j (the full length at the
-rating), colour from green (no force) through yellow (half the rating) to red (the
-rating); a force beyond the rating is magenta and its arrow stops at the full length.
+Arrow j starts beside the slider's joint B_j (`OFFSET` from the rail's axis, diagonally in
+the arm's plane, so that neither the rail nor the slider hides it) and points along e_j,
+as the force the drive applies to its slider: length ``full_length`` x F_j /
+force_limit_j (the full length at the rating), colour from green (no force) through
+yellow (half the rating) to red (the rating); a force beyond the rating is magenta and its
+arrow stops at the full length.
 """
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -18,6 +21,7 @@ from isoglide_ros.model.params import RobotParams
 from isoglide_ros.model.types import FloatArray
 
 FULL_LENGTH = 0.4          # m: an arrow at the drive's force_limit
+OFFSET = 0.07              # m: from the rail's axis, along u_j + w_j
 OVER_LIMIT = (1.0, 0.0, 1.0, 1.0)
 
 
@@ -52,8 +56,8 @@ def force_arrows(params: RobotParams, q: Sequence[float], effort: Sequence[float
     for k, (name, arm, joint) in enumerate(zip(AXES, params.arms, params.joint_names)):
         frame = axes_of(k)
         e = frame[:, 2]
-        start = (float(q[k]) * e + arm.rail_offset[0] * frame[:, 0]
-                 + arm.rail_offset[1] * frame[:, 1])
+        start = (float(q[k]) * e + (arm.rail_offset[0] + OFFSET / math.sqrt(2)) * frame[:, 0]
+                 + (arm.rail_offset[1] + OFFSET / math.sqrt(2)) * frame[:, 1])
         force = float(effort[k])
         ratio = force / arm.drive.force_limit
         length = full_length * float(np.clip(ratio, -1.0, 1.0))
@@ -62,4 +66,4 @@ def force_arrows(params: RobotParams, q: Sequence[float], effort: Sequence[float
     return arrows
 
 
-__all__ = ['FULL_LENGTH', 'OVER_LIMIT', 'Arrow', 'force_arrows', 'force_colour']
+__all__ = ['FULL_LENGTH', 'OFFSET', 'OVER_LIMIT', 'Arrow', 'force_arrows', 'force_colour']

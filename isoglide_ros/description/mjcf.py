@@ -77,11 +77,14 @@ def mjcf_text(description: Description, timestep: float = TIMESTEP,
     ET.SubElement(option, 'flag', contact='disable')
     default = ET.SubElement(model, 'default')
     ET.SubElement(default, 'geom', contype='0', conaffinity='0', density='0')   # visual only
+    ET.SubElement(default, 'site', group='4')      # the closure's points: hidden by default
     ET.SubElement(default, 'equality', solref=numbers(solref), solimp=numbers(solimp))
     visual = ET.SubElement(model, 'visual')
     ET.SubElement(visual, 'headlight', ambient='0.4 0.4 0.4', diffuse='0.5 0.5 0.5')
     ET.SubElement(visual, 'global', offwidth='1600', offheight='1200')
     asset = ET.SubElement(model, 'asset')
+    ET.SubElement(asset, 'texture', type='skybox', builtin='gradient', rgb1='0.55 0.6 0.68',
+                  rgb2='0.12 0.13 0.16', width='256', height='256')
     for name, rgba in description.materials.items():
         ET.SubElement(asset, 'material', name=name, rgba=numbers(rgba))
     world = ET.SubElement(model, 'worldbody')

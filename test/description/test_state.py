@@ -10,7 +10,7 @@ import reference
 from isoglide_ros.description import (
     describe, force_arrows, force_colour, full_joint_names, full_positions, full_velocities,
     joint_transforms, link_poses, positions_by_name, static_transforms)
-from isoglide_ros.description.markers import FULL_LENGTH, OVER_LIMIT
+from isoglide_ros.description.markers import FULL_LENGTH, OFFSET, OVER_LIMIT
 from isoglide_ros.description.tree import axes_of, quaternion_of, rpy_of
 from isoglide_ros.errors import OutOfReachError, SingularityError
 from isoglide_ros.model.params import RobotParams, with_arms
@@ -105,8 +105,10 @@ def test_arrows_scale_and_colour_against_the_drive_limits():
     q = (0.7, 0.8, 0.9)
     arrows = force_arrows(params, q, (50.0, -200.0, 800.0))
     assert [a.joint for a in arrows] == ['q_a', 'q_b', 'q_c']
-    for k, arrow in enumerate(arrows):
-        np.testing.assert_allclose(arrow.start, q[k] * np.eye(3)[k])
+    for k, arrow in enumerate(arrows):     # beside the rail, diagonally in the arm plane
+        frame = axes_of(k)
+        side = (frame[:, 0] + frame[:, 1]) / math.sqrt(2)
+        np.testing.assert_allclose(arrow.start, q[k] * np.eye(3)[k] + OFFSET * side)
     np.testing.assert_allclose(arrows[0].end - arrows[0].start, [0.5 * FULL_LENGTH, 0, 0])
     np.testing.assert_allclose(arrows[1].end - arrows[1].start, [0, -FULL_LENGTH, 0])
     np.testing.assert_allclose(arrows[2].end - arrows[2].start, [0, 0, FULL_LENGTH])

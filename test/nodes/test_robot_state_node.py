@@ -164,7 +164,7 @@ def test_force_arrows_are_scaled_and_coloured_against_the_limits(ros_context, ex
     np.testing.assert_allclose(lengths[1] - lengths[0], [0.5 * 12.0 / 600.0, 0.0, 0.0])
     np.testing.assert_allclose(lengths[3] - lengths[2], [0.0, -0.25, 0.0])
     np.testing.assert_allclose(lengths[5] - lengths[4], [0.0, 0.0, 0.5])
-    np.testing.assert_allclose(lengths[4], [0.0, 0.0, 0.9])       # at slider c's joint
+    np.testing.assert_allclose(lengths[4][2], 0.9)                # at slider c's height
     assert (arrows[2].color.r, arrows[2].color.g) == (1.0, 0.0)   # at the rating: red
     assert texts[1].text == 'F_Ab -300.0 N'
 
