@@ -10,7 +10,6 @@ arrow stops at the full length.
 """
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,7 +17,7 @@ import numpy as np
 from isoglide_ros.constants import AXES
 from isoglide_ros.description.tree import axes_of
 from isoglide_ros.model.params import RobotParams
-from isoglide_ros.model.types import FloatArray
+from isoglide_ros.model.types import ArrayLike, FloatArray
 
 FULL_LENGTH = 0.4          # m: an arrow at the drive's force_limit
 OFFSET = 0.07              # m: from the rail's axis, along u_j + w_j
@@ -48,10 +47,11 @@ def force_colour(ratio: float) -> tuple[float, float, float, float]:
     return (1.0, 2.0 * (1.0 - level), 0.0, 1.0)
 
 
-def force_arrows(params: RobotParams, q: Sequence[float], effort: Sequence[float],
+def force_arrows(params: RobotParams, q: ArrayLike, effort: ArrayLike,
                  full_length: float = FULL_LENGTH) -> list[Arrow]:
     """Arrows of the forces `effort` (F_Aa, F_Ab, F_Ac) [N] on the sliders at positions q
     [m] (any q: the sliders' places need no reachable pose)."""
+    q, effort = np.asarray(q, dtype=float), np.asarray(effort, dtype=float)
     arrows = []
     for k, (name, arm, joint) in enumerate(zip(AXES, params.arms, params.joint_names)):
         frame = axes_of(k)

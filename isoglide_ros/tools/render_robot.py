@@ -45,15 +45,15 @@ def render(params: RobotParams, q: Sequence[float], qd: Sequence[float],
         if scene.ngeom + 2 > scene.maxgeom or np.allclose(arrow.start, arrow.end):
             continue
         direction = (arrow.end - arrow.start) / np.linalg.norm(arrow.end - arrow.start)
-        head = min(0.06, float(np.linalg.norm(arrow.end - arrow.start)))
+        head = min(0.06, float(np.linalg.norm(arrow.end - arrow.start)))  # m
         neck = arrow.end - head * direction
         # a shaft and a head, two capsules (MuJoCo's arrow geoms drew short here)
-        for width, start, end in ((0.012, arrow.start, neck), (0.03, neck, arrow.end)):
+        for radius, start, end in ((0.012, arrow.start, neck), (0.03, neck, arrow.end)):
             kind = mujoco.mjtGeom.mjGEOM_CAPSULE
             geom = scene.geoms[scene.ngeom]
             mujoco.mjv_initGeom(geom, kind, np.zeros(3), np.zeros(3), np.zeros(9),
                                 np.array(arrow.rgba, dtype=np.float32))
-            mujoco.mjv_connector(geom, kind, width, start, end)
+            mujoco.mjv_connector(geom, kind, radius, start, end)
             scene.ngeom += 1
     return renderer.render()
 
