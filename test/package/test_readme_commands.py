@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from isoglide_ros.cli import demo as demo_cli
+from isoglide_ros.cli import describe as describe_cli
 from isoglide_ros.cli import excitation as excitation_cli
 from isoglide_ros.cli import force_profile as force_profile_cli
 from isoglide_ros.cli import identify as identify_cli
@@ -25,7 +26,7 @@ README = REPO / 'README.md'
 BIN = Path(sys.executable).parent   # the venv the suite runs in: `make test`'s .venv
 RUN_TIMEOUT = 60.0                  # s, for one command (each takes about a second)
 # the package's commands that are not nodes: their options parse without ROS
-COMMANDS = ('demo', 'force_profile', 'identify', 'excitation', 'record')
+COMMANDS = ('demo', 'force_profile', 'identify', 'excitation', 'record', 'describe')
 # what a user runs around the package's own commands, not checked beyond the files it names
 SHELL = {'source', 'mkdir', 'cd', 'git', 'echo', 'sudo', 'rosdep', 'colcon', 'pip'}
 REPO_FILE = re.compile(r'(?:^|isoglide_ros/)((?:config|msg_examples|launch|rosdep)/[\w.-]+\.\w+)')
@@ -38,7 +39,7 @@ def parse_args(name, argv):
         from isoglide_ros.nodes import record_node
         return record_node.parse_args(argv)
     module = {'demo': demo_cli, 'force_profile': force_profile_cli, 'identify': identify_cli,
-              'excitation': excitation_cli}[name]
+              'excitation': excitation_cli, 'describe': describe_cli}[name]
     return module.parse_args(argv)
 
 
@@ -65,8 +66,8 @@ def readme_commands():
 COMMAND_LINES = readme_commands()
 
 
-def launch_arguments():
-    source = (REPO / 'launch' / 'isoglide.launch.py').read_text(encoding='utf-8')
+def launch_arguments(name='isoglide.launch.py'):
+    source = (REPO / 'launch' / name).read_text(encoding='utf-8')
     return set(re.findall(r"DeclareLaunchArgument\(\s*'(\w+)'", source))
 
 
@@ -91,7 +92,6 @@ def test_every_command_is_known_and_names_what_exists():
     """Each line is one the suite knows how to check (a new kind of line must be taught
     here), and names only executables, launch arguments, options and files that exist."""
     targets = set(re.findall(r'^(\w+):', (REPO / 'Makefile').read_text(), re.M))
-    arguments = launch_arguments()
     written, problems = set(), []
     for words in COMMAND_LINES:
         line = ' '.join(words)
@@ -116,7 +116,9 @@ def test_every_command_is_known_and_names_what_exists():
         elif first == 'ros2' and rest[:2] == ['launch', PACKAGE]:
             if not (REPO / 'launch' / rest[2]).is_file():
                 problems.append(f'{line}: no launch/{rest[2]}')
-            unknown = [a.split(':=')[0] for a in rest[3:] if a.split(':=')[0] not in arguments]
+                continue
+            declared = launch_arguments(rest[2])
+            unknown = [a.split(':=')[0] for a in rest[3:] if a.split(':=')[0] not in declared]
             problems += [f'{line}: the launch file has no argument {a}' for a in unknown]
         elif first == 'ros2' and rest[:1] in (['topic'], ['param'], ['bag']):
             pass                                       # a running graph's; files checked
@@ -190,7 +192,8 @@ def test_one_name_for_the_parameter_file():
     """--params-file, ROS's word, for every command; --params still reads as it (argparse
     takes a unique prefix)."""
     base = {'identify': ['--csv', 'run.csv', '--output', 'out.yaml'],
-            'excitation': ['--output', 'excitation.yaml'], 'force_profile': [], 'demo': []}
+            'excitation': ['--output', 'excitation.yaml'], 'force_profile': [], 'demo': [],
+            'describe': []}
     for name, argv in base.items():
         for option in ('--params-file', '--params'):
             assert parse_args(name, [*argv, option, 'robot.yaml']).params_file == 'robot.yaml'
