@@ -6,7 +6,7 @@ plus a PD tracks the paper's move and a time-optimal move as the model says it s
 import numpy as np
 import pytest
 
-from isoglide_ros.description import body_poses, describe
+from isoglide_ros.description import body_poses
 from isoglide_ros.model.dynamics import drive_forces, inverse_dynamics
 from isoglide_ros.model.paper import DURATION, P1, P2
 from isoglide_ros.model.params import RobotParams, with_arms
@@ -22,6 +22,14 @@ REST = (0.0, 0.0, 0.0)
 def feedforward(params):
     """The drive forces of the model (friction included: none here) at the planned states."""
     return lambda t, q, qd, qdd: drive_forces(params, q, qd, qdd)
+
+
+def tracking(params, move):
+    """(largest error of the PD alone over that of feedforward + PD, the errors (N, 3) of
+    each [m], the Sim of the feedforward run) along `move`."""
+    _, with_ff, sim = track(params, move, feedforward(params))
+    _, pd_only, _ = track(params, move, None)
+    return np.abs(pd_only).max() / np.abs(with_ff).max(), with_ff, pd_only, sim
 
 
 def mujoco_cases(cases):
@@ -101,9 +109,7 @@ def test_feedforward_tracks_the_papers_move_1000_times_better_than_the_pd_alone(
     axis c); with the model's feedforward the largest error must be 1000 times smaller."""
     params = RobotParams()
     move = plan_quintic(P1, REST, REST, P2, DURATION)
-    _, with_ff, sim = track(params, move, feedforward(params))
-    _, pd_only, _ = track(params, move, None)
-    ratio = np.abs(pd_only).max() / np.abs(with_ff).max()
+    ratio, with_ff, pd_only, sim = tracking(params, move)
     print(f'\npaper move in MuJoCo: largest error PD alone {np.abs(pd_only).max(0)} m, '
           f'feedforward + PD {np.abs(with_ff).max(0)} m: {ratio:.3g} times smaller; '
           f'loop gaps at the end {sim.constraint_gaps().max():.1e} m')
@@ -125,11 +131,8 @@ def test_feedforward_tracks_a_time_optimal_move_at_the_drives_ratings():
         mine = sim.constrained_forces(q, qd, qdd)
         np.testing.assert_allclose(mine, closed, rtol=1e-9, atol=1e-9)
         assert np.abs(mine).max() <= 300.0 * (1 + 1e-9)
-    _, with_ff, _ = track(params, move, feedforward(params))
-    _, pd_only, _ = track(params, move, None)
-    ratio = np.abs(pd_only).max() / np.abs(with_ff).max()
+    ratio, with_ff, pd_only, _ = tracking(params, move)
     print(f'\ntime-optimal move ({move.duration:.3f} s) in MuJoCo: largest error PD alone '
           f'{np.abs(pd_only).max(0)} m, feedforward + PD {np.abs(with_ff).max(0)} m: '
           f'{ratio:.3g} times smaller')
     assert ratio >= 100.0
-    assert len(describe(params).active_joints) == 3

@@ -5,8 +5,6 @@ remaps full_joint_states to it, and brings up ros2_control with the package's co
 
 import ast
 import py_compile
-import runpy
-import sys
 import types
 import xml.etree.ElementTree as ET
 
@@ -14,7 +12,7 @@ import pytest
 import yaml
 
 from pkgtest import PACKAGE, REPO
-from test_launch_file import API, StandIn, entry_points, of_type
+from test_launch_file import API, entry_points, of_type, run_with_stand_ins
 
 from isoglide_ros.description import Hardware, describe, urdf_text
 from isoglide_ros.model.params import RobotParams
@@ -31,12 +29,7 @@ DEFAULTS = {'params_file': str(CONFIG), 'namespace': '', 'use_robot_state_publis
 @pytest.fixture
 def launch(monkeypatch):
     """(generate_launch_description(), the file's namespace), built from the stand-ins."""
-    for module, classes in API.items():
-        stub = types.ModuleType(module)
-        for name, keywords in classes.items():
-            setattr(stub, name, type(name, (StandIn,), {'keywords': keywords}))
-        monkeypatch.setitem(sys.modules, module, stub)
-    namespace = runpy.run_path(str(LAUNCH_FILE))
+    namespace = run_with_stand_ins(monkeypatch, LAUNCH_FILE)
     return namespace['generate_launch_description'](), namespace
 
 

@@ -52,16 +52,21 @@ class StandIn:
         return f'{type(self).__name__}({self.kwargs})'
 
 
-@pytest.fixture
-def description(monkeypatch):
-    """generate_launch_description() of the file, built from the stand-ins."""
+def run_with_stand_ins(monkeypatch, path):
+    """The namespace of the launch file at `path`, run with the stand-ins of API in place
+    of launch and launch_ros."""
     for module, classes in API.items():
         stub = types.ModuleType(module)
         for name, keywords in classes.items():
             setattr(stub, name, type(name, (StandIn,), {'keywords': keywords}))
         monkeypatch.setitem(sys.modules, module, stub)
-    namespace = runpy.run_path(str(LAUNCH_FILE))
-    return namespace['generate_launch_description']()
+    return runpy.run_path(str(path))
+
+
+@pytest.fixture
+def description(monkeypatch):
+    """generate_launch_description() of the file, built from the stand-ins."""
+    return run_with_stand_ins(monkeypatch, LAUNCH_FILE)['generate_launch_description']()
 
 
 def entry_points():
