@@ -10,12 +10,15 @@ drive forces as arrows.
 - :mod:`~isoglide_ros.description.state`: full joint states and the tree's transforms;
 - :mod:`~isoglide_ros.description.poses`: the bodies' poses from the closed-form kernel;
 - :mod:`~isoglide_ros.description.markers`: force arrows, scaled and coloured against the
-  drive limits.
+  drive limits;
+- :mod:`~isoglide_ros.description.robot_state`: what the robot_state node makes of a
+  message (full joint states, transforms, arrows, each visual at most once per period).
 """
 
 from isoglide_ros.description.markers import Arrow, force_arrows, force_colour
 from isoglide_ros.description.mjcf import mjcf_text
 from isoglide_ros.description.poses import body_poses
+from isoglide_ros.description.robot_state import FullState, RobotState
 from isoglide_ros.description.state import (
     full_joint_names, full_positions, full_velocities, joint_transforms, link_poses,
     positions_by_name, static_transforms)
@@ -24,8 +27,9 @@ from isoglide_ros.description.tree import (
     describe, joint_ranges, passive_joint_names)
 from isoglide_ros.description.urdf import MOCK, TOPIC, Hardware, urdf_text, xacro_text
 
-__all__ = ['Arrow', 'BASE', 'CARRIER', 'Closure', 'Description', 'Hardware', 'Inertial',
-           'Joint', 'Link', 'MOCK', 'Origin', 'PLATFORM', 'Shape', 'TOPIC', 'body_poses',
+__all__ = ['Arrow', 'BASE', 'CARRIER', 'Closure', 'Description', 'FullState', 'Hardware',
+           'Inertial', 'Joint', 'Link', 'MOCK', 'Origin', 'PLATFORM', 'RobotState', 'Shape',
+           'TOPIC', 'body_poses',
            'describe', 'force_arrows', 'force_colour', 'full_joint_names', 'full_positions',
            'full_velocities', 'joint_ranges', 'joint_transforms', 'link_poses', 'mjcf_text',
            'passive_joint_names', 'positions_by_name', 'static_transforms', 'urdf_text',

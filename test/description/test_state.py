@@ -75,8 +75,8 @@ def test_a_state_no_arm_can_take_is_refused_by_the_kinematics():
     params = RobotParams()
     with pytest.raises(OutOfReachError, match='arm'):
         full_positions(params, [3.0, 0.8, 0.9])
-    with pytest.raises(SingularityError):
-        full_positions(params, [0.2 + 1.26 * math.cos(0.3), 0.2, 0.2 + 1.26 * math.sin(0.3)])
+    with pytest.raises(SingularityError, match='arm b'):      # arm b stretched: |rho| = l2 + l3
+        full_positions(params, [0.2 + 1.26 * math.sin(0.3), 0.2, 0.2 + 1.26 * math.cos(0.3)])
 
 
 def test_transforms_are_robot_state_publishers_per_joint_frames():
