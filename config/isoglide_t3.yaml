@@ -14,8 +14,13 @@
       rail_offset: [0.0, 0.0]           # B_j in the arm's (u, w) plane [m]
       joint_offset: [0.0, 0.0]          # D_j minus E in the arm's (u, w) plane [m]
       elbow: -1                         # sign of phi2
-      drive: {force_limit: 600.0, velocity_limit: 2.0}   # N, m/s: peak force, top speed
+      drive: {force_limit: 600.0, velocity_limit: 2.0,    # N, m/s: peak force, top speed
+              peak_torque: 0.0, rated_torque: 0.0, max_speed: 0.0,   # motor: none here
+              velocity_unit: rpm, encoder_resolution: 0}   # CiA 402 velocity offset unit
       friction: {coulomb: 0.0, viscous: 0.0, velocity_band: 0.001}   # N, N*s/m, m/s
+      # lead 0: no transmission, a direct drive (config/isoglide_t3_ballscrew.yaml has one)
+      transmission: {lead: 0.0, gear_ratio: 1.0, efficiency: 1.0, back_efficiency: 1.0,
+                     rotor_inertia: 0.0}   # m, -, -, -, kg*m^2
     arm_b:
       slider_mass: 0.98
       link2: {length: 0.63, mass: 6.17, com: 0.315, inertia: 0.204}
@@ -23,8 +28,11 @@
       rail_offset: [0.0, 0.0]
       joint_offset: [0.0, 0.0]
       elbow: 1
-      drive: {force_limit: 600.0, velocity_limit: 2.0}
+      drive: {force_limit: 600.0, velocity_limit: 2.0, peak_torque: 0.0, rated_torque: 0.0,
+              max_speed: 0.0, velocity_unit: rpm, encoder_resolution: 0}
       friction: {coulomb: 0.0, viscous: 0.0, velocity_band: 0.001}
+      transmission: {lead: 0.0, gear_ratio: 1.0, efficiency: 1.0, back_efficiency: 1.0,
+                     rotor_inertia: 0.0}
     arm_c:
       slider_mass: 0.98
       link2: {length: 0.63, mass: 6.17, com: 0.315, inertia: 0.204}
@@ -32,5 +40,8 @@
       rail_offset: [0.0, 0.0]
       joint_offset: [0.0, 0.0]
       elbow: 1
-      drive: {force_limit: 600.0, velocity_limit: 2.0}
+      drive: {force_limit: 600.0, velocity_limit: 2.0, peak_torque: 0.0, rated_torque: 0.0,
+              max_speed: 0.0, velocity_unit: rpm, encoder_resolution: 0}
       friction: {coulomb: 0.0, viscous: 0.0, velocity_band: 0.001}
+      transmission: {lead: 0.0, gear_ratio: 1.0, efficiency: 1.0, back_efficiency: 1.0,
+                     rotor_inertia: 0.0}

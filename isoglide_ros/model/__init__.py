@@ -4,6 +4,7 @@
 - :mod:`~isoglide_ros.model.arm`: one arm in closed form, the kernel of what follows;
 - :mod:`~isoglide_ros.model.kinematics`: geometry, passive joints and Jacobians;
 - :mod:`~isoglide_ros.model.dynamics`: inverse and direct dynamics, friction, M(q);
+- :mod:`~isoglide_ros.model.transmission`: transmission, motor torque, CiA 402 offsets;
 - :mod:`~isoglide_ros.model.joints`: joint names to array order;
 - :mod:`~isoglide_ros.model.paper`: the paper's test move and force levels;
 - :mod:`~isoglide_ros.model.types`: the type aliases of the annotations (not re-exported).
@@ -25,12 +26,19 @@ from isoglide_ros.model.kinematics import (
 from isoglide_ros.model.paper import DURATION, P1, P2, PAPER_LEVELS, force_levels, paper_move
 from isoglide_ros.model.params import (
     ArmParams, DriveParams, FrictionParams, LinkParams, ParameterSpec, PlatformParams,
-    RobotParams, deep_merge, parameter_specs, with_arms)
+    RobotParams, TransmissionParams, deep_merge, parameter_specs, with_arms)
+from isoglide_ros.model.transmission import (
+    Transmission, cia402_offsets, joint_efforts, motor_state, motor_torques,
+    state_forces_of_torques, state_offsets, state_torques, transmissions)
 
 __all__ = [
     # params
     'ArmParams', 'DriveParams', 'FrictionParams', 'LinkParams', 'ParameterSpec',
-    'PlatformParams', 'RobotParams', 'deep_merge', 'parameter_specs', 'with_arms',
+    'PlatformParams', 'RobotParams', 'TransmissionParams', 'deep_merge', 'parameter_specs',
+    'with_arms',
+    # transmission
+    'Transmission', 'cia402_offsets', 'joint_efforts', 'motor_state', 'motor_torques',
+    'state_forces_of_torques', 'state_offsets', 'state_torques', 'transmissions',
     # arm
     'ARM_AXES', 'ARM_NAMES', 'ArmConstants', 'ArmResult', 'ArmSolution', 'PoseCheck',
     'arm_constants', 'arm_mass', 'arm_solve', 'refuse', 'single_check',

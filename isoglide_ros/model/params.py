@@ -9,6 +9,7 @@ declare their parameters from that list. Constructing a dataclass validates it, 
 
 import dataclasses
 import functools
+import math
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -26,6 +27,7 @@ if TYPE_CHECKING:
     from _typeshed import DataclassInstance
 
     from isoglide_ros.model.arm import ArmConstants
+    from isoglide_ros.model.transmission import Transmission
 
 
 @dataclass(frozen=True)
@@ -56,16 +58,61 @@ class PlatformParams:
         validate(self)
 
 
+VELOCITY_UNITS = ('rpm', 'rad/s', 'increments/s')   # CiA 402 velocity offset (0x60B1)
+
+
 @dataclass(frozen=True)
 class DriveParams:
-    """The ratings of one slider's drive (README: where the defaults come from)."""
+    """The ratings of one slider's drive (README: where the defaults come from); with a
+    transmission, the motor's too (doc/drives.md)."""
 
     force_limit: float = _spec(600.0, 'N', 'peak force of the drive along its slider: no '
                                'effort beyond it is published or planned for, the simulator '
                                'saturates at it', 'positive', limits=(0.0, 1e6))
     velocity_limit: float = _spec(2.0, 'm/s', 'top speed of the slider: no setpoint beyond '
-                                  'it is planned or given a force', 'positive',
-                                  limits=(0.0, 100.0))
+                                  'it is planned or given a force; with a transmission at '
+                                  'most max_speed / k', 'positive', limits=(0.0, 100.0))
+    peak_torque: float = _spec(0.0, 'N*m', 'the motor\'s peak torque (with a transmission): '
+                               'no motor torque beyond it is published or planned for, the '
+                               'simulator saturates at it; 0 without a transmission',
+                               'nonnegative', limits=(0.0, 1e5))
+    rated_torque: float = _spec(0.0, 'N*m', 'the motor\'s rated (continuous) torque, the '
+                                'base of the CiA 402 torque offset (per mille, as 0x6076 '
+                                'holds it); 0 without a transmission', 'nonnegative',
+                                limits=(0.0, 1e5))
+    max_speed: float = _spec(0.0, 'rad/s', 'the motor\'s top speed (with a transmission): '
+                             'velocity_limit must not exceed max_speed / k; 0 without a '
+                             'transmission', 'nonnegative', limits=(0.0, 1e5))
+    velocity_unit: str = _spec('rpm', '-', 'the unit of the drive\'s CiA 402 velocity '
+                               'offset (0x60B1): rpm, rad/s or increments/s (of '
+                               'encoder_resolution)', 'choice', choices=VELOCITY_UNITS)
+    encoder_resolution: int = _spec(0, '-', 'encoder increments per motor revolution (for '
+                                    'velocity_unit increments/s; 0: not given)', 'integer',
+                                    limits=(0, 2 ** 31 - 1))
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+@dataclass(frozen=True)
+class TransmissionParams:
+    """What stands between a slider and its motor: a screw (lead) behind a gear
+    (gear_ratio), with its efficiencies and the rotor's inertia (doc/drives.md). lead 0: no
+    transmission, a direct drive (a linear motor): the effort is the slider force."""
+
+    lead: float = _spec(0.0, 'm', 'slider travel per screw revolution; 0: no transmission '
+                        '(a direct drive)', 'range', limits=(0.0, 1.0), zero_or_at_least=1e-5)
+    gear_ratio: float = _spec(1.0, '-', 'motor revolutions per screw revolution: the motor '
+                              'angle is k q, k = 2 pi gear_ratio / lead [rad/m]', 'range',
+                              limits=(1e-3, 1e3))
+    efficiency: float = _spec(1.0, '-', 'while the motor drives the load (F qd > 0): motor '
+                              'torque F / (k efficiency)', 'range', limits=(0.01, 1.0))
+    back_efficiency: float = _spec(1.0, '-', 'while the load drives the motor (F qd < 0): '
+                                   'motor torque F back_efficiency / k', 'range',
+                                   limits=(0.01, 1.0))
+    rotor_inertia: float = _spec(0.0, 'kg*m^2', 'inertia at the motor shaft (rotor, coupling, '
+                                 'screw as seen by the motor): torque rotor_inertia k qdd',
+                                 'nonnegative', limits=(0.0, 10.0))
 
     def __post_init__(self) -> None:
         validate(self)
@@ -105,6 +152,7 @@ class ArmParams:
                        limits=(-1, 1))
     drive: DriveParams = field(default_factory=DriveParams)
     friction: FrictionParams = field(default_factory=FrictionParams)
+    transmission: TransmissionParams = field(default_factory=TransmissionParams)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -130,6 +178,7 @@ class RobotParams:
 
     def __post_init__(self) -> None:
         validate(self)
+        check_drives(self)
 
     @property
     def arms(self) -> tuple[ArmParams, ArmParams, ArmParams]:
@@ -153,6 +202,12 @@ class RobotParams:
         frictions = [arm.friction for arm in self.arms]
         return (tuple(f.coulomb for f in frictions), tuple(f.viscous for f in frictions),
                 tuple(f.velocity_band for f in frictions))
+
+    @functools.cached_property
+    def transmissions(self) -> 'tuple[Transmission, Transmission, Transmission] | None':
+        """The transmission constants of axes a, b, c, or None for direct drives."""
+        from isoglide_ros.model.transmission import transmissions
+        return transmissions(self)
 
     @functools.cached_property
     def arm_constants(self) -> tuple['ArmConstants', ...]:
@@ -214,6 +269,56 @@ class RobotParams:
         return {spec.name: spec.get(self) for spec in parameter_specs()}
 
 
+_MOTOR_RATINGS = ('peak_torque', 'rated_torque', 'max_speed')
+
+
+def check_drives(params: RobotParams) -> None:
+    """Refuse a transmission without the motor's ratings, ratings or transmission fields
+    without a transmission (they would do nothing), a transmission on some axes only, a
+    rated torque above the peak and a velocity_limit the motor cannot reach.
+
+    Raises:
+        ParameterError: naming the arm's parameter, its value and the rule.
+    """
+    default = TransmissionParams()
+    given = [arm.transmission.lead > 0 for arm in params.arms]
+    if any(given) and not all(given):
+        missing = ', '.join(f'arm_{a}' for a, g in zip('abc', given) if not g)
+        raise ParameterError(f'{missing}.transmission.lead: a transmission on every axis or '
+                             f'on none (doc/drives.md), got lead 0 there')
+    for name, arm in zip(('arm_a', 'arm_b', 'arm_c'), params.arms):
+        drive, screw = arm.drive, arm.transmission
+        if screw.lead == 0:
+            for key in _MOTOR_RATINGS:
+                if getattr(drive, key):
+                    raise ParameterError(f'{name}.drive.{key}: a motor rating needs a '
+                                         f'transmission ({name}.transmission.lead > 0), '
+                                         f'got {getattr(drive, key)!r}')
+            for f in dataclasses.fields(TransmissionParams):
+                value = getattr(screw, f.name)
+                if value != getattr(default, f.name):
+                    raise ParameterError(f'{name}.transmission.{f.name}: no effect without a '
+                                         f'lead (lead 0: a direct drive), got {value!r}')
+            continue
+        for key in _MOTOR_RATINGS:
+            if not getattr(drive, key) > 0:
+                raise ParameterError(f'{name}.drive.{key}: a transmission needs the motor\'s '
+                                     f'{key.replace("_", " ")} (> 0), got '
+                                     f'{getattr(drive, key)!r}')
+        if drive.rated_torque > drive.peak_torque:
+            raise ParameterError(f'{name}.drive.rated_torque: must be <= peak_torque = '
+                                 f'{drive.peak_torque:g} N*m, got {drive.rated_torque:g}')
+        k = 2 * math.pi * screw.gear_ratio / screw.lead
+        top = drive.max_speed / k
+        if drive.velocity_limit > top * (1 + 1e-9):
+            raise ParameterError(f'{name}.drive.velocity_limit: must be <= max_speed / k = '
+                                 f'{drive.max_speed:g} / {k:.6g} = {top:.6g} m/s (the motor\'s '
+                                 f'top speed), got {drive.velocity_limit:g}')
+        if drive.velocity_unit == 'increments/s' and not drive.encoder_resolution:
+            raise ParameterError(f'{name}.drive.encoder_resolution: velocity_unit '
+                                 f'increments/s needs it (> 0), got 0')
+
+
 def with_arms(params: RobotParams,
               **sections: Mapping[str, Any] | Sequence[Mapping[str, Any]]) -> RobotParams:
     """`params` with sections of its arms replaced, e.g. with_arms(p, drive={'force_limit':
@@ -238,4 +343,5 @@ def parameter_specs(cls: 'type[DataclassInstance]' = RobotParams, prefix: str = 
 
 
 __all__ = ['ArmParams', 'DriveParams', 'FrictionParams', 'LinkParams', 'ParameterSpec',
-           'PlatformParams', 'RobotParams', 'deep_merge', 'parameter_specs', 'with_arms']
+           'PlatformParams', 'RobotParams', 'TransmissionParams', 'VELOCITY_UNITS',
+           'check_drives', 'deep_merge', 'parameter_specs', 'with_arms']

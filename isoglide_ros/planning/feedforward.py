@@ -9,10 +9,15 @@ move before it is accepted:
 - Implausible states: a setpoint whose force, by the model, is more than
   IMPLAUSIBLE_FACTOR times a drive's rating is one no real stream can have (a stamp glitch,
   wrong units); it gets no force. Between the rating and that, the force is clipped.
-- :func:`state_command` for one state on Python floats (a stream's hot path): the forces
-  saturated at the drives' force_limit, and which axes were saturated.
+- :func:`state_command` for one state on Python floats (a stream's hot path): the efforts
+  saturated at the drives' ratings, and which axes were saturated.
 - :func:`check_drive_limits` and :func:`check_move` for batches and whole moves: the first
   sample over a rating, refused as a whole.
+
+With a transmission (model.transmission, doc/drives.md) the effort is the joint-side effort
+k T [N] of the motor torque T, as ros2_control's SimpleTransmission maps it (rotor inertia
+and screw losses included), and the ratings are the slider's force_limit on the force F
+and the motor's peak_torque on T; without one it is the force F, as it always was.
 """
 
 from collections.abc import Sequence
@@ -25,6 +30,8 @@ from isoglide_ros.errors import (
     DriveLimitError, ImplausibleStateError, ParameterError, WorkspaceError)
 from isoglide_ros.model.dynamics import (
     drive_forces, gravity_forces, inverse_dynamics, state_forces)
+from isoglide_ros.model.transmission import (
+    joint_efforts, motor_torques, state_torques, torque_text)
 from isoglide_ros.model.types import ArrayLike, FloatArray
 from isoglide_ros.planning.move import Move
 
@@ -49,6 +56,19 @@ def model_forces(params: 'RobotParams', terms: str, q: ArrayLike, qd: ArrayLike,
         return gravity_forces(params, q)
     raise ParameterError(f'model_terms: expected one of {", ".join(MODEL_TERMS)}, '
                          f'got {terms!r}')
+
+
+def model_efforts(params: 'RobotParams', terms: str, q: ArrayLike, qd: ArrayLike,
+                  qdd: ArrayLike) -> FloatArray:
+    """The joint-side efforts [N] of `terms` for (3,) or (N, 3) states: with a
+    transmission k T, T the motor torque of the forces (gravity_only: at rest); without
+    one the forces of model_forces."""
+    forces = model_forces(params, terms, q, qd, qdd)
+    if params.transmissions is None:
+        return forces
+    if terms == 'gravity_only':
+        qd = qdd = np.zeros_like(forces)
+    return joint_efforts(params, motor_torques(params, qd, qdd, forces))
 
 
 class Feedforward(NamedTuple):
@@ -90,20 +110,23 @@ class Feedforward(NamedTuple):
 
 def state_command(feedforward: Feedforward, q: Sequence[float], qd: Sequence[float],
                   qdd: Sequence[float]) -> tuple[list[float], tuple[int, ...]]:
-    """The drive forces for one state, within the drives' force_limit.
+    """The drive efforts for one state, within the drives' ratings.
 
     Args:
         feedforward: Feedforward.
         q, qd, qdd: lists of 3 Python floats [m, m/s, m/s^2] (finite).
 
     Returns:
-        (forces, saturated): 3 floats [N], each within +-force_limit; the indices of the
-        axes whose model force was beyond it and was clipped to it (empty: none).
+        (efforts, saturated): 3 floats [N]: the forces, each within +-force_limit; with a
+        transmission the joint-side efforts k T of the motor torques T, each T within
+        +-peak_torque (and its force within +-force_limit); the indices of the axes whose
+        model force or torque was beyond a rating and was clipped to it (empty: none).
 
     Raises:
         DriveLimitError: a velocity beyond the drive's velocity_limit (kind 'velocity').
-        ImplausibleStateError: a force beyond IMPLAUSIBLE_FACTOR times a drive's rating, or
-            an |qdd| beyond feedforward.max_acceleration (when set).
+        ImplausibleStateError: a force beyond IMPLAUSIBLE_FACTOR times a drive's rating
+            (a motor torque beyond that many peak torques), or an |qdd| beyond
+            feedforward.max_acceleration (when set).
         OutOfReachError, SingularityError, StateError: from the model.
     """
     params = feedforward.params
@@ -121,6 +144,7 @@ def state_command(feedforward: Feedforward, q: Sequence[float], qd: Sequence[flo
                     f'{bound:g} m/s^2')
     terms = feedforward.terms
     if terms == 'gravity_only':
+        qd = qdd = _REST
         forces = state_forces(params, q, _REST, _REST)
     else:
         forces = state_forces(params, q, qd, qdd, friction=terms == 'full')
@@ -139,26 +163,48 @@ def state_command(feedforward: Feedforward, q: Sequence[float], qd: Sequence[flo
                     f'{why} (qdd={[round(a, 6) for a in qdd]} m/s^2)')
             forces[j] = limit if f > 0 else -limit
             saturated += (j,)
-    return forces, saturated
+    drives = params.transmissions
+    if drives is None:
+        return forces, saturated
+    torques = state_torques(drives, qd, qdd, forces)
+    for j, d in enumerate(drives):
+        t = torques[j]
+        if t > d.peak or t < -d.peak:
+            if abs(t) > IMPLAUSIBLE_FACTOR * d.peak:
+                raise ImplausibleStateError(
+                    f'{torque_text(drives, torques, j)}, more than {IMPLAUSIBLE_FACTOR:g} '
+                    f'times it: no drive produced this motion (qdd='
+                    f'{[round(a, 6) for a in qdd]} m/s^2)')
+            torques[j] = d.peak if t > 0 else -d.peak
+            if j not in saturated:
+                saturated += (j,)
+    return [d.k * t for d, t in zip(drives, torques)], saturated
 
 
 def check_drive_limits(params: 'RobotParams', qd: ArrayLike, forces: ArrayLike,
                        times: ArrayLike | None = None, q: ArrayLike | None = None,
-                       tolerance: float = LIMIT_TOLERANCE) -> None:
-    """Refuse a batch whose velocities or forces break a drive's rating.
+                       tolerance: float = LIMIT_TOLERANCE,
+                       qdd: ArrayLike | None = None) -> None:
+    """Refuse a batch whose velocities, forces or motor torques break a drive's rating.
 
     Args:
         params: RobotParams.
         qd: velocities [m/s], (N, 3); forces: the forces they need [N], (N, 3).
         times: the samples' times [s], (N,), for the message (optional); q: (N, 3), ditto.
         tolerance: relative slack on the limits.
+        qdd: accelerations [m/s^2], (N, 3): with a transmission, the motor torques of
+            the forces are checked against the peak_torque too (kind 'torque').
 
     Raises:
         DriveLimitError: at the first failing sample (velocity first where both fail), with
             its index, time, q, axis, value and limit.
     """
-    checks = (('velocity', np.asarray(qd), np.array(params.velocity_limits), 'm/s'),
-              ('force', np.asarray(forces), np.array(params.force_limits), 'N'))
+    checks = [('velocity', np.asarray(qd), np.array(params.velocity_limits), 'm/s'),
+              ('force', np.asarray(forces), np.array(params.force_limits), 'N')]
+    drives = params.transmissions
+    if drives is not None and qdd is not None:
+        checks.append(('torque', motor_torques(params, qd, qdd, forces),
+                       np.array([d.peak for d in drives]), 'N*m'))
     first = None
     for kind, values, limits, unit in checks:
         over = np.abs(values) > limits * (1.0 + tolerance)
@@ -177,9 +223,10 @@ def check_drive_limits(params: 'RobotParams', qd: ArrayLike, forces: ArrayLike,
     state = None if q is None else np.asarray(q)[i].copy()
     if state is not None:
         where += f', q={tuple(round(float(v), 6) for v in state)}'
+    rating = 'motor\'s peak_torque' if kind == 'torque' else f'drive\'s {kind}_limit'
     raise DriveLimitError(
         f'{kind} limit at {where}: axis {AXES[axis]} needs {value:.6g} {unit}, beyond the '
-        f'drive\'s {kind}_limit {limit:g} {unit}', kind, axis, value, limit, index=i,
+        f'{rating} {limit:g} {unit}', kind, axis, value, limit, index=i,
         time=None if stamps is None else float(stamps[i]), q=state)
 
 
@@ -189,7 +236,8 @@ def check_move(params: 'RobotParams', trajectory: Move, terms: str = 'full',
 
     The path is sampled as trajectory.check_path samples it (at least every path_spacing);
     at each sample the forces of `terms` (full: what the drives deliver, friction included)
-    must be within force_limit and the velocities within velocity_limit.
+    must be within force_limit, the velocities within velocity_limit and, with a
+    transmission, the motor torques within peak_torque.
 
     Returns:
         (times [s] (N,), forces [N] (N, 3)).
@@ -209,7 +257,9 @@ def check_move(params: 'RobotParams', trajectory: Move, terms: str = 'full',
         raise_path_failure(params, trajectory, times, q)   # names the first failing sample
         raise
     try:
-        check_drive_limits(params, qd, forces, times, q)
+        if terms == 'gravity_only':
+            qdd = np.zeros_like(qdd)
+        check_drive_limits(params, qd, forces, times, q, qdd=qdd)
     except DriveLimitError as error:
         error.args = (f'path of {trajectory.duration:.4f} s: {error}',)
         raise
@@ -256,4 +306,5 @@ def shortest_quintic(params: 'RobotParams', start: ArrayLike, goal: ArrayLike,
 
 
 __all__ = ['IMPLAUSIBLE_FACTOR', 'LIMIT_TOLERANCE', 'MODEL_TERMS', 'Feedforward',
-           'check_drive_limits', 'check_move', 'model_forces', 'shortest_quintic', 'state_command']
+           'check_drive_limits', 'check_move', 'model_efforts', 'model_forces',
+           'shortest_quintic', 'state_command']
