@@ -68,6 +68,9 @@ class LineLimits:
             acceleration limits (3,) [m/s^2] or None; force: the drives' force_limit (3,)
             [N]; coulomb, viscous, band: the sliders' friction (3,) each; spacing: the
             path step of trajectory.path_spacing [m].
+        drives: the transmissions (model.transmission) or None; with them k, inertia,
+            middle, half, peak (3,) each, and blended: the axes whose screw's loss factor
+            changes with the direction of the power (half > 0).
     """
 
     def __init__(self, params: 'RobotParams', vmax: FloatArray,
@@ -79,6 +82,13 @@ class LineLimits:
         self.coulomb, self.viscous, self.band = (np.array(c, dtype=float)
                                                  for c in params.friction_constants)
         self.spacing = path_spacing(params)
+        self.drives = params.transmissions
+        self.blended = np.zeros(3, bool)
+        if self.drives is not None:
+            self.k, self.inertia, self.middle, self.half, self.peak = (
+                np.array([getattr(d, n) for d in self.drives])
+                for n in ('k', 'inertia', 'middle', 'half', 'peak'))
+            self.blended = self.half > 0
 
 
 class Line:
@@ -125,12 +135,13 @@ class Line:
         self.xv = float(np.min((limits.vmax[moving] / length) ** 2))
         self.ua = (math.inf if limits.amax is None else
                    float(np.min(limits.amax[moving] / length)))
-        rubbing = moving & (limits.coulomb > 0)
+        # the screw's loss factor rises over the velocity band as Coulomb friction does
+        rubbing = moving & ((limits.coulomb > 0) | limits.blended)
         fast = (float(np.max((COULOMB_RISE * limits.band[rubbing]
                               / np.abs(delta[rubbing])) ** 2)) if rubbing.any() else 0.0)
         self.fast = fast if fast < self.xv else 0.0
         self.viscous = bool(np.any(limits.viscous[moving] > 0))
-        self.friction = self.viscous or bool(np.any(limits.coulomb[moving] > 0))
+        self.friction = self.viscous or bool(np.any(rubbing))
         self.tangent = np.full(count, 0.5 * math.sqrt(self.xv))  # s_dot of the viscous lines
         self.floor = np.zeros(count)             # the range of x the fitted friction lines
         self.ceiling = np.full(count, self.xv)   # hold in (refine_friction)
@@ -215,6 +226,18 @@ class Line:
                 found.append((i, TrajectoryError(
                     f'{what} on axis {AXES[j]}, beyond the drive\'s force_limit '
                     f'{self.limits.force[j]:g} N')))
+            elif self.limits.drives is not None:
+                torque = self._torque_need(rubbing)
+                bad = np.argwhere(self.limits.peak * (1 - REL_MARGIN) - torque <= 0)
+                if len(bad):
+                    i, j = (int(v) for v in bad[0])
+                    end = {0: 'start', self.count: 'goal'}.get(i)
+                    where = (f'{end} q={_round(self.q[i])}' if end else
+                             f'the {self.name} at s={self.s[i]:.6g}, q={_round(self.q[i])}')
+                    found.append((i, TrajectoryError(
+                        f'{where}: {"holding it" if end else "moving on"} needs '
+                        f'{torque[i, j]:.6g} N*m of motor torque on axis {AXES[j]}, beyond '
+                        f'the motor\'s peak_torque {self.limits.peak[j]:g} N*m')))
         for table in self.tables:
             if table.empty is not None:
                 found.append(table.empty)
@@ -236,6 +259,21 @@ class Line:
         rubbing = np.broadcast_to(rubbing, self.c.shape).copy()
         rubbing[[0, -1]] = 0.0                                   # at rest: no friction yet
         return np.maximum(np.abs(self.c), np.abs(self.c + rubbing)), rubbing
+
+    def _torque_need(self, rubbing: FloatArray) -> FloatArray:
+        """The motor torque each axis needs, per node, to hold the robot still (at the ends,
+        at rest: e_mid) and, inside, to move on slowly along the line (count + 1, 3)
+        [N*m]: (F / k) e with the force of _static_need (friction at either end of its
+        range) and e that of the direction of the power (moving: no blend)."""
+        limits = self.limits
+        sign = np.sign(self.delta)
+        need = np.broadcast_to(limits.middle * np.abs(self.c) / limits.k, self.c.shape).copy()
+        inner = [sign * (self.c[1:-1] + f) for f in (0.0, rubbing[1:-1])]
+        moving = np.maximum.reduce([np.where(g > 0, g * (limits.middle + limits.half),
+                                             -g * (limits.middle - limits.half)) / limits.k
+                                    for g in inner])
+        need[1:-1] = np.where(self.moving, moving, need[1:-1])
+        return need
 
     def require_feasible(self, nodes: int) -> None:
         """Raise the first problem among the first `nodes` nodes (see first_infeasible)."""
@@ -530,7 +568,9 @@ class _Table:
                           np.hstack([h[:-1] - sign * (c[:-1] + f0),
                                      h[1:] - sign * (c[1:] + f0)])))
         (pa, pb, pe), (ma, mb, me) = sides
-        A, B, E = np.hstack([pa, ma]), np.hstack([pb, mb]), np.hstack([pe, me])
+        torque = _torque_rows(line, floor, ceiling)
+        A, B, E = (np.hstack([p, m] + [r[k] for r in torque])
+                   for k, (p, m) in enumerate(((pa, ma), (pb, mb), (pe, me))))
         ones = np.ones((line.count, 1))
         accel = math.isfinite(line.ua)
         if accel:
@@ -539,7 +579,8 @@ class _Table:
         self.A, self.B, self.E = A, B, E
         # rows bounding u from above (A > 0) and from below (A < 0); rows without u bound x
         plus = pa > 0
-        if np.all(plus == (ma < 0)) and np.all(plus | (pa < 0)):   # one of each, always
+        if not torque and np.all(plus == (ma < 0)) and np.all(plus | (pa < 0)):
+            # one of each, always
             up = [np.where(plus, p, m) for p, m in zip((pa, pb, pe), (ma, mb, me))]
             low = [np.where(plus, m, p) for p, m in zip((pa, pb, pe), (ma, mb, me))]
             if accel:
@@ -650,6 +691,48 @@ def _friction_lines(line: Line, floor: FloatArray, ceiling: FloatArray
     up0, up1 = np.where(positive, hi0, -lo0), np.where(positive, hi1, -lo1)
     low0, low1 = np.where(positive, lo0, -hi0), np.where(positive, lo1, -hi1)
     return (up0, low0), (up1, low1)
+
+
+def _torque_rows(line: Line, floor: FloatArray, ceiling: FloatArray
+                 ) -> list[tuple[FloatArray, FloatArray, FloatArray]]:
+    """The motor-torque rows (A, B, E) of every segment, (count, 6) each, for friction
+    lines that hold for x in [floor, ceiling]; none without transmissions.
+
+    Per axis the motor torque is T = J k q_ddot + (e_mid F + e_half |F| tanh(q_dot /
+    band)) / k. Along the line q_dot = delta s_dot keeps the sign sigma of delta, so with
+    G = sigma F and tau = tanh(|q_dot| / band) in [0, 1): sigma T = r u + (e_mid G +
+    e_half |G| tau) / k, r = J k |delta|. That is at most r u + max(G / eta, G eta_b) / k
+    (tau = 1): two rows, exact at speed, bound sigma T from above. From below it is at
+    least r u + G (e_mid - e_half tau_min) / k for tau >= tau_min, the blend at the
+    segment's slowest speed sqrt(floor): one row, exact at rest (and for G >= 0). An axis
+    that does not move (delta = 0) has T = e_mid F / k exactly. Each row is the force
+    row of its side (the friction lines and the chord margin of the force, scaled by the
+    loss factor) with the limit k peak / e and the rotor's term k r u / e in u."""
+    limits = line.limits
+    if limits.drives is None:
+        return []
+    ds, a, b, c = line.ds[:, None], line.a, line.b, line.c
+    m0, m1 = line.margin
+    (up0, low0), (up1, low1) = _friction_lines(line, floor, ceiling)
+    sigma = np.where(line.moving, np.sign(line.delta), 1.0)
+    tau = np.tanh(np.abs(line.delta) * np.sqrt(floor)[:, None] / limits.band)
+    middle, half = limits.middle, limits.half
+    rows = []
+    for sign, factor in ((sigma, np.where(line.moving, middle + half, middle)),
+                         (sigma, np.where(line.moving, middle - half, middle)),
+                         (-sigma, np.where(line.moving, middle - half * tau, middle))):
+        factor = np.broadcast_to(factor, (line.count, 3))
+        f0, f1 = np.where(sign > 0, up0, low0), np.where(sign > 0, up1, low1)
+        scale = limits.k / factor                                    # (count, 3)
+        rotor = scale * sign * limits.inertia * line.delta
+        h = scale * limits.peak * (1 - REL_MARGIN)
+        slope0 = sign * (b[:-1] + f1) + m1[:-1]
+        slope1 = sign * (b[1:] + f1) + m1[1:]
+        rows.append((np.hstack([sign * a[:-1] + rotor, sign * a[1:] + 2 * ds * slope1 + rotor]),
+                     np.hstack([slope0, slope1]),
+                     np.hstack([h - m0[:-1] - sign * (c[:-1] + f0),
+                                h - m0[1:] - sign * (c[1:] + f0)])))
+    return rows
 
 
 def _rows(A: FloatArray, B: FloatArray, E: FloatArray, mask: BoolArray, sign: float

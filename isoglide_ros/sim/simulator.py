@@ -10,6 +10,15 @@ direct dynamics qdd = M(q)^-1 (F - friction(qd) - h(q, qd)) of `isoglide_ros.mod
 sliders' friction (arm_j.friction) acts against the drive. `Simulator.step`
 advances one fixed step with the classical fourth-order Runge-Kutta scheme.
 
+With a transmission (model.transmission) the drive's output is a joint-side effort as
+ros2_control's SimpleTransmission has it: the motor torque is T_j = F_j / k_j, saturated at
+the motor's peak_torque (limit_j = k_j peak_torque_j), and the motor drives its slider
+through the screw: J k qdd_j = T_j - (F_s / k) e_j with F_s the force the screw puts on the
+slider, e_j the screw's loss factor of the direction of the power (blended across qd = 0
+as the model has it), so that M(q) qdd + diag(k^2 J / e) qdd = k T / e - friction - h. The
+efforts it reports (force, joint_states) are k T, the rotor's torque and the losses in
+them, as a drive with SimpleTransmission reports them.
+
 The command is either a `Command`, held over the whole step (zero-order hold, what the
 simulator node does between messages), or a function of time, evaluated at each RK4
 stage time (what an exact reference needs). A step that would meet a state out of reach
@@ -29,6 +38,7 @@ import numpy as np
 
 from isoglide_ros.errors import ParameterError, StateError
 from isoglide_ros.model.dynamics import state_friction, state_mass_bias
+from isoglide_ros.model.transmission import Transmission
 from isoglide_ros.model.types import ArrayLike, FloatArray
 from isoglide_ros.planning.move import Move
 
@@ -109,10 +119,11 @@ class Drive:
 
 
 class _Model(NamedTuple):
-    """M(q)^-1 (row-major, 9 floats) and h(q, qd) at one state."""
+    """M(q)^-1 (row-major, 9 floats), h(q, qd) and M(q) (9 floats) at one state."""
 
     inverse_mass: tuple[float, ...]
     bias: tuple[float, ...]
+    mass: tuple[float, ...]
 
 
 def _model(params: 'RobotParams', q: Sequence[float], qd: Sequence[float]) -> _Model:
@@ -127,7 +138,46 @@ def _model(params: 'RobotParams', q: Sequence[float], qd: Sequence[float]) -> _M
     inverse_mass = (co_a * inv, (c_ * h_ - b * i) * inv, (b * f - c_ * e_) * inv,
                     co_b * inv, (a * i - c_ * g_) * inv, (c_ * d - a * f) * inv,
                     co_c * inv, (b * g_ - a * h_) * inv, (a * e_ - b * d) * inv)
-    return _Model(inverse_mass, tuple(h))
+    return _Model(inverse_mass, tuple(h), (a, b, c_, d, e_, f, g_, h_, i))
+
+
+def _solve(m: Sequence[float], r: Sequence[float]) -> list[float]:
+    """x of m x = r for a 3 x 3 matrix m (row-major, 9 floats), by cofactors."""
+    a, b, c, d, e, f, g, h, i = m
+    co_a, co_b, co_c = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * co_a + b * co_b + c * co_c
+    if not det > 0.0 or not math.isfinite(det):
+        raise StateError(f'driven mass matrix not positive definite (det {det!r})')
+    inv = 1.0 / det
+    r0, r1, r2 = r
+    return [(co_a * r0 + (c * h - b * i) * r1 + (b * f - c * e) * r2) * inv,
+            (co_b * r0 + (a * i - c * g) * r1 + (c * d - a * f) * r2) * inv,
+            (co_c * r0 + (b * g - a * h) * r1 + (a * e - b * d) * r2) * inv]
+
+
+def _driven_qdd(model: _Model, drives: Sequence[Transmission], torque: Sequence[float],
+                qd: Sequence[float], friction: Sequence[float]) -> list[float]:
+    """qdd of the robot whose sliders are driven through their transmissions by motor
+    torques `torque` [N*m]: (M + diag(k^2 J / e)) qdd = k T / e - friction - h, e of the
+    sign of the screw's load T - J k qdd (found by trying: the load's sign decides e, and
+    where a try disagrees with its result the sign is flipped; the force k y / e is
+    continuous across y = 0, so a flip there changes nothing)."""
+    blend = [d.half * math.tanh(qd[j] / d.band) for j, d in enumerate(drives)]
+    signs = [t >= 0.0 for t in torque]
+    qdd = [0.0, 0.0, 0.0]
+    for _ in range(4):
+        e = [d.middle + (blend[j] if signs[j] else -blend[j]) for j, d in enumerate(drives)]
+        m = list(model.mass)
+        for j, d in enumerate(drives):
+            m[4 * j] += d.k * d.inertia / e[j]
+        h = model.bias
+        qdd = _solve(m, [drives[j].k * torque[j] / e[j] - friction[j] - h[j]
+                         for j in range(3)])
+        load = [torque[j] - drives[j].inertia * qdd[j] >= 0.0 for j in range(3)]
+        if load == signs:
+            break
+        signs = load
+    return qdd
 
 
 def _qdd(model: _Model, force: Sequence[float]) -> list[float]:
@@ -160,7 +210,7 @@ class Simulator:
         params: RobotParams; drive: Drive; rate: steps per second [Hz].
         t: simulated time [s]; q, qd: positions [m] and velocities [m/s] (tuples of 3);
         force: the drive forces [N] at (t, q, qd) under the last command (tuple of 3),
-            saturated at params.force_limits.
+            saturated at `limits`; with a transmission the joint-side efforts k T.
     """
 
     params: 'RobotParams'
@@ -178,6 +228,15 @@ class Simulator:
         self.q = _state('q', self.q)
         self.qd = _state('qd', self.qd)
         self._model = _model(self.params, list(self.q), list(self.qd))  # refuses a bad start
+        self._drives = self.params.transmissions
+        self._limits = (self.params.force_limits if self._drives is None else
+                        tuple(d.k * d.peak for d in self._drives))
+
+    @property
+    def limits(self) -> tuple[float, ...]:
+        """Where the drives saturate [N]: force_limit, or with a transmission k peak_torque
+        (the joint-side effort of the motor's peak torque)."""
+        return self._limits
 
     @property
     def dt(self) -> float:
@@ -197,7 +256,7 @@ class Simulator:
                 is left unchanged.
         """
         params, drive, dt = self.params, self.drive, self.dt
-        limits = params.force_limits
+        limits, drives = self._limits, self._drives
         at = _command_at(command)
         t, q, qd = self.t, self.q, self.qd
         half = 0.5 * dt
@@ -209,6 +268,9 @@ class Simulator:
             model = model or _model(params, qs, qds)
             force = drive.force(at(time), qs, qds, limits)
             friction = state_friction(params, qds)
+            if drives is not None:
+                torque = [force[j] / drives[j].k for j in range(3)]
+                return qds, _driven_qdd(model, drives, torque, qds, friction)
             return qds, _qdd(model, [force[j] - friction[j] for j in range(3)])
 
         v1, a1 = stage(t, _ZERO, _ZERO, 0.0, self._model)
@@ -232,7 +294,7 @@ class Simulator:
         """The drive forces [N] at the current state under `command` (tuple of 3): what
         the drives deliver (friction takes its share of it)."""
         at = _command_at(command)
-        return tuple(self.drive.force(at(self.t), self.q, self.qd, self.params.force_limits))
+        return tuple(self.drive.force(at(self.t), self.q, self.qd, self._limits))
 
 
 def _command_at(command: 'Command | Callable[[float], Command]'
@@ -308,13 +370,13 @@ def track(robot: 'RobotParams', feedforward_params: 'RobotParams', trajectory: M
         (t (N,), q, qd, force (N, 3)): the true states and drive forces at each sample,
         from t = 0 to the end of the trajectory.
     """
-    from isoglide_ros.planning.feedforward import model_forces
+    from isoglide_ros.planning.feedforward import model_efforts
     drive = Drive() if drive is None else drive
     step = 1.0 / (rate * substeps)
     steps = int(round(trajectory.duration * rate)) * substeps
     grid = np.arange(2 * steps + 1) * (0.5 * step)          # every RK4 stage time
     q, qd, qdd = trajectory.at(grid)
-    effort = model_forces(feedforward_params, terms, q, qd, qdd)
+    effort = model_efforts(feedforward_params, terms, q, qd, qdd)
     commands = [Command(*map(tuple, row)) for row in zip(q.tolist(), qd.tolist(),
                                                           effort.tolist())]
     half = 0.5 * step
