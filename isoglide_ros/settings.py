@@ -26,6 +26,14 @@ def _diagnostics_period() -> Any:
                    read_only=True)
 
 
+def _cia402_offsets() -> Any:
+    return setting(False, '-', 'with a transmission, also publish cia402_offsets (JointState: '
+                   'velocity = the CiA 402 velocity offset 0x60B1 in the drive\'s '
+                   'velocity_unit, effort = the torque offset 0x60B2 in per mille of '
+                   'rated_torque; doc/drives.md) beside motor_feedforward', 'flag',
+                   read_only=True)
+
+
 def _model_terms(what: str) -> Any:
     return setting('full', '-', f'{what}: full (rigid body and friction: what the drives '
                    'deliver), rigid_body (inverse dynamics without friction) or gravity_only '
@@ -62,6 +70,7 @@ class TrajectoryNodeSettings:
         'forces) for each setpoint, from its exact planned qdd, as the dynamics node would: '
         'one process and one tick for setpoints and forces', 'flag', read_only=True)
     model_terms: str = _model_terms('forces of joint_feedforward and planned_trajectory')
+    publish_cia402_offsets: bool = _cia402_offsets()
     diagnostics_period: float = _diagnostics_period()
     publish_planned_trajectory: bool = setting(
         False, '-', 'also publish each accepted move on planned_trajectory as one '
@@ -93,6 +102,7 @@ class DynamicsNodeSettings:
         '(JointTrajectory with accelerations, exact)', 'choice',
         choices=ACCELERATION_SOURCES, read_only=True)
     model_terms: str = _model_terms('forces of joint_feedforward and trajectory_out')
+    publish_cia402_offsets: bool = _cia402_offsets()
     max_acceleration: float = setting(
         0.0, 'm/s^2', 'largest plausible |qdd| of an axis, checked before the model; a '
         'setpoint beyond is refused (acceleration_implausible); 0: no cap (a setpoint whose '

@@ -74,7 +74,8 @@ class DynamicsNode(Node):
         with qos_parameters(self, OUTPUT_TOPIC):
             self.output = FeedforwardOutput(self, OUTPUT_TOPIC, out_qos,
                                             self._feedforward(params, -1), self.counters,
-                                            qos_overriding_options=qos_overrides())
+                                            qos_overriding_options=qos_overrides(),
+                                            offsets=s.publish_cia402_offsets)
         guard_robot(self, self._apply_robot, check=self._check_robot)
         guard_settings(self, DynamicsNodeSettings, self._apply_settings)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)

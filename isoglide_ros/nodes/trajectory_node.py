@@ -65,7 +65,8 @@ class TrajectoryNode(Node):
         self.output = None
         if s.publish_feedforward:
             self.output = FeedforwardOutput(self, 'joint_feedforward', DEPTH,
-                                            self._feedforward(self._robot), self.counters)
+                                            self._feedforward(self._robot), self.counters,
+                                            offsets=s.publish_cia402_offsets)
         self._outputs = SetpointOutput(self, self.output)
         self.status = StatusTopic(self, STATUS_KEYS, warn_states=('refused',))
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -120,6 +121,8 @@ class TrajectoryNode(Node):
     def _check_robot(self, params: Any) -> None:
         """Refuse a robot under which the current setpoint, or the rest of the current
         move, would be out of reach, in the singularity margin or over a drive limit."""
+        if self.output is not None:
+            self.output.check_geared(params)   # no transmission added or removed
         what, move = self._motion.rest(self._grid.last)
         try:
             check_move(params, move)

@@ -181,7 +181,7 @@ def _driven_qdd(model: _Model, drives: Sequence[Transmission], torque: Sequence[
 
 
 def _qdd(model: _Model, force: Sequence[float]) -> list[float]:
-    m, h = model
+    m, h = model.inverse_mass, model.bias
     r0, r1, r2 = force[0] - h[0], force[1] - h[1], force[2] - h[2]
     return [m[0] * r0 + m[1] * r1 + m[2] * r2,
             m[3] * r0 + m[4] * r1 + m[5] * r2,
