@@ -16,7 +16,8 @@
       elbow: -1
       # force_limit: the slider's own rating; velocity_limit: max_speed / k = 1.0 m/s
       drive: {force_limit: 2000.0, velocity_limit: 1.0, peak_torque: 3.8, rated_torque: 1.27,
-              max_speed: 628.3185307, velocity_unit: rpm, encoder_resolution: 8388608}
+              max_speed: 628.3185307, velocity_unit: increments/s,
+              encoder_resolution: 8388608}
       transmission: {lead: 0.01, gear_ratio: 1.0, efficiency: 0.9, back_efficiency: 0.8,
                      rotor_inertia: 1.0e-4}   # m, -, -, -, kg*m^2 (at the motor)
       friction: {coulomb: 0.0, viscous: 0.0, velocity_band: 0.001}
@@ -28,7 +29,8 @@
       joint_offset: [0.0, 0.0]
       elbow: 1
       drive: {force_limit: 2000.0, velocity_limit: 1.0, peak_torque: 3.8, rated_torque: 1.27,
-              max_speed: 628.3185307, velocity_unit: rpm, encoder_resolution: 8388608}
+              max_speed: 628.3185307, velocity_unit: increments/s,
+              encoder_resolution: 8388608}
       transmission: {lead: 0.01, gear_ratio: 1.0, efficiency: 0.9, back_efficiency: 0.8,
                      rotor_inertia: 1.0e-4}
       friction: {coulomb: 0.0, viscous: 0.0, velocity_band: 0.001}
@@ -40,7 +42,8 @@
       joint_offset: [0.0, 0.0]
       elbow: 1
       drive: {force_limit: 2000.0, velocity_limit: 1.0, peak_torque: 3.8, rated_torque: 1.27,
-              max_speed: 628.3185307, velocity_unit: rpm, encoder_resolution: 8388608}
+              max_speed: 628.3185307, velocity_unit: increments/s,
+              encoder_resolution: 8388608}
       transmission: {lead: 0.01, gear_ratio: 1.0, efficiency: 0.9, back_efficiency: 0.8,
                      rotor_inertia: 1.0e-4}
       friction: {coulomb: 0.0, viscous: 0.0, velocity_band: 0.001}
