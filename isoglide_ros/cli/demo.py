@@ -7,9 +7,13 @@ sequence of acts (--acts):
   paper         the paper's move P1 -> P2 as a joint_goal, twice: with the feedforward, and
                 with the PD alone (simulator parameter feedforward:=false); the peak forces
                 beside the paper's levels, the tracking errors, PNG plots and a CSV.
-  time_optimal  the same path as fast as 300 N drives allow (generator time_optimal, the
-                trajectory node publishing the feedforward itself), beside the shortest
-                quintic within the same ratings; the force plot with the limit lines.
+  time_optimal  the same path on the ball-screw robot (config/isoglide_t3_ballscrew.yaml:
+                400 W servos on 10 mm screws) as fast as its motors allow (generator
+                time_optimal within the peak torque, the rotor inertia and the screws'
+                efficiencies; the trajectory node publishing the feedforward itself, the
+                simulator driven through the same screws), beside the shortest quintic
+                within the same ratings; the slider forces and the motor torques plotted
+                with the rated and the peak torque.
   tuning        the simulator plays a real robot off the nominal file (payload, friction);
                 an excitation is played and recorded (record), identify writes
                 identified.yaml; the paper's path with the nominal file, the identified one
@@ -332,30 +336,40 @@ def act_paper_move(demo: Demo) -> ActResult:
     return ActResult(lambda: demo_report.print_paper_table(runs), files)
 
 
-TIME_OPTIMAL_LIMIT = 300.0   # N: the act's force limit on every drive (the default is 600)
+BALLSCREW_FILE = 'isoglide_t3_ballscrew.yaml'   # beside the demo's parameter file
 FAST = {'max_velocity': [5.0] * 3, 'max_acceleration': [100.0] * 3}   # the drives decide
 
 
+def ballscrew_file(demo: Demo) -> str:
+    """Act 2's robot: --params-file if it has a transmission, else the ball-screw file
+    shipped beside the demo's parameter file."""
+    from isoglide_ros.model.params import RobotParams
+    if RobotParams.from_yaml(demo.params_file).transmissions is not None:
+        return demo.params_file
+    return str(Path(demo.executables.params_file).parent / BALLSCREW_FILE)
+
+
 def act_time_optimal(demo: Demo) -> ActResult:
-    """Act 2: the paper's path as fast as 300 N drives allow (generator time_optimal), the
-    trajectory node publishing the feedforward itself (exact q-ddot, no dynamics node),
-    beside the shortest quintic within the same ratings."""
+    """Act 2: the paper's path on the ball-screw robot as fast as its motors allow
+    (generator time_optimal: the peak torque, the rotor inertia and the efficiencies in its
+    constraints), the trajectory node publishing the feedforward itself (exact q-ddot, no
+    dynamics node), the simulator driven through the same transmission; beside the
+    shortest quintic within the same ratings."""
     from isoglide_ros.planning.feedforward import shortest_quintic
     from isoglide_ros.model.params import RobotParams
 
-    limits = {f'arm_{a}.drive.force_limit': TIME_OPTIMAL_LIMIT for a in AXES}
+    params_file = ballscrew_file(demo)
     overrides: dict[str, dict[str, Any]] = {
-        'trajectory_node': {'generator': 'time_optimal', 'publish_feedforward': True,
-                            **FAST, **limits},
-        'simulator_node': limits}
+        'trajectory_node': {'generator': 'time_optimal', 'publish_feedforward': True, **FAST}}
     recording, start, end = run_move(demo, 'time-optimal move', 'time_optimal', P2, overrides,
-                                     nodes=('simulator_node', 'trajectory_node'))
+                                     nodes=('simulator_node', 'trajectory_node'),
+                                     params_file=params_file)
     run = demo_report.MoveRun(recording, start, end, demo.args.settle)
-    params = RobotParams.from_flat({**RobotParams.from_yaml(demo.params_file).to_flat(),
-                                    **limits})
+    params = RobotParams.from_yaml(params_file)
     quintic = shortest_quintic(params, np.array(P1), np.array(P2))
     files = demo_report.write_time_optimal_outputs(run, params, demo.output)
-    return ActResult(lambda: demo_report.print_time_optimal_table(run, quintic, params), files)
+    return ActResult(lambda: demo_report.print_time_optimal_table(run, quintic, params,
+                                                                  params_file), files)
 
 
 TUNING_FILE = 'tuning_demo.yaml'   # the nominal robot, and a simulator_node section: the real

@@ -150,30 +150,59 @@ def print_errors(runs: Mapping[str, MoveRun]) -> None:
 # --- act 2: the time-optimal move ------------------------------------------------------------
 
 
-def print_time_optimal_table(run: MoveRun, quintic: Any, params: 'RobotParams') -> None:
-    """Act 2's table: the time-optimal move's duration and peak forces beside the shortest
-    quintic within the same ratings, and its tracking errors."""
+def print_time_optimal_table(run: MoveRun, quintic: Any, params: 'RobotParams',
+                             params_file: str = '') -> None:
+    """Act 2's table: the time-optimal move's duration, peak slider forces and, with a
+    transmission, peak motor torques beside the shortest quintic within the same ratings,
+    and its tracking errors."""
+    drives = params.transmissions
     limits = params.force_limits
+    motors = '' if drives is None else (f', motors of {drives[0].peak:g} N*m peak, '
+                                        f'{drives[0].rated:g} N*m rated')
     print(f'\ntime-optimal move P1 -> P2 within drives of {limits[0]:g} N and '
-          f'{params.velocity_limits[0]:g} m/s (generator time_optimal; the trajectory node '
-          'publishes the feedforward itself)\n')
-    peaks = np.max(np.abs(run.force_ff), axis=0)
-    quintic_peak = np.max(np.abs(quintic_forces(params, quintic)), axis=0)
-    print(f'{"":<34} {"duration [s]":>12} {"peak |F_Aa|, |F_Ab|, |F_Ac| [N]":>34}')
-    print(f'{"time_optimal (joint_feedforward)":<34} {run.duration:12.4f} '
-          + ' '.join(f'{v:11.2f}' for v in peaks))
-    print(f'{"shortest quintic at these limits":<34} {quintic.duration:12.4f} '
-          + ' '.join(f'{v:11.2f}' for v in quintic_peak))
+          f'{params.velocity_limits[0]:g} m/s{motors} (generator time_optimal; the '
+          f'trajectory node publishes the feedforward itself; {params_file or "params"})\n')
+    slider = slider_forces(params, run)
+    peaks = np.max(np.abs(slider), axis=0)
+    t = np.append(np.arange(0.0, quintic.duration, 1e-3), quintic.duration)
+    state = quintic.at(t)
+    quintic_force = model_forces(params, 'full', *state)
+    quintic_peak = np.max(np.abs(quintic_force), axis=0)
+    print(f'{"":<34} {"duration [s]":>12} {"peak |F_Aa|, |F_Ab|, |F_Ac| [N]":>34}'
+          + ('' if drives is None else f' {"peak |T_a|, |T_b|, |T_c| [N*m]":>30}'))
+    rows = [('time_optimal (joint_feedforward)', run.duration, peaks, None),
+            ('shortest quintic at these limits', quintic.duration, quintic_peak, None)]
+    if drives is not None:
+        from isoglide_ros.model.transmission import motor_torques
+        k = np.array([d.k for d in drives])
+        rows[0] = rows[0][:3] + (np.max(np.abs(run.force_ff), axis=0) / k,)
+        rows[1] = rows[1][:3] + (np.max(np.abs(motor_torques(
+            params, state[1], state[2], quintic_force)), axis=0),)
+    for name, duration, force, torque in rows:
+        print(f'{name:<34} {duration:12.4f} ' + ' '.join(f'{v:11.2f}' for v in force)
+              + ('' if torque is None else '    ' + ' '.join(f'{v:9.3f}' for v in torque)))
+    share = (100 * max(rows[0][3] / [d.peak for d in drives]) if drives is not None
+             else 100 * max(peaks / limits))
+    what = 'motor torque' if drives is not None else 'force'
     print(f'the time-optimal move is {100 * (1 - run.duration / quintic.duration):.0f} % '
-          f'shorter; its largest force is {100 * max(peaks / limits):.2f} % of the limit')
+          f'shorter; its largest {what} is {share:.2f} % of the limit')
     print_errors({'feedforward + PD': run})
 
 
-def quintic_forces(params: 'RobotParams', quintic: Any, dt: float = 1e-3) -> np.ndarray:
-    """The full model's forces along `quintic` every `dt` [s], its end included, (N, 3)."""
-    from isoglide_ros.planning.feedforward import model_forces
-    t = np.append(np.arange(0.0, quintic.duration, dt), quintic.duration)
-    return model_forces(params, 'full', *quintic.at(t))
+def model_forces(params: 'RobotParams', terms: str, q: np.ndarray, qd: np.ndarray,
+                 qdd: np.ndarray) -> np.ndarray:
+    """planning.feedforward.model_forces (imported when an act needs it)."""
+    from isoglide_ros.planning.feedforward import model_forces as forces
+    return forces(params, terms, q, qd, qdd)
+
+
+def slider_forces(params: 'RobotParams', run: MoveRun) -> np.ndarray:
+    """The slider forces F [N] of the run's setpoints: with a transmission the model's
+    (joint_feedforward carries k T), else joint_feedforward's at the setpoints' stamps."""
+    if params.transmissions is not None:
+        return model_forces(params, 'full', run.q_sp, run.qd_sp, run.qdd_sp)
+    return np.column_stack([np.interp(run.t_sp, run.t_ff, run.force_ff[:, k])
+                            for k in range(3)])
 
 
 def write_time_optimal_outputs(run: MoveRun, params: 'RobotParams',
@@ -184,13 +213,23 @@ def write_time_optimal_outputs(run: MoveRun, params: 'RobotParams',
     out = Path(output)
     out.mkdir(parents=True, exist_ok=True)
     path = out / 'demo_time_optimal.png'
-    force = np.column_stack([np.interp(run.t_sp, run.t_ff, run.force_ff[:, k])
-                             for k in range(3)])
-    plot_profiles(str(path), run.t_sp, run.q_sp, run.qd_sp, run.qdd_sp, force,
-                  f'Isoglide T3: the time-optimal move P1 -> P2 within '
-                  f'{params.force_limits[0]:g} N drives (setpoints, joint_feedforward)',
-                  force_limits=params.force_limits, velocity_limits=params.velocity_limits)
-    return [(path, 'the time-optimal move: q, qd, qdd, forces and the limits')]
+    drives = params.transmissions
+    torques = ratings = None
+    robot = f'{params.force_limits[0]:g} N drives'
+    if drives is not None:
+        torques = np.column_stack([np.interp(run.t_sp, run.t_ff, run.force_ff[:, k] / d.k)
+                                   for k, d in enumerate(drives)])
+        ratings = ([d.peak for d in drives], [d.rated for d in drives])
+        robot = (f'ball screws of {2 * np.pi / drives[0].k * 1e3:g} mm per motor turn, '
+                 f'{drives[0].peak:g} N·m motors')
+    plot_profiles(str(path), run.t_sp, run.q_sp, run.qd_sp, run.qdd_sp,
+                  slider_forces(params, run),
+                  f'Isoglide T3: the time-optimal move P1 -> P2 on {robot} (setpoints; '
+                  f'slider forces; motor torques of joint_feedforward)',
+                  force_limits=params.force_limits, velocity_limits=params.velocity_limits,
+                  torques=torques, torque_ratings=ratings)
+    return [(path, 'the time-optimal move: q, qd, qdd, slider forces, motor torques and the '
+             'limits')]
 
 
 # --- act 3: tuning from a recorded run ---------------------------------------------------------

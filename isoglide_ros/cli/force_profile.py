@@ -5,7 +5,10 @@ of q, qd, qdd and the driving forces F_Aa, F_Ab, F_Ac (the full model: rigid bod
 friction), the peak forces and the drives' limits, out. No ROS graph is needed. Every move
 is checked first as the trajectory node checks it (feedforward.check_move): a move that
 leaves the workspace (out of reach or inside the singularity margin) or breaks a drive's
-force_limit or velocity_limit is refused with its first failing point.
+force_limit or velocity_limit is refused with its first failing point. With a transmission
+(doc/drives.md) the motor torques come too (CSV columns T_a, T_b, T_c, a third row of
+panels with the peak and rated torque, their peaks and RMS in the table), and a move beyond
+the motor's peak torque is refused the same way.
 
 Examples:
   force_profile                                   # the paper's move, P1 -> P2 in 10 s
@@ -28,6 +31,7 @@ from isoglide_ros.errors import DriveLimitError, IsoglideError, WorkspaceError
 from isoglide_ros.planning.feedforward import check_move, model_forces
 from isoglide_ros.model.paper import DURATION, P1, P2
 from isoglide_ros.model.params import RobotParams
+from isoglide_ros.model.transmission import motor_torques
 from isoglide_ros.planning.time_optimal import plan_time_optimal
 from isoglide_ros.planning.trajectory import plan_quintic, plan_ruckig
 
@@ -115,11 +119,33 @@ def profile(params: RobotParams, trajectory: Any, dt: float) -> tuple[np.ndarray
 
 
 def write_csv(path: str, t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
-              forces: np.ndarray) -> None:
-    """The profile as CSV: t, q, qd, qdd and F_A per axis, a header with the units."""
-    header = ','.join(f'{c} [{u}]' for c, u in zip(COLUMNS, UNITS))
-    np.savetxt(path, np.column_stack([t, q, qd, qdd, forces]), delimiter=',',
-               header=header, comments='', fmt='%.9g')
+              forces: np.ndarray, torques: np.ndarray | None = None) -> None:
+    """The profile as CSV: t, q, qd, qdd and F_A per axis (and the motor torques T if
+    given), a header with the units."""
+    columns, units, values = COLUMNS, UNITS, [t, q, qd, qdd, forces]
+    if torques is not None:
+        columns = columns + [f'T_{j}' for j in AXES]
+        units = units + ['N*m'] * 3
+        values.append(torques)
+    header = ','.join(f'{c} [{u}]' for c, u in zip(columns, units))
+    np.savetxt(path, np.column_stack(values), delimiter=',', header=header, comments='',
+               fmt='%.9g')
+
+
+def print_torques(params: RobotParams, t: np.ndarray, torques: np.ndarray) -> None:
+    """The motor torques' table: peak |T| and when, against the peak torque, and the RMS
+    over the move against the rated (continuous) torque."""
+    drives = params.transmissions
+    assert drives is not None
+    print(f'\n{"torque":<6} {"peak |T| [N*m]":>14} {"at t [s]":>9} {"peak [N*m]":>10} '
+          f'{"peak/peak":>9}   {"rms T [N*m]":>11} {"rated":>6} {"rms/rated":>9}')
+    for k, joint in enumerate(AXES):
+        i = int(np.argmax(np.abs(torques[:, k])))
+        rms = float(np.sqrt(np.mean(torques[:, k] ** 2)))
+        d = drives[k]
+        print(f'T_{joint:<4} {abs(torques[i, k]):14.4f} {t[i]:9.3f} {d.peak:10g} '
+              f'{abs(torques[i, k]) / d.peak:9.4f}   {rms:11.4f} {d.rated:6g} '
+              f'{rms / d.rated:9.4f}')
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -152,13 +178,19 @@ def main(argv: Sequence[str] | None = None) -> int:
               f'{abs(forces[peak, k]):13.3f} {t[peak]:9.3f} {limit:10g} '
               f'{abs(forces[peak, k]) / limit:10.4f}   {speed:15.4f} '
               f'{params.velocity_limits[k]:6g}')
+    drives = params.transmissions
+    torques = None if drives is None else motor_torques(params, qd, qdd, forces)
+    if torques is not None:
+        print_torques(params, t, torques)
     os.makedirs(args.output, exist_ok=True)
     csv_path = os.path.join(args.output, args.name + '.csv')
     png_path = os.path.join(args.output, args.name + '.png')
-    write_csv(csv_path, t, q, qd, qdd, forces)
+    write_csv(csv_path, t, q, qd, qdd, forces, torques)
     from isoglide_ros.cli.plots import plot_profiles   # matplotlib: not for --help
     plot_profiles(png_path, t, q, qd, qdd, forces, f'Isoglide T3: {title}',
-                  force_limits=params.force_limits, velocity_limits=params.velocity_limits)
+                  force_limits=params.force_limits, velocity_limits=params.velocity_limits,
+                  torques=torques, torque_ratings=None if drives is None else (
+                      [d.peak for d in drives], [d.rated for d in drives]))
     print(f'\ncsv:  {csv_path} ({len(t)} samples every {t[1] - t[0]:.4g} s)\nplot: {png_path}')
     return 0
 

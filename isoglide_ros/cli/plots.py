@@ -15,8 +15,12 @@ from isoglide_ros.constants import AXES  # noqa: E402
 def plot_profiles(path: str, t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
                   forces: np.ndarray, title: str, reference: Mapping[str, float] | None = None,
                   force_limits: Sequence[float] | None = None,
-                  velocity_limits: Sequence[float] | None = None) -> None:
-    """Write q, qd, qdd (one row) and F_Aa, F_Ab, F_Ac (one row) against time.
+                  velocity_limits: Sequence[float] | None = None,
+                  torques: np.ndarray | None = None,
+                  torque_ratings: tuple[Sequence[float], Sequence[float]] | None = None
+                  ) -> None:
+    """Write q, qd, qdd (one row) and F_Aa, F_Ab, F_Ac (one row) against time, and with
+    `torques` the motor torques (a third row).
 
     Args:
         path: PNG file to write.
@@ -26,8 +30,11 @@ def plot_profiles(path: str, t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: 
         force_limits: optional (3,) drive force limits [N]: +-limit drawn on the force
             panels (named in a corner when far off the profile's scale).
         velocity_limits: optional (3,) [m/s]: +-limit on the velocity panel, the same way.
+        torques: optional (N, 3) motor torques [N*m]; torque_ratings: (peak (3,), rated
+            (3,)) [N*m], drawn as +-lines on their panels.
     """
-    fig, axes = plt.subplots(2, 3, figsize=(13, 7), constrained_layout=True)
+    rows = 2 if torques is None else 3
+    fig, axes = plt.subplots(rows, 3, figsize=(13, 3.5 * rows), constrained_layout=True)
     for ax, values, label in zip(axes[0], (q, qd, qdd),
                                  ('position q [m]', 'velocity q̇ [m/s]',
                                   'acceleration q̈ [m/s²]')):
@@ -53,6 +60,18 @@ def plot_profiles(path: str, t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: 
             _limit_lines(ax, forces[:, k:k + 1], force_limits[k], 'red', 'N', 0)
         ax.set(xlabel='t [s]', ylabel=f'F_A{joint} [N]', title=f'driving force F_A{joint}')
         ax.grid(True, alpha=0.3)
+    if torques is not None:
+        for k, (ax, joint) in enumerate(zip(axes[2], AXES)):
+            ax.plot(t, torques[:, k], color=f'C{k}')
+            if torque_ratings is not None:
+                peak, rated = torque_ratings
+                _limit_lines(ax, torques[:, k:k + 1], peak[k], 'red', 'N·m peak', 0)
+                for value in (-rated[k], rated[k]):
+                    ax.axhline(value, ls='--', color='orange', lw=1.0)
+                ax.annotate(f'rated ±{rated[k]:g} N·m', (0.01, 0.01), fontsize=8,
+                            xycoords='axes fraction', color='orange')
+            ax.set(xlabel='t [s]', ylabel=f'T_{joint} [N·m]', title=f'motor torque T_{joint}')
+            ax.grid(True, alpha=0.3)
     fig.suptitle(title)
     fig.savefig(path, dpi=110)
     plt.close(fig)
