@@ -220,12 +220,12 @@ def write_time_optimal_outputs(run: MoveRun, params: 'RobotParams',
         torques = np.column_stack([np.interp(run.t_sp, run.t_ff, run.force_ff[:, k] / d.k)
                                    for k, d in enumerate(drives)])
         ratings = ([d.peak for d in drives], [d.rated for d in drives])
-        robot = (f'ball screws of {2 * np.pi / drives[0].k * 1e3:g} mm per motor turn, '
+        robot = (f'{2 * np.pi / drives[0].k * 1e3:g} mm per motor turn, '
                  f'{drives[0].peak:g} N·m motors')
     plot_profiles(str(path), run.t_sp, run.q_sp, run.qd_sp, run.qdd_sp,
                   slider_forces(params, run),
-                  f'Isoglide T3: the time-optimal move P1 -> P2 on {robot} (setpoints; '
-                  f'slider forces; motor torques of joint_feedforward)',
+                  f'Isoglide T3: time-optimal P1 -> P2, {robot} (setpoints, slider '
+                  f'forces, motor torques)',
                   force_limits=params.force_limits, velocity_limits=params.velocity_limits,
                   torques=torques, torque_ratings=ratings)
     return [(path, 'the time-optimal move: q, qd, qdd, slider forces, motor torques and the '

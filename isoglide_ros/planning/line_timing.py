@@ -141,7 +141,8 @@ class Line:
                               / np.abs(delta[rubbing])) ** 2)) if rubbing.any() else 0.0)
         self.fast = fast if fast < self.xv else 0.0
         self.viscous = bool(np.any(limits.viscous[moving] > 0))
-        self.friction = self.viscous or bool(np.any(rubbing))
+        self.rubbing = self.viscous or bool(np.any(moving & (limits.coulomb > 0)))
+        self.friction = self.rubbing or bool(np.any(rubbing))
         self.tangent = np.full(count, 0.5 * math.sqrt(self.xv))  # s_dot of the viscous lines
         self.floor = np.zeros(count)             # the range of x the fitted friction lines
         self.ceiling = np.full(count, self.xv)   # hold in (refine_friction)

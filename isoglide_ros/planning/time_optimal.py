@@ -312,10 +312,13 @@ def _best_timing(line: Line, run: _Run, x0: float, braking: bool = False) -> Tim
     """(s, x, u) of `run(line)`, a pass on the prepared line from x0 (None: no timing).
 
     With friction, a first pass on a coarse grid (every COARSE-th node) estimates the
-    speeds, and the friction lines are fitted to them before the pass on the line."""
+    speeds, and the friction lines are fitted to them before the pass on the line. Where
+    only the screws' loss factor depends on the speed (no friction on a moving axis), it
+    does so only within a few velocity bands of rest: the first guess of the speeds is kept
+    (a pass that leaves its ranges falls back, as with friction)."""
     if line.friction:
         line.guess_speeds(x0, braking)
-        coarse = line.coarse(COARSE)
+        coarse = line.coarse(COARSE) if line.rubbing else None
         if coarse is not None:
             coarse.guess_speeds(x0, braking)
             try:
