@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 
 from isoglide_ros.cli import demo_report
-from isoglide_ros.constants import AXES, NS_PER_S
+from isoglide_ros.constants import NS_PER_S
 from isoglide_ros.tools.executables import (
     DEFAULT_BUILD_DIR, MODES, NODES, Executables, find_executables)
 from isoglide_ros.tools.process_graph import GraphError, NodeGraph, use_local_domain
@@ -338,6 +338,7 @@ def act_paper_move(demo: Demo) -> ActResult:
 
 BALLSCREW_FILE = 'isoglide_t3_ballscrew.yaml'   # beside the demo's parameter file
 FAST = {'max_velocity': [5.0] * 3, 'max_acceleration': [100.0] * 3}   # the drives decide
+STIFF_PD = {'kp': [20000.0] * 3, 'kd': [2000.0] * 3}   # N/m, N*s/m joint-side: 10x the default
 
 
 def ballscrew_file(demo: Demo) -> str:
@@ -353,14 +354,16 @@ def act_time_optimal(demo: Demo) -> ActResult:
     """Act 2: the paper's path on the ball-screw robot as fast as its motors allow
     (generator time_optimal: the peak torque, the rotor inertia and the efficiencies in its
     constraints), the trajectory node publishing the feedforward itself (exact q-ddot, no
-    dynamics node), the simulator driven through the same transmission; beside the
+    dynamics node), the simulator driven through the same transmission with STIFF_PD (a
+    servo's position loop on a screw: the rotors add 39.5 kg per axis); beside the
     shortest quintic within the same ratings."""
     from isoglide_ros.planning.feedforward import shortest_quintic
     from isoglide_ros.model.params import RobotParams
 
     params_file = ballscrew_file(demo)
     overrides: dict[str, dict[str, Any]] = {
-        'trajectory_node': {'generator': 'time_optimal', 'publish_feedforward': True, **FAST}}
+        'trajectory_node': {'generator': 'time_optimal', 'publish_feedforward': True, **FAST},
+        'simulator_node': STIFF_PD}
     recording, start, end = run_move(demo, 'time-optimal move', 'time_optimal', P2, overrides,
                                      nodes=('simulator_node', 'trajectory_node'),
                                      params_file=params_file)

@@ -170,8 +170,9 @@ def print_time_optimal_table(run: MoveRun, quintic: Any, params: 'RobotParams',
     quintic_peak = np.max(np.abs(quintic_force), axis=0)
     print(f'{"":<34} {"duration [s]":>12} {"peak |F_Aa|, |F_Ab|, |F_Ac| [N]":>34}'
           + ('' if drives is None else f' {"peak |T_a|, |T_b|, |T_c| [N*m]":>30}'))
-    rows = [('time_optimal (joint_feedforward)', run.duration, peaks, None),
-            ('shortest quintic at these limits', quintic.duration, quintic_peak, None)]
+    rows: list[tuple[str, float, np.ndarray, np.ndarray | None]] = [
+        ('time_optimal (joint_feedforward)', run.duration, peaks, None),
+        ('shortest quintic at these limits', quintic.duration, quintic_peak, None)]
     if drives is not None:
         from isoglide_ros.model.transmission import motor_torques
         k = np.array([d.k for d in drives])
@@ -181,8 +182,9 @@ def print_time_optimal_table(run: MoveRun, quintic: Any, params: 'RobotParams',
     for name, duration, force, torque in rows:
         print(f'{name:<34} {duration:12.4f} ' + ' '.join(f'{v:11.2f}' for v in force)
               + ('' if torque is None else '    ' + ' '.join(f'{v:9.3f}' for v in torque)))
-    share = (100 * max(rows[0][3] / [d.peak for d in drives]) if drives is not None
-             else 100 * max(peaks / limits))
+    torque = rows[0][3]
+    share = (100 * max(torque / np.array([d.peak for d in drives]))
+             if drives is not None and torque is not None else 100 * max(peaks / limits))
     what = 'motor torque' if drives is not None else 'force'
     print(f'the time-optimal move is {100 * (1 - run.duration / quintic.duration):.0f} % '
           f'shorter; its largest {what} is {share:.2f} % of the limit')

@@ -12,7 +12,8 @@ while the load drives the motor (F qd < 0). Across qd = 0, e is blended over the
 friction velocity_band as the Coulomb friction is:
 
     e = e_mid + e_half sign(F) tanh(qd / velocity_band),
-    e_mid = (1 / efficiency + back_efficiency) / 2,  e_half = (1 / efficiency - back_efficiency) / 2,
+    e_mid = (1 / efficiency + back_efficiency) / 2,
+    e_half = (1 / efficiency - back_efficiency) / 2,
 
 so (F / k) e = (e_mid F + e_half |F| tanh(qd / band)) / k: continuous in F and qd, smooth in
 qd, and at rest the holding torque is F e_mid / k, the middle of the band of torques that

@@ -718,7 +718,7 @@ def _torque_rows(line: Line, floor: FloatArray, ceiling: FloatArray
     sigma = np.where(line.moving, np.sign(line.delta), 1.0)
     tau = np.tanh(np.abs(line.delta) * np.sqrt(floor)[:, None] / limits.band)
     middle, half = limits.middle, limits.half
-    rows = []
+    rows: list[tuple[FloatArray, FloatArray, FloatArray]] = []
     for sign, factor in ((sigma, np.where(line.moving, middle + half, middle)),
                          (sigma, np.where(line.moving, middle - half, middle)),
                          (-sigma, np.where(line.moving, middle - half * tau, middle))):

@@ -111,13 +111,16 @@ def test_an_unknown_act_is_refused_naming_the_acts():
 
 
 def test_the_time_optimal_act_is_faster_than_the_quintic_within_the_same_limits(short_demo):
-    """300 N drives: TOPP-RA's 0.574 s against the quintic's 0.908 s (issue 8), and every
-    force of joint_feedforward within the limit."""
+    """The ball-screw robot (issue 20): 0.281 s within the motors' peak torque against the
+    quintic's 0.469 s, every motor torque of joint_feedforward (effort / k) within the peak
+    and the slider forces within force_limit."""
     out, stdout, _ = short_demo
     duration, *peaks = table_row(stdout, 'time_optimal (joint_feedforward)')
     quintic, *_ = table_row(stdout, 'shortest quintic at these limits')
-    assert abs(duration - 0.574) < 0.002 and abs(quintic - 0.908) < 0.002
-    assert max(peaks) <= 300.0 * (1 + 1e-3) and max(peaks) > 290.0
+    assert abs(duration - 0.2813) < 0.002 and abs(quintic - 0.4688) < 0.002
+    forces, torques = peaks[:3], peaks[3:]
+    assert max(torques) <= 3.8 * (1 + 1e-3) and max(torques) > 3.7
+    assert max(forces) < 2000.0
     assert (out / 'demo_time_optimal.png').stat().st_size > 10_000
 
 
