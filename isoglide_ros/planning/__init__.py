@@ -28,8 +28,8 @@ if TYPE_CHECKING:
         START_ASSUMED, START_TWO_POINT, THREE_POINT, AccelerationEstimator, differentiate,
         three_point_weights)
     from isoglide_ros.planning.feedforward import (
-        MODEL_TERMS, Feedforward, check_drive_limits, check_move, model_efforts,
-        model_forces, shortest_quintic, state_command)
+        MODEL_TERMS, Feedforward, check_drive_limits, check_move, checked_efforts,
+        model_efforts, model_forces, shortest_quintic, state_command)
     from isoglide_ros.planning.jtc import (
         KINDS, AnnotatedTrajectory, JointTrajectorySpline, annotate_trajectory,
         check_trajectory, move_trajectory)
@@ -49,8 +49,8 @@ if TYPE_CHECKING:
 __all__ = [
     'START_ASSUMED', 'START_TWO_POINT', 'THREE_POINT', 'AccelerationEstimator', 'differentiate',
     'three_point_weights',
-    'MODEL_TERMS', 'Feedforward', 'check_drive_limits', 'check_move', 'model_efforts',
-    'model_forces', 'shortest_quintic', 'state_command',
+    'MODEL_TERMS', 'Feedforward', 'check_drive_limits', 'check_move', 'checked_efforts',
+    'model_efforts', 'model_forces', 'shortest_quintic', 'state_command',
     'KINDS', 'AnnotatedTrajectory', 'JointTrajectorySpline', 'annotate_trajectory',
     'check_trajectory', 'move_trajectory',
     'Motion', 'Move',
@@ -68,7 +68,8 @@ _EXPORTS = {
     'acceleration_estimator': ('START_ASSUMED', 'START_TWO_POINT', 'THREE_POINT',
                                'AccelerationEstimator', 'differentiate', 'three_point_weights'),
     'feedforward': ('MODEL_TERMS', 'Feedforward', 'check_drive_limits', 'check_move',
-                    'model_efforts', 'model_forces', 'shortest_quintic', 'state_command'),
+                    'checked_efforts', 'model_efforts', 'model_forces', 'shortest_quintic',
+                    'state_command'),
     'jtc': ('KINDS', 'AnnotatedTrajectory', 'JointTrajectorySpline', 'annotate_trajectory',
             'check_trajectory', 'move_trajectory'),
     'motion': ('Motion',),

@@ -71,6 +71,24 @@ def model_efforts(params: 'RobotParams', terms: str, q: ArrayLike, qd: ArrayLike
     return joint_efforts(params, motor_torques(params, qd, qdd, forces))
 
 
+def checked_efforts(params: 'RobotParams', terms: str, q: ArrayLike, qd: ArrayLike,
+                    qdd: ArrayLike, times: ArrayLike | None = None) -> FloatArray:
+    """model_efforts of (N, 3) states after check_drive_limits on their forces (with a
+    transmission their motor torques too): the efforts a trajectory carries.
+
+    Raises:
+        DriveLimitError: as check_drive_limits (`times` and q name the sample).
+    """
+    forces = model_forces(params, terms, q, qd, qdd)
+    rest = terms == 'gravity_only'
+    speeds, accelerations = ((np.zeros_like(forces), np.zeros_like(forces)) if rest
+                             else (qd, qdd))
+    check_drive_limits(params, qd, forces, times, q, qdd=accelerations)
+    if params.transmissions is None:
+        return forces
+    return joint_efforts(params, motor_torques(params, speeds, accelerations, forces))
+
+
 class Feedforward(NamedTuple):
     """What turns a state into a drive command; swapped as a whole, read once per message.
 
@@ -306,5 +324,5 @@ def shortest_quintic(params: 'RobotParams', start: ArrayLike, goal: ArrayLike,
 
 
 __all__ = ['IMPLAUSIBLE_FACTOR', 'LIMIT_TOLERANCE', 'MODEL_TERMS', 'Feedforward',
-           'check_drive_limits', 'check_move', 'model_efforts', 'model_forces',
+           'check_drive_limits', 'check_move', 'checked_efforts', 'model_efforts', 'model_forces',
            'shortest_quintic', 'state_command']

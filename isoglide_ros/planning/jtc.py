@@ -8,7 +8,8 @@ spline, built from point arrays; it has the ``duration``, ``speed_bound`` and ``
 planners of :mod:`isoglide_ros.planning.trajectory`, so ``trajectory.check_path`` and
 ``feedforward.check_move`` take it unchanged.
 
-- :func:`annotate_trajectory`: the drive forces at every point (one batch model call), the
+- :func:`annotate_trajectory`: the drive forces at every point (one batch model call; with a
+  transmission the joint-side efforts k T of the motor torques, doc/drives.md), the
   whole trajectory refused at its first failing point; with an ``effort_tolerance`` points are
   inserted on the same spline until JTC's linear interpolation of the efforts stays within the
   tolerance of the model's force along the spline (the bound is stated and guaranteed as
@@ -37,7 +38,7 @@ from isoglide_ros.constants import AXES, S_PER_NS
 from isoglide_ros.errors import DriveLimitError, StateError, TrajectoryError, WorkspaceError
 from isoglide_ros.model.joints import joint_permutation  # noqa: F401 (re-exported)
 from isoglide_ros.model.types import ArrayLike, BoolArray, FloatArray, IntArray, State
-from isoglide_ros.planning.feedforward import check_drive_limits, model_forces
+from isoglide_ros.planning.feedforward import checked_efforts, model_efforts
 from isoglide_ros.planning.move import Move
 
 if TYPE_CHECKING:
@@ -327,15 +328,13 @@ def check_trajectory(params: 'RobotParams', spline: JointTrajectorySpline, terms
 
     times, q, qd, qdd = sample_path(params, spline, spacing, spline.times)
     try:   # the model refuses the poses the workspace check refuses (one kernel)
-        forces = model_forces(params, terms, q, qd, qdd)
+        forces = checked_efforts(params, terms, q, qd, qdd, times)
     except WorkspaceError:
         failing = first_workspace_failure(params, q)
         if failing is None:
             raise
         first, error, reason = failing
         raise _at_point(error, spline, times[first], q[first], reason) from None
-    try:
-        check_drive_limits(params, qd, forces, times, q)
     except DriveLimitError as error:
         assert error.time is not None and error.q is not None   # (times and q were given)
         raise _at_point(error, spline, error.time, error.q, str(error)) from None
@@ -420,8 +419,7 @@ def annotate_trajectory(params: 'RobotParams', spline: JointTrajectorySpline,
 def _points(params: 'RobotParams', terms: str, spline: JointTrajectorySpline,
             knots: FloatArray, inserted: BoolArray) -> AnnotatedTrajectory:
     q, qd, qdd = spline.at(knots)
-    efforts = model_forces(params, terms, q, qd, qdd)
-    check_drive_limits(params, qd, efforts, knots, q)
+    efforts = checked_efforts(params, terms, q, qd, qdd, knots)
     return AnnotatedTrajectory(
         spline.kind, knots, q, qd if spline.kind != 'linear' else None,
         qdd if spline.kind == 'quintic' else None, efforts, inserted)
@@ -443,8 +441,8 @@ def _bridge_jumps(params: 'RobotParams', terms: str, spline: JointTrajectorySpli
     tau = spline.knots[seg + 1] - spline.knots[seg]
     left = spline.evaluate(seg, tau)                 # state just before each point
     right = spline.at(times[1:])                     # the state JTC commands at the point
-    jump = np.abs(model_forces(params, terms, *left) -
-                  model_forces(params, terms, *right)).max(axis=1)
+    jump = np.abs(model_efforts(params, terms, *left) -
+                  model_efforts(params, terms, *right)).max(axis=1)
     bridges = []
     for k in np.flatnonzero(jump > 0.5 * tolerance):
         i = int(ends[k])
@@ -470,16 +468,15 @@ def _refine(params: 'RobotParams', terms: str, spline: JointTrajectorySpline,
     steps = np.arange(SAMPLES + 1) / SAMPLES
     accepted_bound, sampled = 0.0, 0.0
     pending = np.array([a not in exempt for a in knots[:-1]])
-    efforts = dict(zip(knots.tolist(), model_forces(params, terms, *spline.at(knots))))
+    efforts = dict(zip(knots.tolist(), model_efforts(params, terms, *spline.at(knots))))
     while pending.any():
         starts, ends = knots[:-1][pending], knots[1:][pending]
         seg = spline.segment_of(starts)          # the segment each interval lies in
         t = starts[:, None] + (ends - starts)[:, None] * steps             # (I, 17)
         tau = (t - spline.knots[seg][:, None]).reshape(-1)
         states = spline.evaluate(np.repeat(seg, SAMPLES + 1), tau)
-        force = model_forces(params, terms, *states).reshape(len(starts), SAMPLES + 1, 3)
-        check_drive_limits(params, states[1], force.reshape(-1, 3), t.reshape(-1),
-                           states[0])
+        force = checked_efforts(params, terms, *states, t.reshape(-1)).reshape(
+            len(starts), SAMPLES + 1, 3)
         fa = np.array([efforts[a] for a in starts.tolist()])
         fb = np.array([efforts[b] for b in ends.tolist()])
         error = force - (fa[:, None] + (fb - fa)[:, None] * steps[None, :, None])
@@ -508,7 +505,7 @@ def _refine(params: 'RobotParams', terms: str, spline: JointTrajectorySpline,
         if len(knots) + len(new) > MAX_POINTS:
             raise TrajectoryError(f'effort_tolerance {tolerance:g} N needs more than '
                                   f'{MAX_POINTS} points: raise it')
-        efforts.update(zip(new.tolist(), model_forces(params, terms, *spline.at(new))))
+        efforts.update(zip(new.tolist(), model_efforts(params, terms, *spline.at(new))))
         fresh = set(new.tolist())
         knots = np.union1d(knots, new)
         # recheck the intervals that start or end at a new knot

@@ -269,3 +269,21 @@ def test_ratings_are_checked_against_each_other():
         with_arms(RobotParams(), transmission=[{'lead': 0.01}, {}, {}],
                   drive=[{'peak_torque': 3.0, 'rated_torque': 1.0, 'max_speed': 600.0,
                           'velocity_limit': 0.5}, {}, {}])
+
+
+def test_planned_trajectories_carry_joint_side_efforts():
+    """move_trajectory (planned_trajectory, trajectory_out) on the ball-screw robot: each
+    point's effort is k T of the formula at its state, as joint_feedforward's; a trajectory
+    beyond the peak torque is refused as check_move refuses it."""
+    from isoglide_ros.planning.jtc import move_trajectory
+    move = plan_quintic(np.array(P1), ZERO, ZERO, np.array(P2), 1.0)
+    points = move_trajectory(BALLSCREW, move, effort_tolerance=None, max_spacing=0.05)
+    q, qd, qdd = move.at(points.times)
+    force = drive_forces(BALLSCREW, q, qd, qdd)
+    moving = np.all(np.abs(qd) > 40e-3, axis=1)
+    assert moving.sum() > 5
+    np.testing.assert_allclose(points.efforts[moving] / K,
+                               reference_torque(force, qd, qdd)[moving], rtol=1e-12)
+    fast = plan_quintic(np.array(P1), ZERO, ZERO, np.array(P1) + [0.02, 0.02, -0.02], 0.05)
+    with pytest.raises(DriveLimitError, match=r'peak_torque'):
+        move_trajectory(BALLSCREW, fast, effort_tolerance=None)
