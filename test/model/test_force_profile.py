@@ -172,3 +172,24 @@ def test_bad_limits_and_files_exit_1(tmp_path, capsys):
     assert 'force_profile:' in capsys.readouterr().err
     assert force_profile.main(['--params-file', str(tmp_path / 'missing.yaml')]) == 1
     assert 'cannot read the parameter file' in capsys.readouterr().err
+
+
+def test_the_motor_torques_of_a_robot_with_a_transmission(tmp_path, capsys):
+    """The ball-screw robot, time_optimal: the CSV has the motor torques (T = J k qdd +
+    F e / k, written out here away from rest), the table their peaks beside the peak torque
+    and the RMS beside the rated one, each within the peak."""
+    import math
+    path = os.path.join(REPO, 'config', 'isoglide_t3_ballscrew.yaml')
+    assert force_profile.main(['--output', str(tmp_path), '--params-file', path,
+                               '--generator', 'time_optimal', '--dt', '0.001']) == 0
+    out = capsys.readouterr().out
+    header, data = read_csv(tmp_path / 'force_profile.csv')
+    assert header[-3:] == ['T_a [N*m]', 'T_b [N*m]', 'T_c [N*m]'] and len(header) == 16
+    qd, qdd, force, torque = data[:, 4:7], data[:, 7:10], data[:, 10:13], data[:, 13:]
+    k = 2 * math.pi / 0.01
+    e = np.where(force * qd > 0, 1 / 0.9, 0.8)
+    moving = np.abs(qd) > 0.04
+    np.testing.assert_allclose(torque[moving], (1e-4 * k * qdd + force * e / k)[moving],
+                               rtol=1e-8, atol=1e-8)   # the CSV's 9 digits
+    assert np.abs(torque).max() <= 3.8 * (1 + 1e-8)
+    assert 'rms T [N*m]' in out and 'T_c' in out
