@@ -80,7 +80,8 @@ class DynamicsNode(ManagedNode):
         with qos_parameters(self, OUTPUT_TOPIC):
             self.output = FeedforwardOutput(self, OUTPUT_TOPIC, stream_qos(DEPTH),
                                             self._feedforward(params, -1), self.counters,
-                                            qos_overriding_options=qos_overrides())
+                                            qos_overriding_options=qos_overrides(),
+                                            offsets=s.publish_cia402_offsets)
         self.trajectories = TrajectoryAnnotator(self, lambda: self.output.model,
                                                 s.effort_tolerance)
         self._reader: JointStateReader | None = None

@@ -81,7 +81,8 @@ class TrajectoryNode(ManagedNode):
             s = self.settings
             if s.publish_feedforward:
                 self.output = FeedforwardOutput(self, 'joint_feedforward', DEPTH,
-                                                self._feedforward(self._robot), self.counters)
+                                                self._feedforward(self._robot), self.counters,
+                                                offsets=s.publish_cia402_offsets)
             self._outputs = SetpointOutput(self, self.output)
             self.planned = PlannedTrajectoryPublisher(self) if s.publish_planned_trajectory \
                 else None
@@ -150,6 +151,8 @@ class TrajectoryNode(ManagedNode):
     def _check_robot(self, params: Any) -> None:
         """Refuse a robot under which the current setpoint, or the rest of the current
         move, would be out of reach, in the singularity margin or over a drive limit."""
+        if self.output is not None:
+            self.output.check_geared(params)   # no transmission added or removed
         if self.stream is None or self.stream.motion is None:
             return
         what, move = self.stream.motion.rest(self.stream.grid.last)
