@@ -116,11 +116,25 @@ class StateTaker:
         self.drain.subscription = self._reader.create_subscription(
             JointState, node.resolve_topic_name(topic), lambda msg: None, depth, raw=True)
         self._depth = depth
+        self._names, self._reader = None, None
 
     def newest(self):
         """The newest message waiting (serialized bytes), or None; the older are dropped."""
         taken = self.drain.take(self._depth)
         return taken[-1] if taken else None
+
+    def newest_state(self, joint_names, now):
+        """The newest JointState waiting as a MeasuredState of `joint_names` received at
+        `now` [ns] (convert.measured_state), or None. Raises MessageError."""
+        from isoglide_ros.io.cdr import JointStateReader
+        from isoglide_ros.nodes.convert import measured_state
+
+        raw = self.newest()
+        if raw is None:
+            return None
+        if self._names != tuple(joint_names):   # its shortcut reads the robot's names
+            self._names, self._reader = tuple(joint_names), JointStateReader(joint_names)
+        return measured_state(self._reader, raw, joint_names, now)
 
     def destroy(self):
         self._reader.destroy_node()

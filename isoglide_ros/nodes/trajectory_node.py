@@ -20,9 +20,8 @@ from trajectory_msgs.msg import JointTrajectory
 
 from isoglide_ros.constants import NS_PER_S
 from isoglide_ros.errors import IsoglideError, ParameterError
-from isoglide_ros.io.cdr import JointStateReader
 from isoglide_ros.model.kinematics import passive_angles
-from isoglide_ros.nodes.convert import measured_state, read_goal
+from isoglide_ros.nodes.convert import read_goal
 from isoglide_ros.nodes.diagnostics import Counters, StatusTopic, Throttle
 from isoglide_ros.nodes.draining import StateTaker, create_draining_subscription
 from isoglide_ros.nodes.feedforward_output import COUNTER_KEYS, FeedforwardOutput
@@ -86,7 +85,6 @@ class TrajectoryNode(ManagedNode):
             self._outputs = SetpointOutput(self, self.output)
             self.planned = PlannedTrajectoryPublisher(self) if s.publish_planned_trajectory \
                 else None
-            self._reader = JointStateReader(self._robot.joint_names)
             self._states = StateTaker(self, STATE_TOPIC)
             for topic, msg_type in GOALS.items():
                 create_draining_subscription(self, msg_type, topic,
@@ -164,17 +162,6 @@ class TrajectoryNode(ManagedNode):
 
     # --- inputs ---------------------------------------------------------------------
 
-    def _take_states(self, stream: Stream) -> None:
-        """The newest joint_states waiting (taken in the tick: at 1 kHz an executor wake-up
-        per message would cost more than the rest of the tick)."""
-        raw = self._states.newest()
-        if raw is not None:
-            try:
-                stream.measure(measured_state(self._reader, raw, self._robot.joint_names,
-                                              self.get_clock().now().nanoseconds))
-            except IsoglideError as error:
-                self.counters.warn('bad_state', f'{STATE_TOPIC} dropped: {error}')
-
     def _on_goal(self, source: str, msg: Any) -> None:
         try:
             goal = read_goal(source, msg, self._robot)
@@ -209,7 +196,14 @@ class TrajectoryNode(ManagedNode):
         if stream is None:
             return
         aborts = stream.aborts
-        self._take_states(stream)
+        try:   # the newest joint_states, taken in the tick (StateTaker: why)
+            state = self._states.newest_state(self._robot.joint_names,
+                                              self.get_clock().now().nanoseconds)
+        except IsoglideError as error:
+            self.counters.warn('bad_state', f'{STATE_TOPIC} dropped: {error}')
+        else:
+            if state is not None:
+                stream.measure(state)
         setpoint = stream.tick(self.get_clock().now().nanoseconds, catch_up)
         self.counters.count('aborts', stream.aborts - aborts)
         if setpoint is None or self._outputs is None:
