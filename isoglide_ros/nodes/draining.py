@@ -109,14 +109,14 @@ class StateTaker:
         from rclpy.node import Node
         from sensor_msgs.msg import JointState
 
-        self._reader = Node(f'{node.get_name()}_{topic.strip("/").replace("/", "_")}_reader',
+        self._node = Node(f'{node.get_name()}_{topic.strip("/").replace("/", "_")}_reader',
                             namespace=node.get_namespace(), context=node.context,
                             start_parameter_services=False, enable_rosout=False)
         self.drain = Drain()
-        self.drain.subscription = self._reader.create_subscription(
+        self.drain.subscription = self._node.create_subscription(
             JointState, node.resolve_topic_name(topic), lambda msg: None, depth, raw=True)
         self._depth = depth
-        self._names, self._reader = None, None
+        self._names, self._cdr = None, None
 
     def newest(self):
         """The newest message waiting (serialized bytes), or None; the older are dropped."""
@@ -133,9 +133,9 @@ class StateTaker:
         if raw is None:
             return None
         if self._names != tuple(joint_names):   # its shortcut reads the robot's names
-            self._names, self._reader = tuple(joint_names), JointStateReader(joint_names)
-        return measured_state(self._reader, raw, joint_names, now)
+            self._names, self._cdr = tuple(joint_names), JointStateReader(joint_names)
+        return measured_state(self._cdr, raw, joint_names, now)
 
     def destroy(self):
-        self._reader.destroy_node()
+        self._node.destroy_node()
 
