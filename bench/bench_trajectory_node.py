@@ -2,7 +2,8 @@
 
 Stream: for each rate (500 Hz, 1 kHz) the node runs as its own process on the shared
 parameter file, with joint_states at 1 kHz coming in (bench/baseline_nodes.py `states`, as a
-joint_state_broadcaster publishes them: the node starts from them and supervises its move),
+joint_state_broadcaster publishes them, following the setpoints: the node starts from them
+and supervises its move; the timer baseline gets a feeder too, which reads its setpoints),
 running the paper's quintic P1 -> P2 in 10 s as a start-up goal, then holding;
 this process receives `joint_setpoints` with a bare wait-set loop (no executor) and notes
 each arrival (CLOCK_REALTIME, ns, the clock of the node's stamps). After 0.5 s of warm-up,
@@ -136,7 +137,9 @@ def stream_figures(rate, seconds, node):
     cpu = {}
     job = {'rate': float(rate), 'goals': list(P2)}
     with NodeGraph(Executables.source()) as graph:
-        for k, ns in enumerate((NAMESPACE, NAMESPACE + '_f')):
+        # the feeders follow joint_setpoints, so each subject (the timer too) publishes to
+        # the same two readers: this process and its feeder
+        for k, ns in enumerate((NAMESPACE, NAMESPACE + '_f', TIMER_NAMESPACE)):
             graph.start_command(f'states{k}', [sys.executable, BASELINES, 'states',
                                                '--namespace', ns, '--rate', str(STATES_RATE)])
         process = graph.start('trajectory_node', namespace=NAMESPACE, overrides=job)

@@ -81,13 +81,13 @@ def test_writes_plots_csv_and_logs_and_says_where(short_demo):
     logs = sorted(p.name for p in (out / 'logs').iterdir())
     first = [name for name in logs if '_again' not in name]   # a held-up move played again
     # act 1: 2 runs x 3 nodes; act 2: simulator, trajectory node; act 3: the excitation
-    # (3 nodes and record), 3 check runs x 3 nodes
-    assert len(first) == 6 + 2 + 4 + 9, logs
+    # (3 nodes and record), 3 check runs x 3 nodes; the push: simulator, trajectory node
+    assert len(first) == 6 + 2 + 4 + 9 + 2, logs
     for log in (out / 'logs').iterdir():
         assert 'Traceback' not in log.read_text(), log.name
     # progress on stderr while it ran, and a clean stop of every run, replays included
     replays = stderr.count('playing it again')
-    assert stderr.count('nodes stopped cleanly') == 2 + 1 + 4 + replays
+    assert stderr.count('nodes stopped cleanly') == 2 + 1 + 4 + 1 + replays
     assert len(logs) - len(first) >= 2 * replays
     assert 'moving, t =' in stderr
 
@@ -146,7 +146,8 @@ def test_the_push_act_aborts_on_axis_c_and_stops_within_the_ratings(short_demo):
     tolerance, names axis c, brakes to rest; no force beyond the ratings is commanded."""
     out, stdout, _ = short_demo
     line = next(line for line in stdout.splitlines() if 'aborted at t =' in line)
-    pushed, aborted = (float(v) for v in re.findall(r't = (\d+\.\d+) s', line))
+    pushed = float(re.search(r'pushed at t = (\d+\.\d+) s', line).group(1))
+    aborted = float(re.search(r'aborted at t = (\d+\.\d+) s', line).group(1))
     assert 'on axis c' in line and 0 < aborted - pushed < 0.5, line
     error = float(re.search(r'(\d+\.\d+) mm following error', line).group(1))
     assert error > 20.0                                   # the default path_tolerance

@@ -130,8 +130,9 @@ def test_starts_where_the_robot_stands_and_moves_only_on_a_goal(rig):
     assert np.abs(first - Q0).max() <= RESOLUTION / 2   # the measured q: the encoders' grid
     assert np.abs(first - P1).max() > 0.05
     r.spin(3.0)                                         # nothing moves without a goal
-    _, q, qd, _ = r.setpoints()
-    assert len(q) > 1000 and (q == first).all() and not qd.any()
+    stamps, q, qd, _ = r.setpoints()
+    assert stamps[-1] - stamps[0] >= 2.9 * NS_PER_S
+    assert (q == first).all() and not qd.any()
     assert r.state() == 'holding'
     since = len(r.full)
     r.send_goal(P1)
