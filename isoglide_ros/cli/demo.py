@@ -47,7 +47,8 @@ from isoglide_ros.cli import demo_report
 from isoglide_ros.constants import NS_PER_S
 from isoglide_ros.tools.executables import (
     DEFAULT_BUILD_DIR, MODES, NODES, Executables, find_executables)
-from isoglide_ros.tools.process_graph import GraphError, NodeGraph, use_local_domain
+from isoglide_ros.tools.process_graph import (GraphError, NodeGraph, claim_domain,
+                                              use_local_domain)
 from isoglide_ros.model.paper import DURATION, P1, P2
 
 SHORT_DURATION = 3.0     # s: the shortest quintic P1 -> P2 within the trajectory node's limits
@@ -536,7 +537,7 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
 def demo_domain(option: int | None, env: Mapping[str, str]) -> tuple[int, str]:
     """(the ROS domain of the demo, where it comes from): --domain-id, else a set
     ROS_DOMAIN_ID (so that `ros2 topic echo` beside the demo sees it), else one of its own
-    from the process id (1-100, apart from other runs).
+    (1-100, one that no other demo or test run on this machine holds).
 
     Raises:
         ValueError: ROS_DOMAIN_ID is set but not a whole number.
@@ -549,7 +550,7 @@ def demo_domain(option: int | None, env: Mapping[str, str]) -> tuple[int, str]:
             return int(value), 'from the environment\'s ROS_DOMAIN_ID'
         except ValueError:
             raise ValueError(f'ROS_DOMAIN_ID={value!r} is not a domain number') from None
-    return 1 + os.getpid() % 100, ('a domain of its own: set ROS_DOMAIN_ID or --domain-id '
+    return claim_domain(), ('a domain of its own: set ROS_DOMAIN_ID or --domain-id '
                                    'to watch it with ros2 topic echo')
 
 

@@ -21,6 +21,7 @@ imports rclpy. Linux: CPU time and memory are read from /proc.
 """
 
 import contextlib
+import fcntl
 import os
 import signal
 import subprocess
@@ -61,9 +62,39 @@ class GraphTimeout(GraphError):
 # --- the environment ----------------------------------------------------------------------
 
 
+_CLAIMED: dict[int, int] = {}   # domain -> the open, locked file that claims it
+
+
+def claim_domain(first: int = 1, last: int = 100) -> int:
+    """A ROS domain in first..last that no other process on this machine claimed: an
+    exclusive lock on a file per domain, held while this process lives (the kernel lets go
+    at exit, even at a kill), so that parallel test runs and demos never share a domain.
+    The same process asking again gets its domain back. 1-100 are safe on Linux.
+
+    Raises:
+        GraphError: every domain of the range is claimed.
+    """
+    for domain in _CLAIMED:
+        if first <= domain <= last:
+            return domain
+    start = os.getpid() % (last - first + 1)   # processes start their search apart
+    for k in range(last - first + 1):
+        domain = first + (start + k) % (last - first + 1)
+        path = os.path.join(tempfile.gettempdir(), f'isoglide_ros-domain-{domain}.lock')
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            continue
+        _CLAIMED[domain] = fd
+        return domain
+    raise GraphError(f'ROS domains {first}-{last}: all claimed by other processes here')
+
+
 def default_domain_id() -> int:
-    """ROS_DOMAIN_ID of this process if set, else one from its pid (1-100: safe on Linux)."""
-    return int(os.environ.get('ROS_DOMAIN_ID') or 1 + os.getpid() % 100)
+    """ROS_DOMAIN_ID of this process if set, else a domain no other process here claimed."""
+    return int(os.environ.get('ROS_DOMAIN_ID') or claim_domain())
 
 
 def local_ros_env(base: Mapping[str, str], domain_id: int) -> dict[str, str]:

@@ -51,7 +51,9 @@ def test_fused_feedforward_is_the_dynamics_nodes_forces_of_the_exact_setpoints(
     params = robot_with(FRICTION)
     stamps = np.array([stamp_ns(m.header.stamp) for m in fused])
     inside = (stamps >= start_ns) & (stamps <= start_ns + move.duration * NS)
-    assert inside.sum() > 100
+    # the whole move, sampled (a loaded machine skips ticks, so no count of the 500 Hz)
+    assert inside.sum() >= 20
+    assert np.ptp(stamps[inside]) >= 0.8 * move.duration * NS
     q, qd, qdd = move.at((stamps[inside] - start_ns) / NS)
     effort = np.array([m.effort for m in fused])[inside]
     np.testing.assert_allclose(effort, drive_forces(params, q, qd, qdd), rtol=0, atol=1e-9)

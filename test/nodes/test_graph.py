@@ -5,6 +5,7 @@ bounded, and nothing of a graph outlives its driver's Ctrl-C (checked by process
 import json
 import os
 import signal
+import subprocess
 import sys
 import time
 
@@ -122,3 +123,33 @@ def test_parameter_overrides_are_written_as_ros_reads_them():
                            'generator': 'ruckig'}) == [
         '-p', 'feedforward:=false', '-p', 'delay:=0.25', '-p', 'goals:=[]',
         '-p', 'max_velocity:=[1.0, 2.5]', '-p', 'qos_depth:=100', '-p', 'generator:=ruckig']
+
+
+CLAIM = ('import sys, time; from isoglide_ros.tools.process_graph import claim_domain; '
+         'print(claim_domain(int(sys.argv[1]), int(sys.argv[2])), flush=True); time.sleep(60)')
+
+
+def test_parallel_processes_claim_different_domains_and_a_killed_ones_comes_free():
+    """claim_domain: processes that hold a claim get different domains of the range, a full
+    range is refused by name, and a killed holder's domain is free again (the kernel's lock)."""
+    env = dict(os.environ, PYTHONPATH=REPO)
+    first, last = 200, 202   # only locks, no DDS: a range no test run or demo claims
+    holders = [subprocess.Popen(python(CLAIM) + [str(first), str(last)], env=env,
+                                stdout=subprocess.PIPE, text=True) for _ in range(3)]
+    try:
+        domains = [int(h.stdout.readline()) for h in holders]
+        assert sorted(domains) == [200, 201, 202]
+        full = subprocess.run(python(CLAIM.replace('time.sleep(60)', 'pass'))
+                              + [str(first), str(last)], env=env, capture_output=True,
+                              text=True, timeout=TIMEOUT)
+        assert full.returncode == 1 and 'ROS domains 200-202: all claimed' in full.stderr
+        holders[1].kill()
+        holders[1].wait()
+        again = subprocess.run(python(CLAIM.replace('time.sleep(60)', 'pass'))
+                               + [str(first), str(last)], env=env, capture_output=True,
+                               text=True, timeout=TIMEOUT)
+        assert int(again.stdout) == domains[1]
+    finally:
+        for h in holders:
+            h.kill()
+            h.wait()

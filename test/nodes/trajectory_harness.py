@@ -23,8 +23,8 @@ NAMES = list(PARAMS.joint_names)
 P1, P2 = np.array([0.7, 0.8, 0.9]), np.array([0.95, 1.05, 0.65])
 ZERO = np.zeros(3)
 NS = 1_000_000_000
-# Every node of these tests lives in a namespace of this run: on the shared machine another
-# run may land on the same ROS_DOMAIN_ID, and its trajectory nodes must not be heard here.
+# Every node of these tests lives in a namespace of this process as well as on its claimed
+# domain (node_helpers): a node left by an earlier test of this process is not heard.
 NAMESPACE = f'/trajectory_test_{os.getpid()}'
 STATUS = f'{NAMESPACE}/trajectory_node/status'
 # Limits that let the paper's stroke run in about half a second (short tests).

@@ -1,9 +1,8 @@
 """Pytest hooks and fixtures of the packaging tests (helpers live in pkgtest.py)."""
 
-import zlib
-
 import pytest
 
+from isoglide_ros.tools.process_graph import claim_domain
 from pkgtest import EXECUTABLES
 
 
@@ -17,8 +16,9 @@ def pytest_generate_tests(metafunc):
 
 
 @pytest.fixture
-def ros_env(request):
-    """Env vars that keep DDS traffic on this machine, in a domain of this test's own (60-99:
-    apart from the node tests' 20-59, which may run beside them under pytest-xdist)."""
-    domain = 60 + zlib.crc32(request.node.nodeid.encode()) % 40
+def ros_env():
+    """Env vars that keep DDS traffic on this machine, in a domain this test process holds
+    alone among the processes here (60-99: apart from the node tests' 20-59, which may run
+    beside them under pytest-xdist; parallel test runs claim different ones)."""
+    domain = claim_domain(60, 99)
     return {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'ROS_DOMAIN_ID': str(domain)}
