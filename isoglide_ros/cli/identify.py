@@ -1,20 +1,25 @@
-"""`identify` / ``ros2 run isoglide_ros identify``: tune the parameter file from a recorded run.
+"""`identify` / ``ros2 run isoglide_ros identify``: tune the parameter file from recorded runs.
 
-    identify --bag RUN_DIR [--topic /joint_states] --params-file nominal.yaml \\
-        --output identified.yaml
+    identify --bag RUN_DIR [--bag RUN_DIR2 ...] [--topic /joint_states] \\
+        --params-file nominal.yaml --output identified.yaml [--validate RUN3 [RUN4 ...]] \\
+        [--fit-gravity] [--fail-on-misfit]
     identify --csv run.csv --params-file nominal.yaml --output identified.yaml
 
-Reads the joint states of a run (a rosbag2 directory, MCAP or sqlite3, as ``ros2 bag
-record`` or this package's ``record`` writes it; or a CSV file), identifies the base
-parameters of the robot's masses, centres of mass, inertias and friction
-(isoglide_ros.identification.fit), and writes a complete parameter file that every node and
-RobotParams.from_yaml load, with a PNG of measured vs predicted forces. The report table
-goes to the terminal. Nothing is written unless the identification succeeds.
+Reads the joint states of one run or several fitted together (rosbag2 directories, MCAP or
+sqlite3, as ``ros2 bag record`` or this package's ``record`` writes them, a recording cut
+short by a crash included; or CSV files), identifies the base parameters of the robot's
+masses, centres of mass, inertias and friction (isoglide_ros.identification.fit), with
+--fit-gravity the mounting's tilt too, and writes a complete parameter file that every node
+and RobotParams.from_yaml load, with a PNG of measured vs predicted forces. --validate
+checks both files on runs the fit did not see. The report goes to the terminal: per axis
+the noise floor of the efforts and the misfit test of the residual against it
+(identification.noise). Nothing is written unless the identification succeeds.
 
 Exit status: 0 done; 1 the nominal parameter file is invalid or a file cannot be written;
-2 usage; 3 the run cannot be read or lacks the topic; 4 its data are incomplete (a joint
+2 usage; 3 a run cannot be read or lacks the topic; 4 its data are incomplete (a joint
 missing, no efforts, values not finite, states out of the workspace); 5 too few samples;
-6 too little excitation.
+6 too little excitation; 7 (with --fail-on-misfit) the model does not explain an axis of a
+fitted or a held-out run (the files are written all the same, to look at).
 """
 
 import argparse
@@ -22,7 +27,7 @@ import datetime
 import os
 import sys
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from isoglide_ros.errors import IdentificationError, IsoglideError
 from isoglide_ros.identification.fit import (
@@ -31,22 +36,48 @@ from isoglide_ros.identification.report import plot_forces, report_text
 from isoglide_ros.model.params import RobotParams
 from isoglide_ros.io.bags import DEFAULT_TOPIC
 from isoglide_ros.io.csv_runs import read_csv
+from isoglide_ros.io.run_data import RunData
 from isoglide_ros.io.run_files import read_run
 
 EXIT_PARAMETERS = 1
+EXIT_MISFIT = 7   # --fail-on-misfit: the model does not explain an axis
+
+
+class _Runs(argparse.Action):
+    """--bag and --csv append (path, is_csv) to one list: the runs in command-line order."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: object, option_string: str | None = None) -> None:
+        runs = list(getattr(namespace, 'runs', None) or [])
+        runs.append((str(values), option_string == '--csv'))
+        namespace.runs = runs
 
 
 def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog='identify', description='Identify the robot\'s inertial and friction '
-        'parameters from a recorded run and write the tuned parameter file.',
+        'parameters from recorded runs and write the tuned parameter file.',
         epilog='exit status: 0 done, 1 bad parameter file or unwritable output, 2 usage, '
         '3 unreadable run or topic missing, 4 incomplete data, 5 too few samples, '
-        '6 too little excitation', formatter_class=argparse.RawDescriptionHelpFormatter)
-    source = parser.add_mutually_exclusive_group(required=True)
-    source.add_argument('--bag', metavar='RUN_DIR', help='rosbag2 directory (MCAP or sqlite3)')
-    source.add_argument('--csv', metavar='FILE', help='CSV file: t, then per joint '
-                        '<joint>/position, <joint>/velocity, <joint>/effort (SI units)')
+        '6 too little excitation, 7 a misfit (with --fail-on-misfit)',
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--bag', metavar='RUN_DIR', action=_Runs, dest='runs',
+                        help='rosbag2 directory (MCAP or sqlite3; a recording cut short is '
+                        'read to its last complete chunk); repeat it to fit several runs '
+                        'together')
+    parser.add_argument('--csv', metavar='FILE', action=_Runs, dest='runs',
+                        help='CSV file: t, then per joint <joint>/position, <joint>/velocity, '
+                        '<joint>/effort (SI units); may be repeated, and mixed with --bag')
+    parser.add_argument('--validate', nargs='+', action='extend', default=[],
+                        metavar='RUN', help='held-out runs (bag directories or .csv files) '
+                        'to check the nominal and the identified file on: per axis the RMS '
+                        'and the largest force error')
+    parser.add_argument('--fit-gravity', action='store_true',
+                        help='fit the gravity direction too (a base that is not level): '
+                        'two small angles, the rotated gravity vector goes into the file')
+    parser.add_argument('--fail-on-misfit', action='store_true',
+                        help=f'exit with status {EXIT_MISFIT} when the model does not explain '
+                        'an axis of a fitted or held-out run (the files are still written)')
     parser.add_argument('--topic', default=DEFAULT_TOPIC,
                         help=f'sensor_msgs/JointState topic of the bag (default {DEFAULT_TOPIC})')
     parser.add_argument('--params-file', required=True, metavar='NOMINAL_YAML',
@@ -66,6 +97,8 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     parser.add_argument('--no-bias-check', action='store_true',
                         help='skip the refit at twice the cut-off')
     args = parser.parse_args(argv)
+    if not args.runs:
+        parser.error('one of the arguments --bag --csv is required')
     if not args.cutoff > 0:
         parser.error(f'--cutoff must be > 0 Hz, got {args.cutoff}')
     if not 1 <= args.order <= 10:
@@ -75,19 +108,26 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     return args
 
 
-def run_identification(run_path: str, params_path: str, output: str,
+def run_identification(run_path: str | Sequence[str], params_path: str, output: str,
                        topic: str = DEFAULT_TOPIC, plot: str | None = None,
                        cutoff: float = CUTOFF, order: int = FILTER_ORDER,
                        node: str | None = None, bias_check: bool = True,
-                       csv: bool | None = None) -> tuple[Identification, str]:
-    """Read a run, identify, write the parameter file (and the PNG): the command without its
-    argument parsing and exit status, for scripts (the demo).
+                       csv: bool | None = None, validate: Sequence[str] = (),
+                       fit_gravity: bool = False,
+                       notify: Callable[[str], None] | None = None
+                       ) -> tuple[Identification, str]:
+    """Read the runs, identify, write the parameter file (and the PNG): the command without
+    its argument parsing and exit status, for scripts (the demo).
 
     Args:
-        run_path: a bag directory, or a CSV file (csv True, or None and a .csv suffix).
+        run_path: a bag directory or a CSV file (csv True, or None and a .csv suffix), or
+            several, fitted together.
         params_path: the nominal parameter file; node: its section to overlay on /**.
         output: the identified parameter file to write; plot: the PNG (None: none).
         topic, cutoff, order, bias_check: as the command's options.
+        validate: held-out runs (bag directories, .csv files) to check both files on.
+        fit_gravity: fit the gravity direction too.
+        notify: called with what reading a run found (a recording cut short), as it is read.
 
     Returns:
         (Identification, report text).
@@ -99,27 +139,28 @@ def run_identification(run_path: str, params_path: str, output: str,
         OSError: a file cannot be written.
     """
     nominal = RobotParams.from_yaml(params_path, node)
-    names = nominal.joint_names
-    if csv is None:
-        csv = str(run_path).lower().endswith('.csv')
+    paths = [str(run_path)] if isinstance(run_path, (str, os.PathLike)) else \
+        [str(p) for p in run_path]
     # where the files go is checked before any work; written only once both are ready
     files = []
     try:
         files.append((output, _reserve('--output', output, '.yaml')))
         if plot:
             files.append((plot, _reserve('--plot', plot, '.png')))
-        run = read_csv(run_path, names) if csv else read_run(run_path, names, topic)
-        result = identify(nominal, run, cutoff, order, bias_check)
-        comment = (f'Identified by isoglide_ros identify on '
-                   f'{datetime.datetime.now().isoformat(timespec="seconds")}\n'
-                   f'from {result.source}\nnominal parameters: {params_path}\n'
-                   f'{result.base.rank} base parameters, condition number '
-                   f'{result.fit.condition:.1f}, filter cut-off {cutoff:g} Hz\n'
-                   'RMS force residual [N] (a, b, c): nominal '
-                   + ', '.join(f'{v:.3g}' for v in result.rms_nominal) + '; identified '
-                   + ', '.join(f'{v:.3g}' for v in result.rms_identified)
-                   + (f'\nconstraints: {result.constraints}' if result.constraints else ''))
-        write_params_file(files[0][1], result.params, comment, params_path)
+
+        def read(path: str, as_csv: bool | None) -> RunData:
+            run = (read_csv(path, nominal.joint_names) if as_csv else
+                   read_run(path, nominal.joint_names, topic))
+            for note in run.warnings:
+                if notify:
+                    notify(note)
+            return run
+
+        runs = [read(p, csv) for p in paths]
+        held_out = [read(p, None) for p in validate]
+        result = identify(nominal, runs, cutoff, order, bias_check, fit_gravity, held_out)
+        write_params_file(files[0][1], result.params, _comment(result, params_path, cutoff),
+                          params_path)
         if plot:
             plot_forces(files[1][1], result)
         umask = os.umask(0)
@@ -132,6 +173,30 @@ def run_identification(run_path: str, params_path: str, output: str,
             if os.path.exists(temporary):
                 os.unlink(temporary)
     return result, report_text(result, params_path, output + (f', {plot}' if plot else ''))
+
+
+def _comment(result: Identification, params_path: str, cutoff: float) -> str:
+    """The identified file's header: where it came from and how well it fits."""
+    runs = '\n'.join(f'from {source}' for source in result.sources)
+    text = (f'Identified by isoglide_ros identify on '
+            f'{datetime.datetime.now().isoformat(timespec="seconds")}\n'
+            f'{runs}\nnominal parameters: {params_path}\n'
+            f'{result.base.rank} base parameters, condition number '
+            f'{result.fit.condition:.1f}, filter cut-off {cutoff:g} Hz\n'
+            'RMS force residual [N] (a, b, c): nominal '
+            + ', '.join(f'{v:.3g}' for v in result.rms_nominal) + '; identified '
+            + ', '.join(f'{v:.3g}' for v in result.rms_identified))
+    if result.gravity is not None:
+        text += f'\ngravity tilt {result.gravity.describe()}'
+    for v in result.validations:
+        text += (f'\nheld out {v.source}: RMS force error [N] nominal '
+                 + ', '.join(f'{x:.3g}' for x in v.rms_nominal) + '; identified '
+                 + ', '.join(f'{x:.3g}' for x in v.rms_identified))
+    if result.misfits:
+        text += f'\n{len(result.misfits)} misfit warning(s): see the report'
+    if result.constraints:
+        text += f'\nconstraints: {result.constraints}'
+    return text
 
 
 def _reserve(option: str, path: str, suffix: str) -> str:
@@ -152,9 +217,12 @@ def _reserve(option: str, path: str, suffix: str) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
-        _, report = run_identification(
-            args.bag or args.csv, args.params_file, args.output, args.topic, args.plot,
-            args.cutoff, args.order, args.node, not args.no_bias_check, bool(args.csv))
+        csv = {is_csv for _, is_csv in args.runs}
+        result, report = run_identification(
+            [path for path, _ in args.runs], args.params_file, args.output, args.topic,
+            args.plot, args.cutoff, args.order, args.node, not args.no_bias_check,
+            csv.pop() if len(csv) == 1 else None, args.validate, args.fit_gravity,
+            lambda note: print(f'identify: warning: {note}', file=sys.stderr))
     except IdentificationError as error:
         print(f'identify: {error}', file=sys.stderr)
         return IdentificationError.EXIT_STATUS[error.kind]
@@ -162,6 +230,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f'identify: {error}', file=sys.stderr)
         return EXIT_PARAMETERS
     print(report)
+    if args.fail_on_misfit and result.misfits:
+        print(f'identify: {len(result.misfits)} misfit warning(s) (--fail-on-misfit)',
+              file=sys.stderr)
+        return EXIT_MISFIT
     return 0
 
 

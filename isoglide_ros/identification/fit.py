@@ -25,22 +25,31 @@ pi), :func:`identify` (all of it, with the filter's bias check: a refit at twice
 cut-off), :func:`write_params_file`.
 """
 
+import dataclasses
 import math
 import os
-from typing import Any, NamedTuple, Protocol
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 
 import numpy as np
 import scipy.signal
 import yaml
 
 from isoglide_ros.errors import IdentificationError, WorkspaceError
+from isoglide_ros.identification.gravity import GravityFit, fit_with_gravity
+from isoglide_ros.identification.noise import (
+    FilterStatistics, Misfit, NoiseFloor, filter_statistics, misfit_tests, noise_floor)
 from isoglide_ros.identification.physical_parameters import (
-    params_from_barycentric, physical_parameters, scales)
+    minimum_change, params_from_barycentric, physical_parameters, scales)
 from isoglide_ros.identification.regressor import (
-    PARAMETER_NAMES, BaseParameters, barycentric, base_parameters, lagrange_columns, regressor)
+    PARAMETER_NAMES, BaseParameters, barycentric, base_parameters, gravity_columns,
+    lagrange_columns, regressor)
 from isoglide_ros.model.dynamics import drive_forces
 from isoglide_ros.model.params import RobotParams, deep_merge, parameter_specs
 from isoglide_ros.model.types import FloatArray
+
+if TYPE_CHECKING:
+    from isoglide_ros.identification.validation import Validation
 
 CUTOFF = 10.0            # Hz: the default cut-off of the filter (-6 dB after two passes)
 FILTER_ORDER = 4         # Butterworth order of one pass
@@ -55,6 +64,7 @@ WARN_RELATIVE_STD = 0.05  # a base parameter known worse than this (relative): a
 WARN_BIAS_SIGMA = 1.0    # the refit at twice the cut-off moves a parameter more: a warning
 BIAS_RESOLUTION = 1e-6   # relative: a smaller move is no bias (exact data have std ~ 1e-9)
 CHECK_STATES = 2000      # states on which the written file's forces are checked
+RATE_TOLERANCE = 0.01    # runs fitted together: sampling rates within 1 % of each other
 
 
 class RecordedRun(Protocol):
@@ -63,6 +73,8 @@ class RecordedRun(Protocol):
     Attributes:
         t: sample times [s], (N,); q, qd, effort: (N, 3) [m, m/s, N], in the robot's joint
             order; source: where the data came from (for messages and reports).
+        (optional) warnings: what reading it found (a recording cut short); they join the
+            identification's warnings.
     """
 
     @property
@@ -89,6 +101,11 @@ class Samples(NamedTuple):
             white noise after the filter over before; trim: [s] dropped at each end of each
             segment; segments: gap-free pieces used; resampled: whether uneven stamps were
             interpolated onto a uniform grid.
+        dof_fraction: the filtered noise's independent samples per sample
+            (noise.FilterStatistics).
+        gravity: (N, 3, 28, 3) the filtered gravity part of Phi per unit gravity along X0,
+            Y0, Z0 (regressor.gravity_columns), or None (not computed).
+        run: (N,) index of the run each sample comes from, or None (one run).
     """
 
     t: FloatArray
@@ -104,10 +121,14 @@ class Samples(NamedTuple):
     trim: float
     segments: int
     resampled: bool
+    dof_fraction: float = 1.0
+    gravity: FloatArray | None = None
+    run: np.ndarray | None = None
 
 
 class Segment(NamedTuple):
-    """A gap-free piece of a run on a uniform grid, with its unfiltered Lagrange columns."""
+    """A gap-free piece of a run on a uniform grid, with its unfiltered Lagrange columns
+    (and the gravity part per unit gravity, (n, 3, 28, 3), if asked for)."""
 
     t: FloatArray
     q: FloatArray
@@ -115,6 +136,7 @@ class Segment(NamedTuple):
     effort: FloatArray
     momentum: FloatArray
     rest: FloatArray
+    gravity: FloatArray | None = None
 
 
 class Fit(NamedTuple):
@@ -153,9 +175,15 @@ class Identification(NamedTuple):
         constraints: '' or what the schema's rules changed (physical.physical_parameters).
         bias_cutoff: [Hz] of the refit; bias_shift: largest |theta(bias_cutoff) -
             theta(cutoff)| / max(std, BIAS_RESOLUTION |theta|).
-        reproduction: largest |drive_forces(identified) - Y_b theta| [N] over CHECK_STATES
-            of the data: the file's forces are the fitted ones.
-        warnings: tuple of strings; source: where the run came from.
+        reproduction: largest |drive_forces(identified) - Y (M theta + c)| [N] over
+            CHECK_STATES of the data (M, c: physical_parameters.minimum_change): the file's
+            forces are the fitted ones.
+        warnings: tuple of strings; source: where the runs came from ('; '-joined).
+        noise: the NoiseFloor of the fitted runs (from their raw efforts, not the fit).
+        misfit: per axis the noise.Misfit test of the fit's residual against it.
+        gravity: the GravityFit (fit_gravity), else None.
+        sources: each fitted run's source, in the order of samples.run.
+        validations: a validation.Validation per held-out run.
     """
 
     params: RobotParams
@@ -175,17 +203,36 @@ class Identification(NamedTuple):
     reproduction: float
     warnings: tuple[str, ...]
     source: str
+    noise: NoiseFloor | None = None
+    misfit: tuple[Misfit, ...] = ()
+    gravity: GravityFit | None = None
+    sources: tuple[str, ...] = ()
+    validations: tuple['Validation', ...] = ()
+
+    @property
+    def misfits(self) -> tuple[str, ...]:
+        """The misfit warnings: axes of the fitted runs, and of the held-out runs, that the
+        model does not explain."""
+        return tuple(w for w in self.warnings if w.startswith(MISFIT_WARNING))
+
+
+MISFIT_WARNING = 'the model does not explain'   # how noise.Misfit.warning begins
 
 
 # --- 1. the samples -------------------------------------------------------------------------
 
-def segments(nominal: RobotParams, run: RecordedRun
+def segments(nominal: RobotParams, run: RecordedRun, gravity: bool = False
              ) -> tuple[list[Segment], float, bool]:
     """The run cut at its gaps, each piece on a uniform grid, with its Lagrange columns.
 
     Samples are sorted by time (a repeated stamp keeps its first sample); a step longer
     than GAP_FACTOR times the median step cuts the run; within a piece, stamps that vary
     by more than JITTER of the step are interpolated (linearly) onto a uniform grid.
+
+    Args:
+        nominal: RobotParams (geometry, gravity, friction bands).
+        run: a RecordedRun.
+        gravity: also the gravity part of the columns per unit gravity (Segment.gravity).
 
     Returns:
         (list of Segment, sampling rate [Hz], whether samples were interpolated).
@@ -194,23 +241,9 @@ def segments(nominal: RobotParams, run: RecordedRun
         IdentificationError: 'samples' (fewer than MIN_SAMPLES), 'data' (a state out of the
             nominal robot's workspace).
     """
-    t = np.asarray(run.t, dtype=float)
-    if len(t) < MIN_SAMPLES:
-        raise IdentificationError('samples', f'{run.source}: {len(t)} samples, at least '
-                                  f'{MIN_SAMPLES} needed')
-    order = np.argsort(t, kind='stable')
-    t = t[order]
-    keep = np.concatenate([[True], np.diff(t) > 0])
-    signals = [np.asarray(a, dtype=float)[order][keep] for a in (run.q, run.qd, run.effort)]
-    t = t[keep]
-    step = float(np.median(np.diff(t)))
-    breaks = np.flatnonzero(np.diff(t) > GAP_FACTOR * step) + 1
+    pieces, step = recorded_pieces(run)
     out, resampled = [], False
-    for rows in np.split(np.arange(len(t)), breaks):
-        if len(rows) < 2:
-            continue
-        piece_t = t[rows]
-        values = [a[rows] for a in signals]
+    for piece_t, values in pieces:
         if np.abs(np.diff(piece_t) - step).max() > JITTER * step:
             count = int(np.floor((piece_t[-1] - piece_t[0]) / step + 1e-9)) + 1
             grid = piece_t[0] + step * np.arange(count)
@@ -223,8 +256,32 @@ def segments(nominal: RobotParams, run: RecordedRun
         except WorkspaceError as error:
             raise IdentificationError('data', f'{run.source}: a recorded state is not a pose '
                                       f'of the nominal robot: {error}') from None
-        out.append(Segment(piece_t, q, qd, effort, momentum, rest))
+        out.append(Segment(piece_t, q, qd, effort, momentum, rest,
+                           gravity_columns(nominal, q) if gravity else None))
     return out, 1.0 / step, resampled
+
+
+def recorded_pieces(run: RecordedRun) -> tuple[list[tuple[FloatArray, list[FloatArray]]], float]:
+    """The run's samples as recorded, cut at its gaps: ([(t, [q, qd, effort])] of the pieces
+    of at least 2 samples, the median step [s]). Sorted by time, a repeated stamp keeping
+    its first sample; not interpolated (noise.noise_floor reads the efforts so).
+
+    Raises:
+        IdentificationError: 'samples' (fewer than MIN_SAMPLES).
+    """
+    t = np.asarray(run.t, dtype=float)
+    if len(t) < MIN_SAMPLES:
+        raise IdentificationError('samples', f'{run.source}: {len(t)} samples, at least '
+                                  f'{MIN_SAMPLES} needed')
+    order = np.argsort(t, kind='stable')
+    t = t[order]
+    keep = np.concatenate([[True], np.diff(t) > 0])
+    signals = [np.asarray(a, dtype=float)[order][keep] for a in (run.q, run.qd, run.effort)]
+    t = t[keep]
+    step = float(np.median(np.diff(t)))
+    breaks = np.flatnonzero(np.diff(t) > GAP_FACTOR * step) + 1
+    return [(t[rows], [a[rows] for a in signals])
+            for rows in np.split(np.arange(len(t)), breaks) if len(rows) >= 2], step
 
 
 def prepare(nominal: RobotParams, run: RecordedRun, cutoff: float = CUTOFF,
@@ -256,6 +313,7 @@ def prepare(nominal: RobotParams, run: RecordedRun, cutoff: float = CUTOFF,
     margin = int(math.ceil(trim * rate)) + 2
     step = 1.0 / rate
     out = []
+    gravity = bool(parts) and parts[0].gravity is not None
     for piece in parts:
         n = len(piece.t)
         if n <= 2 * margin + 10:
@@ -269,23 +327,60 @@ def prepare(nominal: RobotParams, run: RecordedRun, cutoff: float = CUTOFF,
         Phi = _derivative(momentum.reshape(n, -1), step).reshape(momentum.shape)
         Phi += low_pass(piece.rest)
         kept = slice(margin, n - margin)
-        out.append((piece.t[kept], piece.q[kept], qd[kept], _derivative(qd, step)[kept],
-                    low_pass(piece.effort)[kept], Phi[kept]))
+        columns = [piece.t[kept], piece.q[kept], qd[kept], _derivative(qd, step)[kept],
+                   low_pass(piece.effort)[kept], Phi[kept]]
+        if gravity and piece.gravity is not None:
+            columns.append(low_pass(piece.gravity)[kept])
+        out.append(columns)
     total = sum(len(p[0]) for p in out)
     if total < MIN_SAMPLES:
         raise IdentificationError('samples', f'{run.source}: {total} samples left after '
                                   f'trimming {trim:.3g} s of filter start-up at each end of '
                                   f'{len(parts)} segment(s), at least {MIN_SAMPLES} needed')
-    t, q, qd, qdd, effort, Phi = (np.concatenate(a) for a in zip(*out))
+    t, q, qd, qdd, effort, Phi, *G = (np.concatenate(a) for a in zip(*out))
+    statistics = filter_statistics(sos, rate)
     return Samples(t, q, qd, qdd, effort, Phi, rate, float(cutoff), int(order),
-                   _noise_gain(sos, rate), trim, len(out), resampled)
+                   statistics.gain, trim, len(out), resampled, statistics.dof_fraction,
+                   G[0] if G else None)
 
 
-def _noise_gain(sos: FloatArray, rate: float) -> float:
-    """Variance of white noise after sosfiltfilt over its variance before: the mean of
-    |H|^4 over [0, rate / 2]."""
-    _, response = scipy.signal.sosfreqz(sos, worN=16384, fs=rate)
-    return float(np.mean(np.abs(response) ** 4))
+def combine(samples: Sequence[Samples], sources: Sequence[str]) -> Samples:
+    """The samples of several runs as one Samples (`run` the index of each sample's run).
+
+    Raises:
+        IdentificationError: 'samples': the runs' sampling rates differ by more than
+            RATE_TOLERANCE (the filter's statistics would differ between them).
+    """
+    first = samples[0]
+    for other, source in zip(samples[1:], sources[1:]):
+        if abs(other.rate - first.rate) > RATE_TOLERANCE * first.rate:
+            raise IdentificationError('samples', f'{source}: sampled at {other.rate:.6g} Hz, '
+                                      f'{sources[0]} at {first.rate:.6g} Hz: runs fitted '
+                                      f'together must share their sampling rate (within '
+                                      f'{RATE_TOLERANCE:.0%})')
+    run = np.concatenate([np.full(len(s.t), k) for k, s in enumerate(samples)])
+    if len(samples) == 1:
+        return first._replace(run=run)
+    t, q, qd, qdd, effort, Phi = (np.concatenate([getattr(s, name) for s in samples])
+                                  for name in ('t', 'q', 'qd', 'qdd', 'effort', 'Phi'))
+    gravity = (np.concatenate([s.gravity for s in samples if s.gravity is not None])
+               if first.gravity is not None else None)
+    return first._replace(t=t, q=q, qd=qd, qdd=qdd, effort=effort, Phi=Phi,
+                          segments=sum(s.segments for s in samples),
+                          resampled=any(s.resampled for s in samples), gravity=gravity,
+                          run=run)
+
+
+def at_gravity(samples: Samples, gravity: Sequence[float], nominal: Sequence[float]
+               ) -> FloatArray:
+    """Phi of `samples` (made at the `nominal` gravity) at another gravity vector."""
+    dg = np.asarray(gravity, dtype=float) - np.asarray(nominal, dtype=float)
+    if not dg.any():
+        return samples.Phi
+    if samples.gravity is None:
+        raise ValueError('samples without their gravity columns (segments(..., gravity=True))')
+    Phi: FloatArray = samples.Phi + samples.gravity @ dg
+    return Phi
 
 
 def _derivative(x: FloatArray, step: float) -> FloatArray:
@@ -344,17 +439,24 @@ def _solve(A: FloatArray, y: FloatArray
 
 # --- 3. all of it ------------------------------------------------------------------------------
 
-def identify(nominal: RobotParams, run: RecordedRun, cutoff: float = CUTOFF,
-             order: int = FILTER_ORDER, bias_check: bool = True) -> Identification:
-    """Identify the base parameters from a run and build the identified robot.
+def identify(nominal: RobotParams, runs: RecordedRun | Sequence[RecordedRun],
+             cutoff: float = CUTOFF, order: int = FILTER_ORDER, bias_check: bool = True,
+             fit_gravity: bool = False, held_out: Sequence[RecordedRun] = ()
+             ) -> Identification:
+    """Identify the base parameters from one run or several fitted together, build the
+    identified robot, and check it on held-out runs.
 
     Args:
         nominal: RobotParams of the nominal parameter file: the geometry, the friction
             velocity bands and whatever the data cannot identify come from it.
-        run: a RecordedRun (io.bags.RunData).
+        runs: a RecordedRun (io.bags.RunData), or several (their sampling rates within
+            RATE_TOLERANCE of each other).
         cutoff, order: the filter (see prepare).
         bias_check: refit with twice the cut-off (at most 0.45 times the sampling rate) and
             report how far the base parameters move, in standard deviations.
+        fit_gravity: fit the gravity direction too (identification.gravity); the identified
+            robot gets the rotated gravity vector.
+        held_out: runs to validate the identified file on (validation.validate).
 
     Returns:
         Identification.
@@ -364,55 +466,107 @@ def identify(nominal: RobotParams, run: RecordedRun, cutoff: float = CUTOFF,
             'excitation' (the robot does not move, or the condition number of the base
             regressor is beyond MAX_CONDITION).
     """
-    pieces = segments(nominal, run)
-    samples = prepare(nominal, run, cutoff, order, pieces)
+    runs = as_runs(runs)
+    sources = tuple(run.source for run in runs)
+    pieces = [segments(nominal, run, fit_gravity) for run in runs]
+    samples = combine([prepare(nominal, run, cutoff, order, p)
+                       for run, p in zip(runs, pieces)], sources)
+    floor = noise_floor([values[2] for run in runs for _, values in recorded_pieces(run)[0]])
     peak = np.abs(samples.qd).max(0)
     if not peak.max() >= MIN_SPEED:
-        raise IdentificationError('excitation', f'{run.source}: the robot does not move '
-                                  f'(peak |qd| {peak.max():.3g} m/s < {MIN_SPEED} m/s)')
+        raise IdentificationError('excitation', f'{"; ".join(sources)}: the robot does not '
+                                  f'move (peak |qd| {peak.max():.3g} m/s < {MIN_SPEED} m/s)')
     base = base_parameters(samples.Phi)
-    columns = list(base.independent)
-    result = fit(samples.Phi[..., columns], samples.effort, samples.noise_gain)
+    M, c = minimum_change(nominal, base)
+    result, residual, gravity = _fit_samples(samples, base, M, c, nominal, fit_gravity)
     if not result.condition <= MAX_CONDITION:
-        raise IdentificationError('excitation', f'{run.source}: too little excitation: the '
-                                  f'condition number of the base regressor is '
+        raise IdentificationError('excitation', f'{"; ".join(sources)}: too little excitation: '
+                                  f'the condition number of the base regressor is '
                                   f'{result.condition:.3g} (> {MAX_CONDITION:g}); record a '
                                   f'run of the excitation trajectory')
     pi, constraints = physical_parameters(nominal, base, result.theta, result.covariance)
     params = params_from_barycentric(nominal, pi)
+    if gravity is not None:
+        gx, gy, gz = (float(v) for v in gravity.gravity)
+        params = dataclasses.replace(params, gravity=(gx, gy, gz))
     pi_file = barycentric(params)
     theta = base.B @ pi_file
     bias_cutoff, shift = math.nan, math.nan
     if bias_check:
         bias_cutoff = min(2.0 * cutoff, 0.45 * samples.rate)
-        other = prepare(nominal, run, bias_cutoff, order, pieces)
-        refit = fit(other.Phi[..., columns], other.effort, other.noise_gain)
+        other = combine([prepare(nominal, run, bias_cutoff, order, p)
+                         for run, p in zip(runs, pieces)], sources)
+        refit, _, moved = _fit_samples(other, base, M, c, nominal, fit_gravity)
         resolution = np.maximum(result.std, BIAS_RESOLUTION * _sizes(result, base, nominal))
-        shift = float(np.max(np.abs(refit.theta - result.theta) / resolution))
-    predicted = samples.Phi @ pi_file
+        shifts = np.abs(refit.theta - result.theta) / resolution
+        if gravity is not None and moved is not None:
+            shifts = np.append(shifts, np.abs(moved.angles - gravity.angles)
+                               / np.maximum(gravity.std, 1e-12))
+        shift = float(np.max(shifts))
+    predicted = at_gravity(samples, params.gravity, nominal.gravity) @ pi_file
     predicted_nominal = samples.Phi @ barycentric(nominal)
     theta_nominal = base.B @ barycentric(nominal)
-    return Identification(
+    misfit = misfit_tests(residual, floor, filter_statistics_of(samples),
+                          len(result.theta) + (2 if gravity is not None else 0))
+    notes = [w for run in runs for w in getattr(run, 'warnings', ())]
+    warnings = notes + _warnings(result, base, theta_nominal, constraints, shift, bias_cutoff,
+                                 cutoff) + [m.warning() for m in misfit if m.failed]
+    identification = Identification(
         params, nominal, base, theta_nominal, theta, result, samples,
         _rms(samples.effort - predicted_nominal), _rms(samples.effort - predicted),
         predicted_nominal, predicted, constraints, bias_cutoff, shift,
-        _reproduction(params, base, theta, samples),
-        tuple(_warnings(result, base, theta_nominal, constraints, shift, bias_cutoff, cutoff)),
-        run.source)
+        _reproduction(params, M @ theta + c, samples), tuple(warnings), '; '.join(sources),
+        floor, misfit, gravity, sources)
+    if not held_out:
+        return identification
+    from isoglide_ros.identification.validation import validate   # (it uses this module)
+    validations = tuple(validate(identification, run) for run in held_out)
+    return identification._replace(validations=validations, warnings=identification.warnings
+                                   + tuple(w for v in validations for w in v.warnings))
+
+
+def as_runs(runs: RecordedRun | Sequence[RecordedRun]) -> list[RecordedRun]:
+    """One run, or several, as a list (a RunData is a tuple itself: told apart by its t)."""
+    if hasattr(runs, 't'):
+        return [runs]   # type: ignore[list-item]
+    return list(runs)
+
+
+def filter_statistics_of(samples: Samples) -> FilterStatistics:
+    """The noise.FilterStatistics of the filter that made `samples`."""
+    return FilterStatistics(samples.noise_gain, samples.dof_fraction)
+
+
+def _fit_samples(samples: Samples, base: BaseParameters, M: FloatArray, c: FloatArray,
+                 nominal: RobotParams, fit_gravity: bool
+                 ) -> tuple[Fit, FloatArray, GravityFit | None]:
+    """(the Fit of the base parameters, the residual (N, 3) [N], the GravityFit or None)."""
+    columns = list(base.independent)
+    if not fit_gravity:
+        result = fit(samples.Phi[..., columns], samples.effort, samples.noise_gain)
+        return result, samples.effort - samples.Phi[..., columns] @ result.theta, None
+    assert samples.gravity is not None, 'samples prepared without their gravity columns'
+    solution = fit_with_gravity(samples.Phi, samples.gravity, samples.effort, M, c,
+                                np.asarray(nominal.gravity, dtype=float),
+                                lambda J, y: fit(J, y, samples.noise_gain))
+    r = len(columns)
+    step = solution.step
+    result = Fit(solution.theta, step.covariance[:r, :r], step.sigma, step.condition)
+    return result, solution.residual, solution.gravity
 
 
 def _rms(residual: FloatArray) -> FloatArray:
     return np.sqrt(np.mean(residual ** 2, axis=0))
 
 
-def _reproduction(params: RobotParams, base: BaseParameters, theta: FloatArray,
-                  samples: Samples) -> float:
-    """Largest |drive_forces(params) - Y_b theta| [N] on states of the data: the model code
-    with the identified parameters gives the fitted forces."""
+def _reproduction(params: RobotParams, pi: FloatArray, samples: Samples) -> float:
+    """Largest |drive_forces(params) - Y pi| [N] on states of the data, pi = M theta + c the
+    minimum-change parameters of the identified base parameters: the model code with the
+    identified file gives the fitted forces."""
     rows = np.linspace(0, len(samples.t) - 1, min(CHECK_STATES, len(samples.t))).astype(int)
     q, qd, qdd = samples.q[rows], samples.qd[rows], samples.qdd[rows]
-    Yb = regressor(params, q, qd, qdd)[..., list(base.independent)]
-    return float(np.abs(drive_forces(params, q, qd, qdd) - Yb @ theta).max())
+    return float(np.abs(drive_forces(params, q, qd, qdd) - regressor(params, q, qd, qdd) @ pi
+                        ).max())
 
 
 def relative_std(result: Fit, base: BaseParameters, theta_nominal: FloatArray) -> FloatArray:
@@ -501,6 +655,7 @@ def _robot_tree(params: RobotParams) -> dict[str, Any]:
 
 
 __all__ = ['CUTOFF', 'FILTER_ORDER', 'MAX_CONDITION', 'MIN_SAMPLES', 'MIN_SPEED',
-           'WARN_BIAS_SIGMA', 'WARN_CONDITION', 'WARN_RELATIVE_STD', 'Fit', 'Identification',
-           'RecordedRun', 'Samples', 'Segment', 'fit', 'identify', 'prepare', 'relative_std',
-           'segments', 'write_params_file']
+           'MISFIT_WARNING', 'RATE_TOLERANCE', 'WARN_BIAS_SIGMA', 'WARN_CONDITION',
+           'WARN_RELATIVE_STD', 'Fit', 'Identification', 'RecordedRun', 'Samples', 'Segment',
+           'as_runs', 'at_gravity', 'combine', 'filter_statistics_of', 'fit', 'identify',
+           'prepare', 'recorded_pieces', 'relative_std', 'segments', 'write_params_file']

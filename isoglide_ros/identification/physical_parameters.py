@@ -95,6 +95,17 @@ def physical_violations(params: 'RobotParams', pi: FloatArray,
     return broken
 
 
+def minimum_change(nominal: 'RobotParams', base: BaseParameters
+                   ) -> tuple[FloatArray, FloatArray]:
+    """The affine map theta -> pi of the minimum relative change from the nominal pi that
+    reproduces theta: (M (28, r), c (28,)) with pi = M theta + c (the identified robot when no
+    rule of the schema is active; what the gravity fit's forces are computed with)."""
+    pi0 = barycentric(nominal)
+    scale = scales(pi0)
+    M = scale[:, None] * np.linalg.pinv(base.B * scale)
+    return M, pi0 - M @ (base.B @ pi0)
+
+
 def physical_parameters(nominal: 'RobotParams', base: BaseParameters, theta: FloatArray,
                         covariance: FloatArray) -> tuple[FloatArray, str]:
     """A pi that obeys the schema, as close as possible to the fit and to the nominal robot.
@@ -281,5 +292,5 @@ def params_from_barycentric(nominal: 'RobotParams', pi: FloatArray) -> 'RobotPar
                                arm_c=arms[2])
 
 
-__all__ = ['FLOORS', 'MIN_MASS', 'params_from_barycentric', 'physical_parameters',
-           'physical_violations', 'scales']
+__all__ = ['FLOORS', 'MIN_MASS', 'minimum_change', 'params_from_barycentric',
+           'physical_parameters', 'physical_violations', 'scales']

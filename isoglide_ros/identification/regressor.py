@@ -20,6 +20,7 @@ the combinations theta = B pi that the forces determine (F = Y_b theta, Y_b the 
 columns of Y); :func:`base_parameters` finds them numerically on the data's own states.
 """
 
+import dataclasses
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
@@ -144,6 +145,24 @@ def friction_columns(params: 'RobotParams', qd: FloatArray) -> FloatArray:
         out[:, j, FIRST_FRICTION + 2 * j] = np.tanh(qd[:, j] / band[j])
         out[:, j, FIRST_FRICTION + 2 * j + 1] = qd[:, j]
     return out
+
+
+def gravity_columns(params: 'RobotParams', q: FloatArray, check: PoseCheck | None = None
+                    ) -> FloatArray:
+    """The gravity part of the regressor per unit gravity along X0, Y0, Z0: (N, 3, 28, 3),
+    [..., i] the columns for the gravity vector e_i. The gravity part for a gravity g is
+    gravity_columns @ g: the forces are linear in g (identification.gravity fits its
+    direction).
+
+    Args:
+        params: RobotParams (its geometry; its gravity is not used).
+        q: validated (N, 3) positions [m]; check: their pose check (default
+            kinematics.batch_check).
+    """
+    zero = np.zeros_like(q)
+    check = batch_check(params, q) if check is None else check
+    return np.stack([columns(dataclasses.replace(params, gravity=tuple(axis)), q, zero, zero,
+                             check, friction=False) for axis in np.eye(3)], axis=-1)
 
 
 KINETIC_STEP = 1e-5   # m, central-difference step of dT/dq (error ~ step^2, ~1e-10 relative)
@@ -298,4 +317,4 @@ def _expression(row: FloatArray) -> str:
 
 __all__ = ['FIRST_ARM', 'FIRST_FRICTION', 'PARAMETER_NAMES', 'PLATFORM', 'BaseParameters',
            'barycentric', 'base_parameters', 'columns', 'constants_map', 'friction_columns',
-           'lagrange_columns', 'lenient_check', 'regressor', 'unit']
+           'gravity_columns', 'lagrange_columns', 'lenient_check', 'regressor', 'unit']

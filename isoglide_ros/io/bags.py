@@ -169,6 +169,27 @@ class BagWriter:
         self._writer.write(self._connections[topic], int(timestamp), data)
         self.counts[topic] += 1
 
+    def flush(self) -> None:
+        """Make what was written so far survive a crash of this process, and of the
+        machine: MCAP: the pending chunk is closed (a complete Chunk record and its message
+        indexes, what io.recovery reads back) and the file flushed and fsync'ed; sqlite3:
+        the transaction is committed. Nothing to do once closed.
+
+        rosbags writes a chunk only when it holds 1 MB (about 5 s of a 1 kHz JointState):
+        this reaches into its writer's storage (rosbags 0.11, pinned in requirements.txt;
+        test/nodes/test_bags.py reads a flushed, unclosed bag back).
+        """
+        storage = None if self.closed else getattr(self._writer, 'storage', None)
+        if storage is None:
+            return
+        if self.storage == 'sqlite3':
+            storage.conn.commit()
+            return
+        if storage.chunk.msgs:
+            storage.close_chunk()
+        storage.bio.flush()
+        os.fsync(storage.bio.fileno())
+
     def close(self) -> None:
         """Finish the storage file and write metadata.yaml (once)."""
         if not self.closed:
@@ -197,6 +218,46 @@ def bag_messages(path: str | os.PathLike[str], topics: Iterable[str] | None = No
         reader.close()
 
 
+def bag_qos(profile: Any) -> Any:
+    """An rclpy QoSProfile (read by its attributes: no rclpy here) as rosbags' Qos, the
+    metadata's offered_qos_profiles."""
+    from rosbags.interfaces import (
+        Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime)
+
+    def duration(value: Any) -> Any:
+        sec, nsec = divmod(int(value.nanoseconds), 1_000_000_000)
+        return QosTime(sec, nsec)
+
+    return Qos(QosHistory(int(profile.history)), int(profile.depth),
+               QosReliability(int(profile.reliability)), QosDurability(int(profile.durability)),
+               duration(profile.deadline), duration(profile.lifespan),
+               QosLiveliness(int(profile.liveliness)),
+               duration(profile.liveliness_lease_duration),
+               bool(profile.avoid_ros_namespace_conventions))
+
+
+def qos_profiles(text: str) -> list[Any]:
+    """rosbags Qos profiles of an offered_qos_profiles YAML text ('' : none)."""
+    from rosbags.rosbag2.errors import ReaderError
+    from rosbags.rosbag2.metadata import parse_qos
+    try:
+        return parse_qos(text) if text else []
+    except ReaderError:
+        return []
+
+
+def type_hash_of(msgtype: str, msgdef: str) -> str:
+    """The RIHS01 hash of a message type from its recorded definition (ros2msg with its
+    dependencies), or of the installed definition when that one cannot be parsed."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+    try:
+        store = get_typestore(Stores.EMPTY)
+        store.register(get_types_from_msg(msgdef, msgtype))
+        return str(store.hash_rihs01(msgtype))
+    except Exception:   # rosbags raises many kinds on a definition it cannot read
+        return message_definition(msgtype)[1]
+
+
 def _open_bag(path: str | os.PathLike[str]) -> Any:
     from rosbags.rosbag2 import Reader
     from rosbags.rosbag2.errors import ReaderError
@@ -213,33 +274,81 @@ def read_joint_states(path: str | os.PathLike[str], joint_names: Sequence[str],
                       topic: str = DEFAULT_TOPIC) -> RunData:
     """The joint states of a bag's JointState topic as RunData.
 
+    A bag directory without metadata.yaml (a recording that a crash cut short) is read by
+    io.recovery to its last complete chunk; the RunData's warnings say so, and what was
+    lost.
+
     Raises:
         IdentificationError: 'input' (unreadable, no such topic, another type) or 'data'
             (a joint missing, a field absent or of the wrong length, a value not finite).
     """
+    if os.path.isdir(path) and not os.path.isfile(os.path.join(path, 'metadata.yaml')):
+        return _recovered_joint_states(path, joint_names, topic)
     reader = _open_bag(path)
     try:
         found = [c for c in reader.connections if c.topic == topic]
-        if not found:
-            topics = sorted({f'{c.topic} ({c.msgtype})' for c in reader.connections})
-            raise IdentificationError('input', f'{path}: no topic {topic} in the bag (it has '
-                                      f'{", ".join(topics) or "no topics"})')
-        wrong = [c.msgtype for c in found if c.msgtype != JOINT_STATE]
-        if wrong:
-            raise IdentificationError('input', f'{path}: {topic} is a {wrong[0]}, expected '
-                                      f'{JOINT_STATE}')
-        decoder = JointStateReader(joint_names)   # its shortcut: names in this order
-        where = f'{path} {topic}'
-        stamps: list[int] = []
-        received: list[int] = []
-        values: list[list[list[float]]] = []
-        for index, (_, timestamp, raw) in enumerate(reader.messages(connections=found)):
-            sec, nanosec, names, *arrays = _decoded(decoder, raw, index, where)
-            stamps.append(sec * NS_PER_S + nanosec)
-            received.append(timestamp)
-            values.append(_joint_values(names, arrays, joint_names, index, where))
+        _check_topic(path, topic, [(c.topic, c.msgtype) for c in reader.connections])
+        return _joint_state_run(path, topic, ((timestamp, raw) for _, timestamp, raw in
+                                              reader.messages(connections=found)), joint_names)
     finally:
         reader.close()
+
+
+def _recovered_joint_states(path: str | os.PathLike[str], joint_names: Sequence[str],
+                            topic: str) -> RunData:
+    """read_joint_states of a bag that was not closed (io.recovery)."""
+    from isoglide_ros.io.recovery import Topic, scan_bag, scan_text
+    scans = scan_bag(path)
+    topics: list[tuple[str, str]] = []
+    messages: list[tuple[int, bytes]] = []
+    for scan in scans:
+        wanted = set()
+        for item in scan:
+            if isinstance(item, Topic):
+                topics.append((item.topic, item.msgtype))
+                if item.topic == topic:
+                    wanted.add(item.id)
+            elif item.topic_id in wanted:
+                messages.append((item.timestamp, item.data))
+    note = (f'{path}: a recording that was not closed (no metadata.yaml: the recorder was '
+            f'killed?), read to its last complete chunk: ' + scan_text(scans)
+            + f'; `record --recover {path}` rewrites it as a complete bag')
+    if not messages:
+        raise IdentificationError('input', note.replace('read to its last complete chunk',
+                                                        'holding no complete message'))
+    _check_topic(path, topic, topics)
+    return _joint_state_run(path, topic, messages, joint_names)._replace(warnings=(note,))
+
+
+def _check_topic(path: str | os.PathLike[str], topic: str,
+                 topics: Sequence[tuple[str, str]]) -> None:
+    """IdentificationError ('input') unless the bag's (topic, type) pairs have `topic` as a
+    JointState."""
+    found = [msgtype for name, msgtype in topics if name == topic]
+    if not found:
+        names = sorted({f'{name} ({msgtype})' for name, msgtype in topics})
+        raise IdentificationError('input', f'{path}: no topic {topic} in the bag (it has '
+                                  f'{", ".join(names) or "no topics"})')
+    wrong = [msgtype for msgtype in found if msgtype != JOINT_STATE]
+    if wrong:
+        raise IdentificationError('input', f'{path}: {topic} is a {wrong[0]}, expected '
+                                  f'{JOINT_STATE}')
+
+
+def _joint_state_run(path: str | os.PathLike[str], topic: str,
+                     messages: Iterable[tuple[int, bytes]], joint_names: Sequence[str]
+                     ) -> RunData:
+    """RunData of a topic's (receive time [ns], CDR bytes) messages."""
+    decoder = JointStateReader(joint_names)   # its shortcut: names in this order
+    where = f'{path} {topic}'
+    stamps: list[int] = []
+    received: list[int] = []
+    values: list[list[list[float]]] = []
+    for index, (timestamp, raw) in enumerate(messages):
+        sec, nanosec, names, *arrays = _decoded(decoder, raw, index, where)
+        stamps.append(sec * NS_PER_S + nanosec)
+        received.append(timestamp)
+        values.append(_joint_values(names, arrays, joint_names, index, where))
     if not values:
         raise IdentificationError('samples', f'{path}: {topic} has no messages')
     stamps_ns = np.array(stamps, dtype=np.int64)
@@ -296,4 +405,5 @@ def _joint_values(names: Sequence[str], arrays: Sequence[Sequence[float]],
 
 
 __all__ = ['DEFAULT_TOPIC', 'JOINT_STATE', 'ROSBAG2_VERSION', 'STORAGES', 'BagWriter',
-           'bag_messages', 'message_definition', 'read_joint_states', 'typestore']
+           'bag_messages', 'bag_qos', 'message_definition', 'qos_profiles', 'read_joint_states',
+           'type_hash_of', 'typestore']

@@ -16,6 +16,8 @@ class RunData(NamedTuple):
         q, qd, effort: positions [m], velocities [m/s], efforts [N], (N, 3).
         joint_names: the joints, in column order.
         source: where the data came from (for reports).
+        warnings: what reading the file found that a user must know (a recording cut short
+            by a crash: what was recovered); identify reports them.
     """
 
     t: np.ndarray
@@ -24,6 +26,7 @@ class RunData(NamedTuple):
     effort: np.ndarray
     joint_names: tuple[str, ...]
     source: str
+    warnings: tuple[str, ...] = ()
 
 
 __all__ = ['FIELDS', 'UNITS', 'RunData']

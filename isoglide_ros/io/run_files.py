@@ -15,9 +15,12 @@ def read_run(path: str | os.PathLike[str], joint_names: Sequence[str],
              topic: str = DEFAULT_TOPIC) -> RunData:
     """A run from a bag directory (or its .mcap/.db3 file) or a .csv file: RunData.
 
+    A bag folder without metadata.yaml (a recording that was not closed) is read to its
+    last complete chunk, with a warning in the RunData (io.bags.read_joint_states).
+
     Raises:
         IdentificationError: as read_joint_states and read_csv; 'input' for a path that is
-            neither (a bag folder without metadata.yaml says it may not have been closed).
+            neither.
     """
     path = str(path)
     if os.path.isfile(path) and path.lower().endswith('.csv'):
@@ -26,10 +29,10 @@ def read_run(path: str | os.PathLike[str], joint_names: Sequence[str],
         path = os.path.dirname(path) or '.'
     if not os.path.isdir(path):
         raise IdentificationError('input', f'{path}: no such bag directory or CSV file')
-    if not os.path.isfile(os.path.join(path, 'metadata.yaml')):
-        found = glob.glob(os.path.join(path, '*.mcap')) + glob.glob(os.path.join(path, '*.db3'))
-        raise IdentificationError('input', f'{path}: no metadata.yaml: not a rosbag2 directory'
-                                  + (' (a bag whose recording was not closed?)' if found else ''))
+    if not os.path.isfile(os.path.join(path, 'metadata.yaml')) and not (
+            glob.glob(os.path.join(path, '*.mcap')) + glob.glob(os.path.join(path, '*.db3'))):
+        raise IdentificationError('input', f'{path}: no metadata.yaml and no .mcap or .db3 '
+                                  'file: not a rosbag2 directory')
     return read_joint_states(path, joint_names, topic)
 
 

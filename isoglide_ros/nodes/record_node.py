@@ -1,6 +1,7 @@
 """`record` / ``ros2 run isoglide_ros record``: write topics of a running graph to a rosbag2.
 
     record [-o DIR] [--storage mcap|sqlite3] [--duration S] [TOPIC[:TYPE] ...]
+    record --recover DIR
 
 The bag is a standard rosbag2 directory (runlog.BagWriter: metadata.yaml of rosbag2 version
 9 as ROS 2 Jazzy writes it, MCAP by default, sqlite3 on request) that ``ros2 bag info``,
@@ -17,6 +18,13 @@ publisher is, transient local if all are. Default: ``/joint_states``.
 Ctrl-C (SIGINT) or the end of ``--duration`` stops the recording: the storage file is
 finished and metadata.yaml written, so the bag is complete. A bag directory that exists
 already is refused.
+
+What was received is written to the disk at least every FLUSH_PERIOD (io.bags.BagWriter
+.flush: an MCAP chunk closed, flushed and fsync'ed; a sqlite3 transaction committed), so
+that a recorder killed by SIGKILL, the OOM killer or a power loss loses at most about the
+last second. ``identify`` reads such a bag to its last complete chunk (with a warning), and
+``record --recover DIR`` rewrites it as a complete bag (io.recovery.recover_bag; what
+rosbag2's ``ros2 bag reindex`` does for its own bags).
 """
 
 import argparse
@@ -34,12 +42,14 @@ from rclpy.validate_topic_name import InvalidTopicNameException, validate_topic_
 from isoglide_ros.errors import IsoglideError
 from isoglide_ros.nodes.draining import create_draining_subscription
 from isoglide_ros.nodes.run import STOP_TIMEOUT, run
-from isoglide_ros.io.bags import STORAGES, BagWriter
+from isoglide_ros.io.bags import STORAGES, BagWriter, bag_qos
+from isoglide_ros.io.recovery import recover_bag
 
 NAME = 'record'
 DEFAULT_TOPICS = ('/joint_states',)
 DEPTH = 1000            # queued messages per topic at most (a 1 kHz stream: 1 s)
 DISCOVERY_PERIOD = 0.1  # s between looks at the graph for topics not yet subscribed
+FLUSH_PERIOD = 0.5      # s: what was received is on the disk at least this often
 
 
 def message_class(msgtype):
@@ -77,23 +87,6 @@ def write_messages(path, topic, messages, storage='mcap', qos_profiles=()):
     return count
 
 
-def bag_qos(profile):
-    """rclpy's QoSProfile as rosbags' Qos (metadata offered_qos_profiles)."""
-    from rosbags.interfaces import (
-        Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime)
-
-    def duration(value):
-        sec, nsec = divmod(int(value.nanoseconds), 1_000_000_000)
-        return QosTime(sec, nsec)
-
-    return Qos(QosHistory(int(profile.history)), int(profile.depth),
-               QosReliability(int(profile.reliability)), QosDurability(int(profile.durability)),
-               duration(profile.deadline), duration(profile.lifespan),
-               QosLiveliness(int(profile.liveliness)),
-               duration(profile.liveliness_lease_duration),
-               bool(profile.avoid_ros_namespace_conventions))
-
-
 def subscription_qos(publishers):
     """The QoS that receives everything the publishers offer (ros2 bag record's rule)."""
     qos = QoSProfile(depth=DEPTH)
@@ -122,6 +115,7 @@ class RecordNode(Node):
         if self._waiting:
             self._discovery = self.create_timer(DISCOVERY_PERIOD, self._discover)
             self._discover()
+        self.create_timer(FLUSH_PERIOD, self.writer.flush)
         if duration:
             self.create_timer(duration, self._finish)
         self.get_logger().info(f'recording {", ".join(t for t, _ in topics)} into '
@@ -173,7 +167,8 @@ class RecordNode(Node):
 def parse_args(argv):
     parser = argparse.ArgumentParser(
         prog='record', description='Record topics of a running graph into a rosbag2 '
-        'directory (MCAP or sqlite3), as ros2 bag record does. Ctrl-C stops and closes it.')
+        'directory (MCAP or sqlite3), as ros2 bag record does. Ctrl-C stops and closes it; '
+        f'what was received is on the disk at least every {FLUSH_PERIOD:g} s.')
     parser.add_argument('topics', nargs='*', metavar='TOPIC[:TYPE]',
                         help='topics to record, optionally with their type '
                              '(/joint_states:sensor_msgs/msg/JointState); default '
@@ -184,7 +179,15 @@ def parse_args(argv):
                         help='storage plugin (default mcap)')
     parser.add_argument('-d', '--duration', type=float,
                         help='stop after this many seconds [s] (default: until Ctrl-C)')
+    parser.add_argument('--recover', metavar='DIR',
+                        help='rewrite a bag that a crash left unfinished (no metadata.yaml) '
+                        'as a complete bag, in place, from its complete chunks (the original '
+                        'storage file kept as <file>.cut); records nothing')
     args = parser.parse_args(argv)
+    if args.recover:
+        if args.topics or args.output or args.duration is not None:
+            parser.error('--recover DIR takes no topics, --output or --duration')
+        return args
     if args.duration is not None and not args.duration > 0:
         parser.error(f'--duration must be > 0, got {args.duration}')
     topics = []
@@ -210,6 +213,13 @@ def parse_args(argv):
 def main(argv=None):
     argv = sys.argv if argv is None else argv
     args = parse_args(remove_ros_args(argv)[1:])
+    if args.recover:
+        try:
+            print(f'record: {recover_bag(args.recover)}', file=sys.stderr)
+        except (IsoglideError, OSError) as error:   # (IdentificationError is one)
+            print(f'record: {error}', file=sys.stderr)
+            sys.exit(1)
+        return
     nodes = []
 
     class Recorder(RecordNode):

@@ -1,0 +1,88 @@
+"""The identified file checked on a run it was not fitted to (held-out validation, no ROS).
+
+A run held out of the fit is filtered as the fitted ones were (`fit.prepare`, the same
+cut-off and order); per axis the errors L[effort] - Phi pi of the nominal and of the
+identified parameter file are its force errors in the fitted band, their RMS and their
+largest magnitude reported. What a perfect file leaves is the noise there: the run's own
+noise floor (noise.noise_floor, from its raw efforts), plus what the identified parameters'
+uncertainty adds (mean of phi Cov phi^T over the run, phi the rows of the base regressor),
+and the misfit test (noise.misfit_tests, no parameter taken from these data) says whether
+the identified file explains the run to that floor.
+"""
+
+from typing import NamedTuple
+
+import numpy as np
+
+from isoglide_ros.identification.fit import (
+    Identification, RecordedRun, at_gravity, filter_statistics_of, prepare, recorded_pieces,
+    segments)
+from isoglide_ros.identification.noise import Misfit, NoiseFloor, misfit_tests, noise_floor
+from isoglide_ros.identification.physical_parameters import minimum_change
+from isoglide_ros.identification.regressor import barycentric
+from isoglide_ros.model.types import FloatArray
+
+
+class Validation(NamedTuple):
+    """The nominal and the identified file on a held-out run.
+
+    Attributes:
+        source: where the run came from.
+        t: (N,) times of the samples compared [s] (each segment's filter start-up trimmed).
+        effort: (N, 3) filtered measured efforts [N].
+        predicted_nominal, predicted_identified: (N, 3) the files' filtered forces [N].
+        rms_nominal, rms_identified: (3,) RMS force error per axis [N].
+        worst_nominal, worst_identified: (3,) largest |force error| per axis [N].
+        noise: the run's NoiseFloor.
+        misfit: per axis the misfit test of the identified file's error.
+        warnings: what reading the run found, and the failed misfit tests.
+    """
+
+    source: str
+    t: FloatArray
+    effort: FloatArray
+    predicted_nominal: FloatArray
+    predicted_identified: FloatArray
+    rms_nominal: FloatArray
+    rms_identified: FloatArray
+    worst_nominal: FloatArray
+    worst_identified: FloatArray
+    noise: NoiseFloor
+    misfit: tuple[Misfit, ...]
+    warnings: tuple[str, ...]
+
+
+def validate(result: Identification, run: RecordedRun) -> Validation:
+    """The nominal and the identified file of `result` on the held-out `run`.
+
+    Raises:
+        IdentificationError: as fit.prepare ('samples', 'data').
+    """
+    nominal, params = result.nominal, result.params
+    tilted = tuple(params.gravity) != tuple(nominal.gravity)
+    s = result.samples
+    samples = prepare(nominal, run, s.cutoff, s.order, segments(nominal, run, tilted))
+    Phi = at_gravity(samples, params.gravity, nominal.gravity)
+    identified = Phi @ barycentric(params)
+    predicted_nominal = samples.Phi @ barycentric(nominal)
+    M, _ = minimum_change(nominal, result.base)
+    rows = Phi @ M                                    # d forces / d theta, (N, 3, r)
+    spread = np.einsum('njk,kl,njl->j', rows, result.fit.covariance, rows) / len(rows)
+    floor = noise_floor([values[2] for _, values in recorded_pieces(run)[0]])
+    error = samples.effort - identified
+    misfit = misfit_tests(error, floor, filter_statistics_of(samples), 0,
+                          extra_variance=spread)
+    where = f' on held-out run {run.source}'
+    warnings = tuple(getattr(run, 'warnings', ())) + tuple(
+        m.warning(where) for m in misfit if m.failed)
+    nominal_error = samples.effort - predicted_nominal
+    return Validation(run.source, samples.t, samples.effort, predicted_nominal, identified,
+                      _rms(nominal_error), _rms(error), np.abs(nominal_error).max(axis=0),
+                      np.abs(error).max(axis=0), floor, misfit, warnings)
+
+
+def _rms(error: FloatArray) -> FloatArray:
+    return np.sqrt(np.mean(error ** 2, axis=0))
+
+
+__all__ = ['Validation', 'validate']
