@@ -11,9 +11,11 @@ sequence of acts (--acts):
                 trajectory node publishing the feedforward itself), beside the shortest
                 quintic within the same ratings; the force plot with the limit lines.
   tuning        the simulator plays a real robot off the nominal file (payload, friction);
-                an excitation is played and recorded (record), identify writes
-                identified.yaml; the paper's path with the nominal file, the identified one
-                and the PD alone, tracking errors side by side.
+                an excitation is played and recorded (record); the paper's path with the
+                nominal file, recorded too, is the held-out run: identify writes
+                identified.yaml from the excitation and validates it on that other move;
+                then the paper's path with the identified file and the PD alone, tracking
+                errors side by side.
 
 Where the executables come from (--nodes):
   installed  the package found by ament_index (a sourced colcon install, `ros2 run`);
@@ -368,8 +370,10 @@ SHORT_EXCITATION: dict[str, Any] = {'period': 6.0, 'periods': 1}   # --short (te
 def act_tuning(demo: Demo) -> ActResult:
     """Act 3: tune the parameter file from the robot's own log. The simulator plays a real
     robot off the nominal file (payload, masses, friction, noisy drives); the trajectory node
-    plays an excitation, `record` logs joint_states, `identify` writes identified.yaml; then
-    the paper's path with the nominal file, the identified one, and the PD alone."""
+    plays an excitation and `record` logs joint_states; the paper's path with the nominal
+    file is recorded too, a second, different move: `identify` fits the excitation, writes
+    identified.yaml and validates it on that held-out move; then the paper's path with the
+    identified file, and the PD alone."""
     import yaml
     from trajectory_msgs.msg import JointTrajectory
 
@@ -381,6 +385,7 @@ def act_tuning(demo: Demo) -> ActResult:
     nominal_file = str(Path(demo.params_file).with_name(TUNING_FILE))
     out = demo.output
     excitation_file, bag = out / 'excitation.yaml', out / 'tuning_run'
+    held_out = out / 'tuning_check'
     identified = out / 'identified.yaml'
     demo.progress('tuning: designing the excitation ...')
     short = demo.args.duration == SHORT_DURATION
@@ -393,28 +398,35 @@ def act_tuning(demo: Demo) -> ActResult:
     # the drives gave), so the identification is as good
     run_move(demo, 'excitation', 'tuning_excitation', goal, params_file=nominal_file, bag=bag,
              attempts=1)
-    demo.progress('tuning: identifying ...')
-    began = time.monotonic()
-    result, report = run_identification(str(bag), nominal_file, str(identified),
-                                        plot=str(out / 'identified_forces.png'))
-    identify_s = time.monotonic() - began
     runs = {}
-    for key, params_file, feedforward in (('nominal', nominal_file, True),
-                                          ('identified', str(identified), True),
-                                          ('PD alone', nominal_file, False)):
+    checks = (('nominal', nominal_file, True), ('identified', str(identified), True),
+              ('PD alone', nominal_file, False))
+    identify_s = 0.0
+    for key, params_file, feedforward in checks:
+        if key == 'identified':
+            demo.progress('tuning: identifying, validating on the held-out move ...')
+            began = time.monotonic()
+            result, report = run_identification(str(bag), nominal_file, str(identified),
+                                                plot=str(out / 'identified_forces.png'),
+                                                validate=[str(held_out)])
+            identify_s = time.monotonic() - began
         overrides: dict[str, dict[str, Any]] = {
             'simulator_node': {'feedforward': feedforward},
             'trajectory_node': {'duration': TUNING_MOVE}}
         recording, start, end = run_move(demo, f'check ({key})', f'tuning_{key[:2].lower()}',
                                          P2, overrides, params_file=params_file,
-                                         hold=min(CHECK_HOLD, demo.args.hold))
+                                         hold=min(CHECK_HOLD, demo.args.hold),
+                                         bag=held_out if key == 'nominal' else None)
         runs[key] = demo_report.MoveRun(recording, start, end, demo.args.settle)
-    summary = demo_report.TuningSummary(excitation, condition, bag, result, identify_s)
+    summary = demo_report.TuningSummary(excitation, condition, bag, result, identify_s,
+                                        held_out)
     files = [(excitation_file, 'the excitation (JointTrajectory, for ros2 topic pub)'),
-             (bag, 'the run recorded by record (rosbag2, MCAP)'),
+             (bag, 'the run recorded by record (rosbag2, MCAP): fitted'),
+             (held_out, 'the paper\'s path with the nominal file, recorded by record: held '
+              'out, the identified file validated on it'),
              (identified, 'the identified parameter file'),
              (out / 'identified_forces.png', 'measured vs predicted forces, nominal and '
-              'identified')]
+              'identified, on the fitted and the held-out run')]
     files += demo_report.write_tuning_outputs(runs, out)
     return ActResult(lambda: demo_report.print_tuning_table(summary, runs, report), files)
 

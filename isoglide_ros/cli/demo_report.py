@@ -197,23 +197,31 @@ def write_time_optimal_outputs(run: MoveRun, params: 'RobotParams',
 
 
 class TuningSummary:
-    """What act 3 did before its check moves: the excitation, the bag, the identification."""
+    """What act 3 did besides its check moves: the excitation, the bags (the fitted run and
+    the held-out one), the identification."""
 
     def __init__(self, excitation: 'FourierExcitation', condition: float, bag: Path,
-                 result: 'Identification', identify_s: float) -> None:
+                 result: 'Identification', identify_s: float, held_out: Path) -> None:
         self.excitation, self.condition, self.bag = excitation, condition, bag
-        self.result, self.identify_s = result, identify_s
+        self.result, self.identify_s, self.held_out = result, identify_s, held_out
 
 
 def print_tuning_table(summary: TuningSummary, runs: Mapping[str, MoveRun], report: str) -> None:
-    """Act 3's tables: the identification report, the tracking errors with each file."""
+    """Act 3's tables: the identification report (with the held-out check), the tracking
+    errors with each file."""
     result = summary.result
     print(f'\ntuning: the simulator plays a real robot off the nominal file (payload, masses, '
           f'friction, drives measuring with noise)\nexcitation: Fourier series, '
           f'{summary.excitation.harmonics} harmonics, {summary.excitation.duration:g} s, '
           f'condition number {summary.condition:.1f}; recorded by record in {summary.bag}; '
-          f'identified in {summary.identify_s:.1f} s\n')
+          f'held out: the paper\'s path with the nominal file, recorded in '
+          f'{summary.held_out}; identified and validated in {summary.identify_s:.1f} s\n')
     print(report)
+    for v in result.validations:
+        print(f'\nheld-out move (not fitted), RMS force error: nominal file '
+              f'{", ".join(f"{x:.2f}" for x in v.rms_nominal)} N -> identified file '
+              f'{", ".join(f"{x:.2f}" for x in v.rms_identified)} N (noise floor '
+              f'{", ".join(f"{m.floor:.2f}" for m in v.misfit)} N)')
     print(f'\nthe paper\'s path P1 -> P2 in {next(iter(runs.values())).duration:g} s on the '
           'real robot, with each parameter file:')
     print_errors({f'{label} file + PD' if label != 'PD alone' else 'PD alone, real robot': run

@@ -38,7 +38,8 @@ import yaml
 from isoglide_ros.errors import IdentificationError, WorkspaceError
 from isoglide_ros.identification.gravity import GravityFit, fit_with_gravity
 from isoglide_ros.identification.noise import (
-    FilterStatistics, Misfit, NoiseFloor, filter_statistics, misfit_tests, noise_floor)
+    FilterStatistics, Misfit, NoiseFloor, filter_statistics, friction_noise, misfit_tests,
+    noise_floor)
 from isoglide_ros.identification.physical_parameters import (
     minimum_change, params_from_barycentric, physical_parameters, scales)
 from isoglide_ros.identification.regressor import (
@@ -180,10 +181,12 @@ class Identification(NamedTuple):
             forces are the fitted ones.
         warnings: tuple of strings; source: where the runs came from ('; '-joined).
         noise: the NoiseFloor of the fitted runs (from their raw efforts, not the fit).
-        misfit: per axis the noise.Misfit test of the fit's residual against it.
+        misfit: per axis the noise.Misfit test of the fit's residual against it (and
+            against what the velocity noise adds through the friction law).
         gravity: the GravityFit (fit_gravity), else None.
         sources: each fitted run's source, in the order of samples.run.
         validations: a validation.Validation per held-out run.
+        velocity_noise: the NoiseFloor of the fitted runs' velocities [m/s].
     """
 
     params: RobotParams
@@ -208,6 +211,7 @@ class Identification(NamedTuple):
     gravity: GravityFit | None = None
     sources: tuple[str, ...] = ()
     validations: tuple['Validation', ...] = ()
+    velocity_noise: NoiseFloor | None = None
 
     @property
     def misfits(self) -> tuple[str, ...]:
@@ -471,7 +475,6 @@ def identify(nominal: RobotParams, runs: RecordedRun | Sequence[RecordedRun],
     pieces = [segments(nominal, run, fit_gravity) for run in runs]
     samples = combine([prepare(nominal, run, cutoff, order, p)
                        for run, p in zip(runs, pieces)], sources)
-    floor = noise_floor([values[2] for run in runs for _, values in recorded_pieces(run)[0]])
     peak = np.abs(samples.qd).max(0)
     if not peak.max() >= MIN_SPEED:
         raise IdentificationError('excitation', f'{"; ".join(sources)}: the robot does not '
@@ -506,8 +509,10 @@ def identify(nominal: RobotParams, runs: RecordedRun | Sequence[RecordedRun],
     predicted = at_gravity(samples, params.gravity, nominal.gravity) @ pi_file
     predicted_nominal = samples.Phi @ barycentric(nominal)
     theta_nominal = base.B @ barycentric(nominal)
+    floor, velocity, through_friction = recorded_noise(runs, params)
     misfit = misfit_tests(residual, floor, filter_statistics_of(samples),
-                          len(result.theta) + (2 if gravity is not None else 0))
+                          len(result.theta) + (2 if gravity is not None else 0),
+                          extra_variance=samples.noise_gain * through_friction)
     notes = [w for run in runs for w in getattr(run, 'warnings', ())]
     warnings = notes + _warnings(result, base, theta_nominal, constraints, shift, bias_cutoff,
                                  cutoff) + [m.warning() for m in misfit if m.failed]
@@ -516,13 +521,26 @@ def identify(nominal: RobotParams, runs: RecordedRun | Sequence[RecordedRun],
         _rms(samples.effort - predicted_nominal), _rms(samples.effort - predicted),
         predicted_nominal, predicted, constraints, bias_cutoff, shift,
         _reproduction(params, M @ theta + c, samples), tuple(warnings), '; '.join(sources),
-        floor, misfit, gravity, sources)
+        floor, misfit, gravity, sources, velocity_noise=velocity)
     if not held_out:
         return identification
     from isoglide_ros.identification.validation import validate   # (it uses this module)
     validations = tuple(validate(identification, run) for run in held_out)
     return identification._replace(validations=validations, warnings=identification.warnings
                                    + tuple(w for v in validations for w in v.warnings))
+
+
+def recorded_noise(runs: Sequence[RecordedRun], params: RobotParams
+                   ) -> tuple[NoiseFloor, NoiseFloor, FloatArray]:
+    """The noise of the runs' raw samples (noise.noise_floor): (of the efforts, of the
+    velocities, the variance per sample [N^2] that the velocity noise adds through the
+    friction law of `params`, noise.friction_noise)."""
+    pieces = [piece for run in runs for piece in recorded_pieces(run)[0]]
+    efforts = noise_floor([(t, values[2]) for t, values in pieces])
+    velocities = noise_floor([(t, values[1]) for t, values in pieces])
+    through_friction = friction_noise([values[1] for _, values in pieces], velocities.sigma,
+                                      *params.friction_constants)
+    return efforts, velocities, through_friction
 
 
 def as_runs(runs: RecordedRun | Sequence[RecordedRun]) -> list[RecordedRun]:
@@ -658,4 +676,5 @@ __all__ = ['CUTOFF', 'FILTER_ORDER', 'MAX_CONDITION', 'MIN_SAMPLES', 'MIN_SPEED'
            'MISFIT_WARNING', 'RATE_TOLERANCE', 'WARN_BIAS_SIGMA', 'WARN_CONDITION',
            'WARN_RELATIVE_STD', 'Fit', 'Identification', 'RecordedRun', 'Samples', 'Segment',
            'as_runs', 'at_gravity', 'combine', 'filter_statistics_of', 'fit', 'identify',
-           'prepare', 'recorded_pieces', 'relative_std', 'segments', 'write_params_file']
+           'prepare', 'recorded_noise', 'recorded_pieces', 'relative_std', 'segments',
+           'write_params_file']

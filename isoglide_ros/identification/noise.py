@@ -7,9 +7,18 @@ differences of neighbouring samples: the second difference d_k = e_{k-1} - 2 e_k
 of white noise of standard deviation sigma has the standard deviation sqrt(6) sigma, while
 a drive force that varies at the excitation's frequencies (below a few Hz) contributes
 F'' h^2 (h the sampling step: ~0.004 N at 500 Hz for the default robot's 100 N at 0.5 Hz).
-The estimate is robust, 1.4826 median |d - median d| / sqrt(6): the few samples where
-Coulomb friction turns the force around within a sample (a jump of twice the Coulomb force)
-do not move it.
+Samples at uneven times take the second divided difference instead (the combination of
+three neighbours that cancels a constant and a slope), scaled to unit noise: the same
+estimate on a uniform grid. It is robust, 1.4826 median |d - median d| over its noise
+scale: the few samples where Coulomb friction turns the force around within a sample (a
+jump of twice the Coulomb force) do not move it.
+
+The velocities are measured too, and the model turns their noise into force through its
+steepest term, the Coulomb friction near rest: slope coulomb / velocity_band (6000 N per
+m/s for 6 N over the default 1 mm/s band), so 1e-4 m/s of velocity noise on a robot at rest
+reads as 0.6 N of force noise, which no effort measurement shows. Its share,
+mean((d friction / d qd)^2) sigma_qd^2 per axis over the run (sigma_qd the velocities' noise
+floor, estimated as the efforts'), is added to the effort noise's.
 
 The misfit test compares the fit's residual r_j on axis j, in the fitted band (the zero-phase
 filter L of `fit.prepare`), with what this noise explains there. Under the hypothesis that
@@ -33,7 +42,7 @@ distribution: with MISFIT_LEVEL = 1e-3 per axis, a robot that the model explains
 the warning once in 1000 axis-runs. What the test assumes and cannot check: white noise (a
 drive whose noise is larger at low frequencies than at high ones fails it although the
 model is right; one whose noise is larger at high frequencies passes a misfit it should
-catch) and samples of the efforts at their own times.
+catch) and samples of the efforts at the times of the positions.
 """
 
 import math
@@ -57,14 +66,15 @@ RESPONSE_POINTS = 16384   # frequencies on which the filter's statistics are com
 LIKELY_CAUSES = ('geometry (link lengths, rail or joint offsets)',
                  'the mounting (a tilted base: try --fit-gravity)',
                  'an unmodelled load (cables, a tool, a hose)',
-                 "a drive's torque constant (the effort's scale)")
+                 "a drive's torque constant (the effort's scale)",
+                 'efforts and positions sampled at other instants (a delay)')
 
 
 class NoiseFloor(NamedTuple):
-    """The efforts' noise per axis, from neighbouring-sample differences of the raw efforts.
+    """A signal's noise per axis, from neighbouring-sample differences of its raw samples.
 
     Attributes:
-        sigma: (3,) standard deviation of the effort noise per sample [N].
+        sigma: (3,) standard deviation of the noise per sample [N for efforts].
         differences: how many second differences the estimate used (all runs).
         dof: (3,) its degrees of freedom as a variance estimate (m_j of the module).
     """
@@ -129,25 +139,50 @@ class Misfit(NamedTuple):
                 + '; '.join(LIKELY_CAUSES))
 
 
-def noise_floor(efforts: Sequence[FloatArray]) -> NoiseFloor:
-    """The noise floor of the efforts of gap-free pieces of runs (each (n, 3), samples in
-    time order, as recorded: not interpolated).
+def noise_floor(pieces: Sequence[tuple[FloatArray, FloatArray]]) -> NoiseFloor:
+    """The noise floor of a signal recorded in gap-free pieces: (t (n,) [s], values (n, 3))
+    each, samples in time order as recorded (not interpolated).
 
     Returns:
-        NoiseFloor. On an axis whose second differences are mostly 0 (an effort quantized
-        coarser than its noise) sigma comes from their RMS instead of their median; it is 0
-        only for an effort that changes linearly (exact, noise-free data).
+        NoiseFloor. On an axis whose differences are mostly 0 (a signal quantized coarser
+        than its noise) sigma comes from their RMS instead of their median; it is 0 only for
+        a signal that changes linearly (exact, noise-free data).
     """
-    differences = [np.diff(np.asarray(e, dtype=float), 2, axis=0) for e in efforts
-                   if len(e) >= 3]
+    differences = [_unit_differences(np.asarray(t, dtype=float), np.asarray(v, dtype=float))
+                   for t, v in pieces if len(t) >= 3]
     if not differences:
         return NoiseFloor(np.full(3, math.nan), 0, 0.0)
     d = np.concatenate(differences)
     spread = MAD_SCALE * np.median(np.abs(d - np.median(d, axis=0)), axis=0)
-    # an effort quantized coarser than its noise has mostly zero differences: their RMS
+    # a signal quantized coarser than its noise has mostly zero differences: their RMS
     rms = np.sqrt(np.mean(d ** 2, axis=0))
-    sigma = np.where(spread > 0, spread, rms) / math.sqrt(DIFFERENCE_VARIANCE)
+    sigma = np.where(spread > 0, spread, rms)
     return NoiseFloor(sigma, len(d), MAD_EFFICIENCY * len(d) / DIFFERENCE_CORRELATION)
+
+
+def _unit_differences(t: FloatArray, values: FloatArray) -> FloatArray:
+    """Second divided differences of rows `values` at times t, each scaled so that white
+    noise of unit variance gives unit variance ((n - 2, 3)); on a uniform grid (e_{k-1} -
+    2 e_k + e_{k+1}) / sqrt(6)."""
+    h1, h2 = np.diff(t)[:-1], np.diff(t)[1:]
+    weights = np.stack([1.0 / (h1 * (h1 + h2)), -1.0 / (h1 * h2), 1.0 / (h2 * (h1 + h2))])
+    weights /= np.sqrt((weights ** 2).sum(axis=0))
+    return (weights[0][:, None] * values[:-2] + weights[1][:, None] * values[1:-1]
+            + weights[2][:, None] * values[2:])
+
+
+def friction_noise(velocities: Sequence[FloatArray], sigma: FloatArray,
+                   coulomb: Sequence[float], viscous: Sequence[float],
+                   band: Sequence[float]) -> FloatArray:
+    """(3,) the variance [N^2] per sample that velocity noise `sigma` (3,) [m/s] adds to the
+    model's forces through the friction law coulomb tanh(qd / band) + viscous qd, averaged
+    over the recorded velocities ((n, 3) arrays [m/s])."""
+    qd = np.concatenate([np.asarray(v, dtype=float) for v in velocities])
+    band_ = np.asarray(band, dtype=float)
+    slope = (np.asarray(coulomb) / band_ * (1.0 - np.tanh(qd / band_) ** 2)
+             + np.asarray(viscous))
+    out: FloatArray = np.mean(slope ** 2, axis=0) * np.nan_to_num(np.asarray(sigma)) ** 2
+    return out
 
 
 def filter_statistics(sos: FloatArray, rate: float) -> FilterStatistics:
@@ -169,8 +204,9 @@ def misfit_tests(residual: FloatArray, floor: NoiseFloor, statistics: FilterStat
         statistics: the filter's FilterStatistics.
         parameters: how many parameters the fit took from these data (0: a held-out run).
         level: the significance level per axis.
-        extra_variance: (3,) mean square [N^2] that the residual holds beyond the noise when
-            the model is right (a held-out run: the identified parameters' uncertainty),
+        extra_variance: (3,) mean square [N^2] in the band that the residual holds beyond
+            the effort noise when the model is right (the velocity noise through the
+            friction law; on a held-out run, the identified parameters' uncertainty too),
             added to the floor.
     """
     n = len(residual)
@@ -195,4 +231,4 @@ def misfit_tests(residual: FloatArray, floor: NoiseFloor, statistics: FilterStat
 
 
 __all__ = ['LIKELY_CAUSES', 'MISFIT_LEVEL', 'FilterStatistics', 'Misfit', 'NoiseFloor',
-           'filter_statistics', 'misfit_tests', 'noise_floor']
+           'filter_statistics', 'friction_noise', 'misfit_tests', 'noise_floor']

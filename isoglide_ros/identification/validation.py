@@ -7,7 +7,8 @@ largest magnitude reported. What a perfect file leaves is the noise there: the r
 noise floor (noise.noise_floor, from its raw efforts), plus what the identified parameters'
 uncertainty adds (mean of phi Cov phi^T over the run, phi the rows of the base regressor),
 and the misfit test (noise.misfit_tests, no parameter taken from these data) says whether
-the identified file explains the run to that floor.
+the identified file explains the run to that floor (with the velocity noise's share through
+the friction law, as for the fitted runs).
 """
 
 from typing import NamedTuple
@@ -15,9 +16,9 @@ from typing import NamedTuple
 import numpy as np
 
 from isoglide_ros.identification.fit import (
-    Identification, RecordedRun, at_gravity, filter_statistics_of, prepare, recorded_pieces,
+    Identification, RecordedRun, at_gravity, filter_statistics_of, prepare, recorded_noise,
     segments)
-from isoglide_ros.identification.noise import Misfit, NoiseFloor, misfit_tests, noise_floor
+from isoglide_ros.identification.noise import Misfit, NoiseFloor, misfit_tests
 from isoglide_ros.identification.physical_parameters import minimum_change
 from isoglide_ros.identification.regressor import barycentric
 from isoglide_ros.model.types import FloatArray
@@ -68,10 +69,10 @@ def validate(result: Identification, run: RecordedRun) -> Validation:
     M, _ = minimum_change(nominal, result.base)
     rows = Phi @ M                                    # d forces / d theta, (N, 3, r)
     spread = np.einsum('njk,kl,njl->j', rows, result.fit.covariance, rows) / len(rows)
-    floor = noise_floor([values[2] for _, values in recorded_pieces(run)[0]])
+    floor, _, through_friction = recorded_noise([run], params)
     error = samples.effort - identified
     misfit = misfit_tests(error, floor, filter_statistics_of(samples), 0,
-                          extra_variance=spread)
+                          extra_variance=spread + samples.noise_gain * through_friction)
     where = f' on held-out run {run.source}'
     warnings = tuple(getattr(run, 'warnings', ())) + tuple(
         m.warning(where) for m in misfit if m.failed)
