@@ -28,7 +28,7 @@ platform with E; only links 2 and 3 rotate (inertia about the joint axis through
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 
 import numpy as np
@@ -493,6 +493,34 @@ def arm_status(robot, q):
         with np.errstate(invalid='ignore'):
             sphi[:, j] = np.where(g.reach > 0, g.sin_phi2.c[0], np.nan)
     return (reach[0], sphi[0]) if single else (reach, sphi)
+
+
+# ----------------------------------------------------------------------------------------
+# What a real robot adds: drive friction, a mounting that is not level, a geometry off the file
+# ----------------------------------------------------------------------------------------
+def friction(qd, coulomb, viscous, band):
+    """Friction force of each slider [N], (N, 3): coulomb tanh(qd / band) + viscous qd per
+    axis (the package's friction law, written out); coulomb, viscous, band of shape (3,)."""
+    qd = np.asarray(qd, float)
+    return (np.asarray(coulomb, float) * np.tanh(qd / np.asarray(band, float))
+            + np.asarray(viscous, float) * qd)
+
+
+def tilted(gravity, axis, degrees):
+    """The gravity vector of a base turned by `degrees` about the unit vector `axis`:
+    R g with R = cos t I + sin t [axis]x + (1 - cos t) axis axis^T (Rodrigues' matrix)."""
+    n = np.asarray(axis, float) / np.linalg.norm(axis)
+    t = math.radians(degrees)
+    cross = np.array([[0.0, -n[2], n[1]], [n[2], 0.0, -n[0]], [-n[1], n[0], 0.0]])
+    R = math.cos(t) * np.eye(3) + math.sin(t) * cross + (1.0 - math.cos(t)) * np.outer(n, n)
+    return tuple(float(v) for v in R @ np.asarray(gravity, float))
+
+
+def with_arm(robot, j, **changes):
+    """`robot` with arm j's fields changed (l3=..., rail=(u, w), ...)."""
+    arms = list(robot.arms)
+    arms[j] = replace(arms[j], **changes)
+    return replace(robot, arms=tuple(arms))
 
 
 # ----------------------------------------------------------------------------------------
