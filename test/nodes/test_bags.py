@@ -16,7 +16,7 @@ from isoglide_ros.cli import identify as identify_cli
 from isoglide_ros.errors import IdentificationError
 from isoglide_ros.nodes.convert import joint_state
 from isoglide_ros.nodes.record_node import write_messages
-from isoglide_ros.io.bags import JOINT_STATE, BagWriter, bag_messages
+from isoglide_ros.io.bags import JOINT_STATE, BagWriter, bag_messages, message_definition
 from isoglide_ros.io.run_files import read_run
 
 NAMES = ('q_a', 'q_b', 'q_c')
@@ -221,3 +221,112 @@ def test_a_bag_reads_every_shape_of_joint_state(tmp_path, rng):
     np.testing.assert_allclose(run.t, np.arange(300) * 2e-3, rtol=0, atol=1e-12)   # < 1 ns
     for got, want in zip((run.q, run.qd, run.effort), np.moveaxis(expected, 1, 0)):
         np.testing.assert_array_equal(got, want)
+
+
+# --- a recording cut short ---------------------------------------------------------------------
+
+WRITER = '''
+import sys, time
+from isoglide_ros.io.bags import JOINT_STATE, BagWriter
+from isoglide_ros.io.cdr import JointStateWriter
+path, storage = sys.argv[1], sys.argv[2]
+cdr = JointStateWriter(('q_a', 'q_b', 'q_c'))
+with BagWriter(path, storage) as bag:
+    bag.add_topic('/joint_states', JOINT_STATE)
+    k = 0
+    while True:
+        stamp = 1_750_000_000_000_000_000 + 2_000_000 * k
+        bag.write('/joint_states', stamp, cdr.write(*divmod(stamp, 10 ** 9), (k, k, k),
+                                                   (0.0, 0.0, 0.0), (1.0, 2.0, 3.0)))
+        k += 1
+        if k % 250 == 0:
+            bag.flush()
+            print('flushed', k, flush=True)
+        if k > 1000:
+            time.sleep(0.001)        # (messages after the last flush: lost by the kill)
+'''
+
+
+def killed_recording(tmp_path, storage):
+    """A bag whose writer was killed by SIGKILL after 1000 flushed messages and more
+    written: (the bag, the messages flushed when it died)."""
+    import signal
+    import subprocess
+    import time
+    path = tmp_path / 'bag'
+    process = subprocess.Popen([sys.executable, '-c', WRITER, str(path), storage],
+                               stdout=subprocess.PIPE, text=True, start_new_session=True)
+    flushed = 0
+    deadline = time.monotonic() + 60
+    while flushed < 1000 and time.monotonic() < deadline:
+        flushed = int(process.stdout.readline().split()[1])
+    time.sleep(0.3)                                  # more messages, unflushed
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+    flushed = max([flushed] + [int(line.split()[1]) for line in process.stdout])
+    assert process.returncode == -signal.SIGKILL and flushed >= 1000
+    assert not (path / 'metadata.yaml').exists()
+    return path, flushed
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_a_killed_recording_is_read_to_its_last_flush_and_recovered(tmp_path, storage):
+    """BagWriter.flush, then SIGKILL: identify's reader gets every message up to the last
+    flush (a warning says the bag was not closed), `record --recover` rewrites a complete
+    bag that rosbags' reader opens, message for message, and keeps the cut original."""
+    from rosbags.rosbag2 import Reader
+
+    from isoglide_ros.io.recovery import recover_bag
+    path, flushed = killed_recording(tmp_path, storage)
+    run = read_run(path, NAMES)
+    assert len(run.t) == flushed and (run.q[:, 0] == np.arange(flushed)).all()
+    (warning,) = run.warnings
+    assert 'not closed' in warning and f'{flushed} messages' in warning
+    assert 'record --recover' in warning
+    text = recover_bag(path)
+    assert f'recovered {flushed} messages' in text
+    with Reader(path) as reader:
+        (connection,) = reader.connections
+        assert connection.msgtype == JOINT_STATE and reader.message_count == flushed
+        assert connection.digest == message_definition(JOINT_STATE)[1]
+        raws = [bytes(raw) for _, _, raw in reader.messages()]
+    again = read_run(path, NAMES)
+    assert again.warnings == ()
+    for a, b in zip(run[:4], again[:4]):
+        np.testing.assert_array_equal(a, b)
+    assert len(raws) == flushed
+    suffix = '.mcap' if storage == 'mcap' else '.db3'
+    assert (path / f'bag{suffix}.cut').exists()
+    with pytest.raises(IdentificationError, match='the bag is complete'):
+        recover_bag(path)
+
+
+def test_a_cut_mcap_keeps_its_complete_chunks(tmp_path, rng):
+    """An MCAP file cut inside its last chunk (a crash while writing it): the chunks before
+    it are read, the bytes after them counted as lost; a file cut before any chunk, or
+    empty, holds nothing to read: an 'input' error that says so."""
+    import shutil
+    with BagWriter(tmp_path / 'whole') as bag:
+        bag.add_topic('/joint_states', JOINT_STATE)
+        for k, (stamp, msg) in enumerate(random_states(rng, 600)):
+            bag.write('/joint_states', stamp, serialize_message(msg))
+            if k in (199, 399):
+                bag.flush()
+        whole = (tmp_path / 'whole' / 'whole.mcap').read_bytes()
+        bag.flush()
+        flushed = (tmp_path / 'whole' / 'whole.mcap').read_bytes()
+    inside = len(whole) + (len(flushed) - len(whole)) // 2     # in the last chunk's record
+    for name, data, count in (('cut', flushed[:inside], 400), ('before', whole[:200], 0),
+                              ('empty', b'', 0)):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / f'{name}.mcap').write_bytes(data)
+        if count:
+            run = read_run(tmp_path / name, NAMES)
+            assert len(run.t) == count
+            assert 'bytes at its end hold no complete record (lost)' in run.warnings[0]
+        else:
+            with pytest.raises(IdentificationError) as error:
+                read_run(tmp_path / name, NAMES)
+            assert error.value.kind == 'input'
+            assert 'empty' in str(error.value) or 'no complete message' in str(error.value)
+    shutil.rmtree(tmp_path / 'whole')

@@ -1,6 +1,8 @@
 """The record executable on a live graph: it records what a node publishes and closes the bag
-on SIGINT (or at the end of --duration); what it wrote reads back, message for message."""
+on SIGINT (or at the end of --duration); what it wrote reads back, message for message; killed
+by SIGKILL, it leaves what it flushed, which identify reads and record --recover rewrites."""
 
+import os
 import sys
 
 import numpy as np
@@ -12,6 +14,7 @@ from isoglide_ros.io.bags import bag_messages
 from isoglide_ros.io.run_files import read_run
 
 NAMES = ('q_a', 'q_b', 'q_c')
+CONFIG = os.path.join(os.path.dirname(__file__), '..', '..', 'config', 'isoglide_t3.yaml')
 
 
 def record_command(*args):
@@ -91,3 +94,48 @@ def test_a_bad_topic_or_type_is_a_usage_error_and_leaves_no_folder(tmp_path):
                                 capture_output=True, text=True, timeout=60)
         assert result.returncode == 2 and reason in result.stderr, result.stderr
         assert not (tmp_path / 'bag').exists()
+
+
+def test_a_killed_record_loses_at_most_its_last_flush(tmp_path, node_graph, capsys):
+    """SIGKILL to record's process group mid-run (a power loss, the OOM killer): no
+    metadata.yaml, but its chunks were flushed every FLUSH_PERIOD: identify reads them with
+    a warning, and `record --recover` rewrites a complete bag that rosbags opens, holding
+    every message of them. The last one was received within 2 s of the kill (FLUSH_PERIOD,
+    0.5 s, plus what a busy machine delays the recorder's timer by)."""
+    import subprocess
+    import time
+
+    from rosbags.rosbag2 import Reader
+
+    from isoglide_ros.cli import identify as identify_cli
+    from isoglide_ros.io.recovery import Message, scan_bag
+    from isoglide_ros.nodes.record_node import FLUSH_PERIOD
+    assert FLUSH_PERIOD <= 1.0
+    bag = tmp_path / 'bag'
+    simulator = node_graph.start('simulator_node')
+    assert wait_for(simulator, 'braked until', 20), simulator.output()
+    recorder = node_graph.start_command('record', record_command('-o', str(bag)))
+    assert wait_for(recorder, 'subscribed to /joint_states', 20), recorder.output()
+    wait_for(recorder, 'never printed', 3.0)        # ~1500 messages at 500 Hz
+    recorder.kill()                                  # SIGKILL to its process group
+    killed_at = time.time_ns()
+    assert recorder.returncode == -9 and not (bag / 'metadata.yaml').exists()
+    run = read_run(bag, NAMES)
+    assert len(run.t) > 250 and 'not closed' in run.warnings[0], run.warnings
+    last = max(item.timestamp for scan in scan_bag(bag) for item in scan
+               if isinstance(item, Message))
+    print(f'\nkilled record: {len(run.t)} messages read back, the last received '
+          f'{(killed_at - last) * 1e-9:.2f} s before the kill')
+    assert killed_at - last < 2e9, (killed_at - last) * 1e-9
+    status = identify_cli.main(['--bag', str(bag), '--params-file', CONFIG,
+                                '--output', str(tmp_path / 'identified.yaml')])
+    err = capsys.readouterr().err
+    assert 'identify: warning:' in err and 'not closed' in err
+    assert status == 6 and 'does not move' in err    # read: the simulator stood still
+    result = subprocess.run(record_command('--recover', str(bag)), capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert f'recovered {len(run.t)} messages' in result.stderr
+    with Reader(bag) as reader:
+        assert reader.message_count == len(run.t)
+    assert check_bag(bag, 'mcap', least=250) == len(run.t)
