@@ -124,8 +124,9 @@ def test_a_killed_record_loses_at_most_its_last_flush(tmp_path, node_graph, caps
     assert len(run.t) > 250 and 'not closed' in run.warnings[0], run.warnings
     last = max(item.timestamp for scan in scan_bag(bag) for item in scan
                if isinstance(item, Message))
-    print(f'\nkilled record: {len(run.t)} messages read back, the last received '
-          f'{(killed_at - last) * 1e-9:.2f} s before the kill')
+    with capsys.disabled():
+        print(f'\nkilled record: {len(run.t)} messages read back, the last received '
+              f'{(killed_at - last) * 1e-9:.2f} s before the kill')
     assert killed_at - last < 2e9, (killed_at - last) * 1e-9
     status = identify_cli.main(['--bag', str(bag), '--params-file', CONFIG,
                                 '--output', str(tmp_path / 'identified.yaml')])
