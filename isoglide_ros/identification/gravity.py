@@ -18,9 +18,9 @@ combination stays the nominal file's. Then
     L[F] = (Phi + G (g - g0)) (M theta + c),
 
 Phi the filtered regressor at g0, G its gravity part per unit gravity. `fit_with_gravity`
-solves it by Gauss-Newton in (theta, alpha, beta) from the level fit, each step a weighted
-least-squares fit (`fit.fit`) of the linearized model; its covariance is that of the last
-step, at the solution.
+solves it by Gauss-Newton in (theta, alpha, beta) from the level fit, each step the weighted
+least-squares solution of the linearized model (the level fit's weights); a last step by
+`fit.fit` at the solution gives the covariance and the weights' noise.
 """
 
 import math
@@ -148,10 +148,12 @@ def fit_with_gravity(Phi: FloatArray, G: FloatArray, effort: FloatArray, M: Floa
     g0 = np.asarray(nominal, dtype=float)
     axes = tilt_axes(g0)
     PhiM, Phic = Phi @ M, Phi @ c
-    GM = np.einsum('najd,jr->nard', G, M)          # (N, 3, r, 3)
-    Gc = np.einsum('najd,j->nad', G, c)            # (N, 3, 3)
+    Gt = np.swapaxes(G, 2, 3)                      # (N, 3, 3, 28)
+    GM = np.swapaxes(Gt @ M, 2, 3)                 # (N, 3, r, 3)
+    Gc = Gt @ c                                    # (N, 3, 3)
     r = M.shape[1]
-    theta = fit(PhiM, effort - Phic).theta          # the level fit
+    level = fit(PhiM, effort - Phic)                # the level fit, and its weights
+    theta, weights = level.theta, 1.0 / level.sigma
     angles = np.zeros(2)
 
     def model(theta: FloatArray, angles: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -159,22 +161,42 @@ def fit_with_gravity(Phi: FloatArray, G: FloatArray, effort: FloatArray, M: Floa
         A = PhiM + GM @ dg
         return A, effort - A @ theta - (Phic + Gc @ dg)
 
-    for iterations in range(1, MAX_ITERATIONS + 1):
-        A, residual = model(theta, angles)
-        moment = np.einsum('nard,r->nad', GM, theta) + Gc      # d F / d g, (N, 3, 3)
+    def jacobian(A: FloatArray, theta: FloatArray, angles: FloatArray) -> FloatArray:
+        moment = np.swapaxes(GM, 2, 3) @ theta + Gc      # d F / d g, (N, 3, 3)
         slopes = [(rotated(g0, axes, angles + ANGLE_STEP * e)
                    - rotated(g0, axes, angles - ANGLE_STEP * e)) / (2.0 * ANGLE_STEP)
                   for e in np.eye(2)]
-        J = np.concatenate([A, np.stack([moment @ s for s in slopes], axis=-1)], axis=-1)
-        step = fit(J, residual)
-        theta = theta + step.theta[:r]
-        angles = angles + step.theta[r:]
-        if np.max(np.abs(step.theta[r:])) < ANGLE_TOLERANCE:
+        J: FloatArray = np.concatenate([A, np.stack([moment @ s for s in slopes], axis=-1)],
+                                       axis=-1)
+        return J
+
+    for iterations in range(1, MAX_ITERATIONS + 1):   # Gauss-Newton, the level fit's weights
+        A, residual = model(theta, angles)
+        J = jacobian(A, theta, angles)
+        delta = _weighted_step(J, residual, weights)
+        theta = theta + delta[:r]
+        angles = angles + delta[r:]
+        if np.max(np.abs(delta[r:])) < ANGLE_TOLERANCE:
             break
+    A, residual = model(theta, angles)
+    step = fit(jacobian(A, theta, angles), residual)   # the covariance, at the solution
+    theta, angles = theta + step.theta[:r], angles + step.theta[r:]
     _, residual = model(theta, angles)
     gravity = GravityFit(rotated(g0, axes, angles), g0, axes, angles,
                          step.covariance[r:, r:], iterations)
     return GravitySolution(theta, step, residual, gravity)
+
+
+def _weighted_step(J: FloatArray, residual: FloatArray, weights: FloatArray) -> FloatArray:
+    """The least-squares step of J step = residual, rows weighted per axis (normal
+    equations on unit-norm columns: the systems here are conditioned to ~1e2)."""
+    k = J.shape[-1]
+    A = (J * weights[None, :, None]).reshape(-1, k)
+    y = (residual * weights).reshape(-1)
+    norms = np.linalg.norm(A, axis=0)
+    A = A / norms
+    step: FloatArray = np.linalg.solve(A.T @ A, A.T @ y) / norms
+    return step
 
 
 __all__ = ['GravityFit', 'GravitySolution', 'fit_with_gravity', 'rotated', 'tilt_axes']
