@@ -131,11 +131,12 @@ class Misfit(NamedTuple):
 
     def warning(self, where: str = '') -> str:
         """The warning of a failed test, with the likely causes."""
+        p = f'p = {self.p_value:.2g}' if self.p_value > 0 else 'p < 1e-300'
         return (f'the model does not explain axis {self.axis}{where}: residual '
                 f'{self.residual:.3g} N against a noise floor of {self.floor:.3g} N (RMS in '
                 f'the fitted band; F = {self.statistic:.3g} on ({self.dof[0]:.0f}, '
-                f'{self.dof[1]:.0f}) degrees of freedom, p = {self.p_value:.2g} < '
-                f'{self.level:g}): {self.unexplained:.3g} N RMS unexplained. Likely causes: '
+                f'{self.dof[1]:.0f}) degrees of freedom, {p} < {self.level:g}): '
+                f'{self.unexplained:.3g} N RMS unexplained. Likely causes: '
                 + '; '.join(LIKELY_CAUSES))
 
 

@@ -48,13 +48,20 @@ def check_bag(path, storage, least=100):
     return len(messages)
 
 
-def test_records_the_simulator_and_closes_on_sigint(tmp_path, node_graph):
-    bag = tmp_path / 'bag'
+def recording(node_graph, bag, seconds):
+    """The simulator's joint_states (500 Hz) recorded into `bag` for `seconds` once record
+    subscribed: the record process, still running."""
     simulator = node_graph.start('simulator_node')
     assert wait_for(simulator, 'braked until', 20), simulator.output()
     recorder = node_graph.start_command('record', record_command('-o', str(bag)))
     assert wait_for(recorder, 'subscribed to /joint_states', 20), recorder.output()
-    wait_for(recorder, 'never printed', 1.5)        # ~750 messages at 500 Hz
+    wait_for(recorder, 'never printed', seconds)
+    return recorder
+
+
+def test_records_the_simulator_and_closes_on_sigint(tmp_path, node_graph):
+    bag = tmp_path / 'bag'
+    recorder = recording(node_graph, bag, 1.5)      # ~750 messages at 500 Hz
     status = node_graph.stop(['record'])['record']
     output = recorder.output()
     assert status == 0, output
@@ -112,11 +119,7 @@ def test_a_killed_record_loses_at_most_its_last_flush(tmp_path, node_graph, caps
     from isoglide_ros.nodes.record_node import FLUSH_PERIOD
     assert FLUSH_PERIOD <= 1.0
     bag = tmp_path / 'bag'
-    simulator = node_graph.start('simulator_node')
-    assert wait_for(simulator, 'braked until', 20), simulator.output()
-    recorder = node_graph.start_command('record', record_command('-o', str(bag)))
-    assert wait_for(recorder, 'subscribed to /joint_states', 20), recorder.output()
-    wait_for(recorder, 'never printed', 3.0)        # ~1500 messages at 500 Hz
+    recorder = recording(node_graph, bag, 3.0)      # ~1500 messages at 500 Hz
     recorder.kill()                                  # SIGKILL to its process group
     killed_at = time.time_ns()
     assert recorder.returncode == -9 and not (bag / 'metadata.yaml').exists()
