@@ -81,8 +81,8 @@ def test_writes_plots_csv_and_logs_and_says_where(short_demo):
     logs = sorted(p.name for p in (out / 'logs').iterdir())
     first = [name for name in logs if '_again' not in name]   # a held-up move played again
     # act 1: 2 runs x 3 nodes; act 2: simulator, trajectory node; act 3: the excitation
-    # (3 nodes and record), 3 check runs x 3 nodes
-    assert len(first) == 6 + 2 + 4 + 9, logs
+    # (3 nodes and record), 3 check runs x 3 nodes, the first recorded too (held out)
+    assert len(first) == 6 + 2 + 4 + 9 + 1, logs
     for log in (out / 'logs').iterdir():
         assert 'Traceback' not in log.read_text(), log.name
     # progress on stderr while it ran, and a clean stop of every run, replays included
@@ -136,3 +136,9 @@ def test_the_tuning_act_identifies_the_real_robot_and_tracks_better(short_demo):
     for name in ('excitation.yaml', 'identified_forces.png', 'demo_tuning.png'):
         assert (out / name).stat().st_size > 10_000, name
     assert (out / 'tuning_run' / 'metadata.yaml').is_file()
+    # the hold-out check: the identified file on the recorded nominal check move, unfitted
+    assert (out / 'tuning_check' / 'metadata.yaml').is_file()
+    assert f'held-out run [H1] {out / "tuning_check"}' in stdout
+    held_nominal = table_row(stdout, '  nominal file        RMS')
+    held_identified = table_row(stdout, '  identified file     RMS')
+    assert max(held_identified) < min(held_nominal) / 3, (held_identified, held_nominal)
