@@ -27,7 +27,8 @@ the model is right and the noise white and Gaussian, L[noise] has the variance g
 
     F_j = mean(r_j^2) / (g sigma_j^2 (1 - p / (3 nu_j)))
 
-follows an F distribution with (nu_j - p / 3, m_j) degrees of freedom:
+(sigma_j^2 the effort noise's variance plus the velocity noise's share) follows an F
+distribution with (nu_j - p / 3, m_j) degrees of freedom:
 
 - nu_j, the residual's effective number of independent samples: N (mean |H|^4)^2 /
   mean |H|^8 (Satterthwaite: a sum of squares of filtered noise is a scaled chi-square with
