@@ -268,7 +268,9 @@ def segments(nominal: RobotParams, run: RecordedRun, gravity: bool = False
 def recorded_pieces(run: RecordedRun) -> tuple[list[tuple[FloatArray, list[FloatArray]]], float]:
     """The run's samples as recorded, cut at its gaps: ([(t, [q, qd, effort])] of the pieces
     of at least 2 samples, the median step [s]). Sorted by time, a repeated stamp keeping
-    its first sample; not interpolated (noise.noise_floor reads the efforts so).
+    its first sample; not interpolated (noise.noise_floor reads the efforts so). Samples
+    whose efforts are all exactly 0 are left out (`unpowered`): drives switched off or
+    braked (the simulator before its first command) deliver no force the model describes.
 
     Raises:
         IdentificationError: 'samples' (fewer than MIN_SAMPLES).
@@ -280,12 +282,35 @@ def recorded_pieces(run: RecordedRun) -> tuple[list[tuple[FloatArray, list[Float
     order = np.argsort(t, kind='stable')
     t = t[order]
     keep = np.concatenate([[True], np.diff(t) > 0])
+    keep &= np.any(np.asarray(run.effort, dtype=float)[order] != 0.0, axis=1)
+    if np.count_nonzero(keep) < MIN_SAMPLES:
+        raise IdentificationError('samples', f'{run.source}: {np.count_nonzero(keep)} samples '
+                                  f'with a drive force (the efforts of {unpowered(run)} are '
+                                  f'all 0: drives off or braked), at least {MIN_SAMPLES} '
+                                  'needed')
     signals = [np.asarray(a, dtype=float)[order][keep] for a in (run.q, run.qd, run.effort)]
     t = t[keep]
     step = float(np.median(np.diff(t)))
     breaks = np.flatnonzero(np.diff(t) > GAP_FACTOR * step) + 1
     return [(t[rows], [a[rows] for a in signals])
             for rows in np.split(np.arange(len(t)), breaks) if len(rows) >= 2], step
+
+
+def unpowered(run: RecordedRun) -> int:
+    """How many samples of the run have every effort exactly 0 (drives off or braked;
+    recorded_pieces leaves them out)."""
+    return int(np.count_nonzero(~np.any(np.asarray(run.effort, dtype=float) != 0.0, axis=1)))
+
+
+def reading_notes(run: RecordedRun) -> list[str]:
+    """What the identification must say about a run before its numbers: what reading it
+    found (a recording cut short), samples left out as unpowered."""
+    notes = list(getattr(run, 'warnings', ()))
+    count = unpowered(run)
+    if count:
+        notes.append(f'{run.source}: {count} samples with every effort exactly 0 left out '
+                     '(drives off or braked, as before a first command: no drive force)')
+    return notes
 
 
 def prepare(nominal: RobotParams, run: RecordedRun, cutoff: float = CUTOFF,
@@ -513,7 +538,7 @@ def identify(nominal: RobotParams, runs: RecordedRun | Sequence[RecordedRun],
     misfit = misfit_tests(residual, floor, filter_statistics_of(samples),
                           len(result.theta) + (2 if gravity is not None else 0),
                           extra_variance=samples.noise_gain * through_friction)
-    notes = [w for run in runs for w in getattr(run, 'warnings', ())]
+    notes = [note for run in runs for note in reading_notes(run)]
     warnings = notes + _warnings(result, base, theta_nominal, constraints, shift, bias_cutoff,
                                  cutoff) + [m.warning() for m in misfit if m.failed]
     identification = Identification(
@@ -676,5 +701,5 @@ __all__ = ['CUTOFF', 'FILTER_ORDER', 'MAX_CONDITION', 'MIN_SAMPLES', 'MIN_SPEED'
            'MISFIT_WARNING', 'RATE_TOLERANCE', 'WARN_BIAS_SIGMA', 'WARN_CONDITION',
            'WARN_RELATIVE_STD', 'Fit', 'Identification', 'RecordedRun', 'Samples', 'Segment',
            'as_runs', 'at_gravity', 'combine', 'filter_statistics_of', 'fit', 'identify',
-           'prepare', 'recorded_noise', 'recorded_pieces', 'relative_std', 'segments',
-           'write_params_file']
+           'prepare', 'reading_notes', 'recorded_noise', 'recorded_pieces', 'relative_std',
+           'segments', 'unpowered', 'write_params_file']

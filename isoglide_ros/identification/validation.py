@@ -16,8 +16,8 @@ from typing import NamedTuple
 import numpy as np
 
 from isoglide_ros.identification.fit import (
-    Identification, RecordedRun, at_gravity, filter_statistics_of, prepare, recorded_noise,
-    segments)
+    Identification, RecordedRun, at_gravity, filter_statistics_of, prepare, reading_notes,
+    recorded_noise, segments)
 from isoglide_ros.identification.noise import Misfit, NoiseFloor, misfit_tests
 from isoglide_ros.identification.physical_parameters import minimum_change
 from isoglide_ros.identification.regressor import barycentric
@@ -74,8 +74,7 @@ def validate(result: Identification, run: RecordedRun) -> Validation:
     misfit = misfit_tests(error, floor, filter_statistics_of(samples), 0,
                           extra_variance=spread + samples.noise_gain * through_friction)
     where = f' on held-out run {run.source}'
-    warnings = tuple(getattr(run, 'warnings', ())) + tuple(
-        m.warning(where) for m in misfit if m.failed)
+    warnings = tuple(reading_notes(run)) + tuple(m.warning(where) for m in misfit if m.failed)
     nominal_error = samples.effort - predicted_nominal
     return Validation(run.source, samples.t, samples.effort, predicted_nominal, identified,
                       _rms(nominal_error), _rms(error), np.abs(nominal_error).max(axis=0),

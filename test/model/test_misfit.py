@@ -263,3 +263,23 @@ def test_runs_fitted_together_and_the_misfit_exit_status(excitation, short_excit
     assert identify_cli.main(args + ['--fail-on-misfit']) == identify_cli.EXIT_MISFIT == 7
     assert 'misfit warning(s) (--fail-on-misfit)' in capsys.readouterr().err
     assert output.exists()
+
+
+def test_samples_of_unpowered_drives_are_left_out(short_excitation, rng):
+    """A recording that starts while the drives are braked (the simulator before its first
+    command reports efforts of exactly 0 while gravity's 250 N hold): those samples are left
+    out with a warning that counts them, and the fit is the one without them, bit for bit."""
+    robot, friction = real_robot(rng)
+    run = run_of(robot, friction, short_excitation, rng, 'braked start')
+    before = np.arange(-250, 0) / RATE
+    braked = run._replace(
+        t=np.concatenate([before, run.t]), q=np.concatenate([np.tile(run.q[0], (250, 1)),
+                                                             run.q]),
+        qd=np.concatenate([np.zeros((250, 3)), run.qd]),
+        effort=np.concatenate([np.zeros((250, 3)), run.effort]))
+    result = identify(NOMINAL, braked, bias_check=False)
+    assert any('250 samples with every effort exactly 0 left out' in w
+               for w in result.warnings), result.warnings
+    np.testing.assert_array_equal(result.fit.theta,
+                                  identify(NOMINAL, run, bias_check=False).fit.theta)
+    assert not result.misfits
