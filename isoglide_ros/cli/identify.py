@@ -77,7 +77,10 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
                         'two small angles, the rotated gravity vector goes into the file')
     parser.add_argument('--fail-on-misfit', action='store_true',
                         help=f'exit with status {EXIT_MISFIT} when the model does not explain '
-                        'an axis of a fitted or held-out run (the files are still written)')
+                        'an axis of a fitted or held-out run (an F test of the residual in the '
+                        'fitted band against the noise floor from neighbouring-sample '
+                        'differences of the raw efforts, 0.1 %% level per axis; the files are '
+                        'still written)')
     parser.add_argument('--topic', default=DEFAULT_TOPIC,
                         help=f'sensor_msgs/JointState topic of the bag (default {DEFAULT_TOPIC})')
     parser.add_argument('--params-file', required=True, metavar='NOMINAL_YAML',
