@@ -135,7 +135,9 @@ def test_a_killed_record_loses_at_most_its_last_flush(tmp_path, node_graph, caps
                                 '--output', str(tmp_path / 'identified.yaml')])
     err = capsys.readouterr().err
     assert 'identify: warning:' in err and 'not closed' in err
-    assert status == 6 and 'does not move' in err    # read: the simulator stood still
+    # read, and refused for what it holds: the simulator stood braked (no command), every
+    # effort 0
+    assert status == 5 and 'drives off or braked' in err, err
     result = subprocess.run(record_command('--recover', str(bag)), capture_output=True,
                             text=True, timeout=60)
     assert result.returncode == 0, result.stderr
