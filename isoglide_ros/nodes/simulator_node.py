@@ -7,11 +7,13 @@ publishes ``joint_states`` (position, velocity, the applied, saturated drive for
 effort, as joint_state_broadcaster does) at ``publish_rate``, measured like a real drive
 (noise, resolution). The robot is the parameter file's; a ``simulator_node:`` section may
 overlay it, so the simulator plays "the real robot" while the other nodes use the nominal
-one. Braked at ``initial_position`` until the first command; a step out of the workspace
+one. Braked at ``initial_position`` until the first command (the drives off: efforts
+exactly 0, noise or not); a step out of the workspace
 stops it (fault, on /diagnostics) until ``initial_position`` is set again. doc/nodes.md
 describes the parameters (isoglide_ros.settings.SimulatorNodeSettings).
 """
 
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -161,8 +163,11 @@ class SimulatorNode(Node):
         if not self._pub.get_subscription_count():   # nobody listens: nothing to build
             return
         stamp, state = self.simulation.measured(now)
-        if self.noise != EXACT:           # what the drives measure of it
-            state = tuple(v.tolist() for v in self.noise.measure(self._rng, *state))
+        # what the drives measure of it; braked, a drive that is off reports no torque: its
+        # efforts stay exactly 0 (identify leaves such samples out)
+        noise = replace(self.noise, effort=0.0) if self.simulation.braked else self.noise
+        if noise != EXACT:
+            state = tuple(v.tolist() for v in noise.measure(self._rng, *state))
         names = self.simulation.simulator.params.joint_names
         if self._writer[0] is not names:  # the robot's joint names changed
             self._writer = (names, JointStateWriter(names))

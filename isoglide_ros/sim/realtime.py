@@ -119,13 +119,18 @@ class RealTimeSimulation:
         assert self.start is not None
         return self.start + int(round(self._steps * NS_PER_S / self.simulator.rate))
 
+    @property
+    def braked(self) -> bool:
+        """Brakes on, drives off: before the first command and after a fault."""
+        return self.start is None or bool(self.fault)
+
     def measured(self, now: int) -> tuple[int, tuple]:
         """(stamp [ns], (q, qd, force)) of what the drives report at clock time `now`:
         braked at rest before the first command and where it stopped after a fault (stamped
         `delay` behind the clock), else the state and the applied (saturated) force."""
         sim = self.simulator
         zero = (0.0,) * 3
-        if self.start is None or self.fault:   # braked: stamped on the clock, as it runs
+        if self.braked:   # stamped on the clock, as it runs
             return now - self.delay, (sim.q, zero, zero)
         return self.now(), (sim.q, sim.qd, sim.applied_force(self._in_force()))
 

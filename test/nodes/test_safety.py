@@ -173,6 +173,7 @@ def test_a_push_the_drives_cannot_hold_aborts_names_the_axis_and_brakes(rig):
     assert values['failing_axis'] == 'c' and 'path_tolerance' in values['reason']
     assert float(values['failing_value'].split()[0]) > 0.02           # beyond 20 mm
     r.wait(lambda: r.values()['motion'] == 'at rest', 'the stop after the abort')
+    r.spin(0.3)                  # ~/status may overtake the stop's last setpoints
     stamps, q, qd, qdd = r.setpoints()
     assert_continuous(stamps, q, qd, qdd)
     assert not qd[-1].any()

@@ -239,10 +239,15 @@ def test_a_late_or_odd_stamp_acts_at_once(rig, stamp):
 
 def test_measures_like_a_drive(ros_context, executor):
     """Effort and velocity noise of the configured sigma, positions on the resolution's
-    grid; the effort is the applied drive force (the feedforward here, at rest)."""
+    grid; the effort is the applied drive force (the feedforward here, at rest). Braked,
+    before the first command, the drives are off: efforts exactly 0, the encoders' noise on."""
     hold = gravity_forces(PARAMS, np.array(P1))
     rig = Rig(ros_context, executor, effort_noise=2.0, velocity_noise=0.01,
               position_resolution=0.003, noise_seed=5)
+    rig.wait(lambda: len(rig.states) >= 20)
+    braked = rig.states[:20]
+    assert not np.any([s.effort for s in braked])
+    assert np.std([s.velocity for s in braked]) > 0.005
     rig.command(P1, effort=hold)
     rig.settle(1.0)                       # settled on P1 (the feedforward holds it)
     count = len(rig.states)
