@@ -10,7 +10,9 @@ shutdown), so beside a package node only the work differs:
           q, qd, qdd on joint_setpoints_full), from a fixed state, stamped now: the floor of
           a node that streams setpoints (baseline of the trajectory node, which adds the
           evaluation of its move, its clock bookkeeping and its diagnostics to the same
-          tick).
+          tick). With --subscribe-states it also subscribes joint_states, a callback per
+          message keeping the newest (rclpy's minimal subscriber): the floor of a node
+          that streams setpoints and reads the measured state.
 
     python bench/baseline_nodes.py relay --input /ns/joint_setpoints \
         --output /ns/joint_feedforward [--depth 100] [--namespace /ns]
@@ -53,7 +55,7 @@ def relay_main(input_topic, output_topic, depth, namespace=''):
     run(relay, args=[])
 
 
-def timer_main(namespace, rate):
+def timer_main(namespace, rate, subscribe_states=False):
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -80,6 +82,11 @@ def timer_main(namespace, rate):
             full_pub.publish(full)
 
         node.create_timer(1.0 / rate, tick)
+        if subscribe_states:   # the newest joint_states kept, as minimal_subscriber does
+            newest = []
+            node.create_subscription(JointState, 'joint_states',
+                                     lambda m: newest.__setitem__(slice(None), [m]),
+                                     SETPOINT_DEPTH)
         return node
 
     run(timer, args=[])
@@ -124,6 +131,8 @@ def main(argv=None):
     timer = sub.add_parser('timer')
     timer.add_argument('--namespace', required=True)
     timer.add_argument('--rate', type=float, required=True)
+    timer.add_argument('--subscribe-states', action='store_true',
+                       help='also subscribe joint_states (a callback keeps the newest)')
     states = sub.add_parser('states')
     states.add_argument('--namespace', required=True)
     states.add_argument('--rate', type=float, required=True)
@@ -133,7 +142,7 @@ def main(argv=None):
     elif args.node == 'states':
         states_main(args.namespace, args.rate)
     else:
-        timer_main(args.namespace, args.rate)
+        timer_main(args.namespace, args.rate, args.subscribe_states)
     return 0
 
 

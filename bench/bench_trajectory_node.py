@@ -23,7 +23,9 @@ whole joint_goal callback (message -> arrays, plan, check, status) while it move
 
 CPU: after each rate's stream, the same stream from a bare timer node (bench/baseline_nodes.py
 `timer`: the same two messages a tick, refilled from a fixed state, the same `run`, timer and
-subscriber; the floor of any node that streams these setpoints). For each, the process CPU
+subscriber; the floor of any node that streams these setpoints), then from the same timer
+subscribing joint_states too (`timer --subscribe-states`: the floor of one that also reads
+the measured state, as the trajectory node does). For each, the process CPU
 time (isoglide_ros.tools.process_graph, from /proc) over the measured window, per tick
 received (a tick is two messages), as a % of one core, and the trajectory node's ratio to
 the timer's per tick.
@@ -47,12 +49,13 @@ from isoglide_ros.tools.process_graph import NodeGraph, use_local_domain
 
 BASELINES = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'baseline_nodes.py')
 CONFIG = str(Executables.source().params_file)
-SUBJECTS = ('trajectory_node', 'trajectory_node fused', 'timer')
+SUBJECTS = ('trajectory_node', 'trajectory_node fused', 'timer', 'timer + joint_states')
 RATES = (500, 1000)   # Hz
 STATES_RATE = 1000.0  # Hz of the joint_states coming in
 WARMUP = 0.5          # s, not measured
 NAMESPACE = f'/bench_trajectory_{os.getpid()}'   # apart from other runs on the same domain
 TIMER_NAMESPACE = NAMESPACE + '_timer'
+READER_NAMESPACE = NAMESPACE + '_reader'   # the timer that subscribes joint_states too
 
 
 def receive(node, seconds, namespace, process):
@@ -139,7 +142,8 @@ def stream_figures(rate, seconds, node):
     with NodeGraph(Executables.source()) as graph:
         # the feeders follow joint_setpoints, so each subject (the timer too) publishes to
         # the same two readers: this process and its feeder
-        for k, ns in enumerate((NAMESPACE, NAMESPACE + '_f', TIMER_NAMESPACE)):
+        for k, ns in enumerate((NAMESPACE, NAMESPACE + '_f', TIMER_NAMESPACE,
+                                READER_NAMESPACE)):
             graph.start_command(f'states{k}', [sys.executable, BASELINES, 'states',
                                                '--namespace', ns, '--rate', str(STATES_RATE)])
         process = graph.start('trajectory_node', namespace=NAMESPACE, overrides=job)
@@ -154,6 +158,12 @@ def stream_figures(rate, seconds, node):
                                               '--namespace', TIMER_NAMESPACE,
                                               '--rate', str(float(rate))])
         cpu['timer'] = receive(node, seconds, TIMER_NAMESPACE, timer)[4]
+        graph.stop(['timer'])
+        reader = graph.start_command('reader', [sys.executable, BASELINES, 'timer',
+                                                '--namespace', READER_NAMESPACE,
+                                                '--rate', str(float(rate)),
+                                                '--subscribe-states'])
+        cpu['timer + joint_states'] = receive(node, seconds, READER_NAMESPACE, reader)[4]
     check_stream(stamps, positions, start)
     keep = arrivals >= arrivals[0] + WARMUP * NS_PER_S
     stamps, arrivals = stamps[keep], arrivals[keep]
@@ -271,6 +281,11 @@ def main(argv=None):
                     'CPU per tick received (two messages; fused: three, the third with the '
                     'forces), over the measured window\n(x baseline: vs the bare timer node '
                     'at the same rate)', unit='tick')
+    print()
+    print_cpu_table([(f'{s} {r} Hz', cpu[r][s], cpu[r]['timer + joint_states'])
+                     for r in RATES for s in SUBJECTS[:2]],
+                    'the same, against a timer node that also subscribes the 1 kHz '
+                    'joint_states\n(a callback per message keeping the newest)', unit='tick')
     figures['cpu'] = {f'{s} {r}': cpu[r][s].figures() for r in RATES for s in SUBJECTS}
     if args.json:
         with open(args.json, 'w', encoding='utf-8') as stream:
