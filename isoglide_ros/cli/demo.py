@@ -67,6 +67,7 @@ NODE_OVERRIDES: dict[str, dict[str, Any]] = {
 # the PD alone sags under gravity by design: its runs are not supervised
 UNSUPERVISED = {'path_tolerance': 0.0, 'goal_tolerance': 0.0}
 START = (0.76, 0.86, 0.84)   # m: where the robot stands before act 1 (not P1)
+APPROACH_TIME = 2.5          # s: from START to P1, a one-point joint_trajectory goal
 
 
 MOVE_ATTEMPTS = 3   # a move the machine held up is played again
@@ -141,8 +142,10 @@ def run_move(demo: Demo, label: str, log_name: str, goal: Any,
             from before the goal to the end.
         hold: time at P1 before the goal [s] (default --hold).
         attempts: how many times a held-up move is played at most.
-        approach: a joint goal sent first, from where the robot stands (the trajectory node
-            starts from the measured state), the move starting once it arrived there.
+        approach: q [m] reached first from where the robot stands (the trajectory node
+            starts from the measured state), in APPROACH_TIME (a joint_trajectory goal of
+            one point, joined from the current state as JTC does); the move starts once it
+            arrived there.
         during: during(recorder, move start [ns], the ~/status messages so far) is called at
             each step of the move (a disturbance to send).
 
@@ -179,6 +182,17 @@ def run_move(demo: Demo, label: str, log_name: str, goal: Any,
     return recording, start, end
 
 
+def one_point_trajectory(names: Sequence[str], q: Any, seconds: float) -> Any:
+    """A JointTrajectory to q at rest, `seconds` after the current setpoint (stamp 0)."""
+    from builtin_interfaces.msg import Duration
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    sec, nanosec = divmod(int(round(seconds * NS_PER_S)), NS_PER_S)
+    zero = [0.0] * len(names)
+    return JointTrajectory(joint_names=list(names), points=[JointTrajectoryPoint(
+        positions=[float(v) for v in q], velocities=zero, accelerations=zero,
+        time_from_start=Duration(sec=sec, nanosec=nanosec))])
+
+
 def _play_move(demo: Demo, label: str, log_name: str, goal: Any,
                overrides: Mapping[str, Mapping[str, Any]] | None, nodes: Sequence[str],
                params_file: str | None, bag: Path | None, hold: float | None,
@@ -213,6 +227,8 @@ def _play_move(demo: Demo, label: str, log_name: str, goal: Any,
     trajectory = not hasattr(goal, '__len__')
     goal_pub = (recorder.publisher('joint_trajectory', JointTrajectory) if trajectory
                 else recorder.publisher('joint_goal', JointState))
+    approach_pub = (None if approach is None else
+                    recorder.publisher('joint_trajectory', JointTrajectory))
     last_report = [0.0]
 
     def spin_until(graph: NodeGraph, predicate: Callable[[], object], timeout: float,
@@ -245,15 +261,17 @@ def _play_move(demo: Demo, label: str, log_name: str, goal: Any,
                 spin_until(graph, lambda: (len(tracks['feedforward']) >= 10
                                            and len(tracks['states']) >= 10 and status
                                            and simulator
-                                           and goal_pub.get_subscription_count() > 0),
+                                           and goal_pub.get_subscription_count() > 0
+                                           and (approach_pub is None or
+                                                approach_pub.get_subscription_count() > 0)),
                            args.timeout, 'waiting for the nodes')
                 if bag is not None:
                     spin_until(graph, lambda: 'subscribed to /joint_states' in
                                graph['record'].output(), args.timeout, 'starting record')
                 hold = args.hold if hold is None else hold
-                if approach is not None:   # from where it stands to the move's start
-                    assert not trajectory, 'an approach goes before a joint goal'
-                    goal_pub.publish(joint_state(demo.joint_names, 0, position=approach))
+                if approach_pub is not None:   # from where it stands to the move's start
+                    approach_pub.publish(one_point_trajectory(demo.joint_names, approach,
+                                                              APPROACH_TIME))
                     spin_until(graph, lambda: status[-1].message == 'moving', 10.0,
                                'sending the approach goal')
                     spin_until(graph, lambda: status[-1].message == 'arrived', args.timeout,
