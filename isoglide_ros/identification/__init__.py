@@ -2,8 +2,10 @@
 
 - :mod:`~isoglide_ros.identification.regressor`: the model linear in its parameters, the
   base parameters;
-- :mod:`~isoglide_ros.identification.fit`: the filtered equations of a run, the fit, the
-  identified parameter file;
+- :mod:`~isoglide_ros.identification.samples`: the filtered equations of a run;
+- :mod:`~isoglide_ros.identification.least_squares`: the weighted fit of the base parameters;
+- :mod:`~isoglide_ros.identification.fit`: all of it, the identified robot;
+- :mod:`~isoglide_ros.identification.params_file`: the identified parameter file;
 - :mod:`~isoglide_ros.identification.physical_parameters`: a physical robot for the fit;
 - :mod:`~isoglide_ros.identification.excitation`: excitation trajectories;
 - :mod:`~isoglide_ros.identification.noise`: the noise floor apart from the fit, the misfit
@@ -13,8 +15,8 @@
 - :mod:`~isoglide_ros.identification.report`: the report, text and plot.
 
 The package re-exports its modules' public names but two, which are the names of their
-modules too: the functions ``fit.fit`` and ``regressor.regressor`` are imported from their
-modules (tuning constants and defaults stay in their modules too). A module is imported
+modules too: the functions ``least_squares.fit`` and ``regressor.regressor`` are imported
+from their modules (tuning constants and defaults stay in their modules too). A module is imported
 when one of its names is first used: scipy's optimizers and filters take half a second.
 """
 
@@ -27,11 +29,12 @@ if TYPE_CHECKING:
         FourierExcitation, arm_cosines, design_excitation, joint_trajectory,
         joint_trajectory_yaml, write_joint_trajectory)
     from isoglide_ros.identification.fit import (
-        Fit, Identification, RecordedRun, Samples, Segment, combine, identify, prepare,
-        recorded_noise, recorded_pieces, relative_std, segments, write_params_file)
+        Identification, identify, recorded_noise, relative_std)
     from isoglide_ros.identification.gravity import GravityFit, fit_with_gravity
+    from isoglide_ros.identification.least_squares import Fit
     from isoglide_ros.identification.noise import (
         Misfit, NoiseFloor, friction_noise, misfit_tests, noise_floor)
+    from isoglide_ros.identification.params_file import write_params_file
     from isoglide_ros.identification.physical_parameters import (
         minimum_change, params_from_barycentric, physical_parameters, physical_violations,
         scales)
@@ -40,6 +43,8 @@ if TYPE_CHECKING:
         base_parameters, columns, constants_map, friction_columns, lagrange_columns,
         lenient_check, unit)
     from isoglide_ros.identification.report import plot_forces, report_text
+    from isoglide_ros.identification.samples import (
+        RecordedRun, Samples, Segment, combine, prepare, recorded_pieces, segments)
     from isoglide_ros.identification.validation import Validation, validate
 
 __all__ = [
@@ -64,10 +69,10 @@ __all__ = [
 _EXPORTS = {
     'excitation': ('FourierExcitation', 'arm_cosines', 'design_excitation', 'joint_trajectory',
                    'joint_trajectory_yaml', 'write_joint_trajectory'),
-    'fit': ('Fit', 'Identification', 'RecordedRun', 'Samples', 'Segment', 'combine',
-            'identify', 'prepare', 'recorded_noise', 'recorded_pieces', 'relative_std',
-            'segments', 'write_params_file'),
+    'fit': ('Identification', 'identify', 'recorded_noise', 'relative_std'),
     'gravity': ('GravityFit', 'fit_with_gravity'),
+    'least_squares': ('Fit',),
+    'params_file': ('write_params_file',),
     'noise': ('Misfit', 'NoiseFloor', 'friction_noise', 'misfit_tests', 'noise_floor'),
     'physical_parameters': ('minimum_change', 'params_from_barycentric',
                             'physical_parameters', 'physical_violations', 'scales'),
@@ -76,6 +81,8 @@ _EXPORTS = {
                   'constants_map', 'friction_columns', 'lagrange_columns', 'lenient_check',
                   'unit'),
     'report': ('plot_forces', 'report_text'),
+    'samples': ('RecordedRun', 'Samples', 'Segment', 'combine', 'prepare', 'recorded_pieces',
+                'segments'),
     'validation': ('Validation', 'validate'),
 }
 if not TYPE_CHECKING:   # (the type checker reads the imports above instead)
