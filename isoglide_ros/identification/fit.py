@@ -34,6 +34,9 @@ from isoglide_ros.identification.samples import (
     CUTOFF, FILTER_ORDER, MIN_SAMPLES, RATE_TOLERANCE, RecordedRun, Samples, Segment,
     at_gravity, combine, filter_statistics_of, prepare, reading_notes, recorded_pieces,
     segments, unpowered)
+from isoglide_ros.identification.transmission import (
+    RotorFit, fit_through_screw, predicted_efforts, prepared, rotor_warnings,
+    with_rotor_inertias, written_inertias)
 from isoglide_ros.model.dynamics import drive_forces
 from isoglide_ros.model.params import RobotParams
 from isoglide_ros.model.types import FloatArray
@@ -76,6 +79,9 @@ class Identification(NamedTuple):
         sources: each fitted run's source, in the order of samples.run.
         validations: a validation.Validation per held-out run.
         velocity_noise: the NoiseFloor of the fitted runs' velocities [m/s].
+        rotor: for a robot with a transmission the transmission.RotorFit (the efforts are
+            k T, the samples' Phi weighted by the identified file's loss factor e, the
+            predicted forces k T too), else None.
     """
 
     params: RobotParams
@@ -101,6 +107,7 @@ class Identification(NamedTuple):
     sources: tuple[str, ...] = ()
     validations: tuple['Validation', ...] = ()
     velocity_noise: NoiseFloor | None = None
+    rotor: RotorFit | None = None
 
     @property
     def misfits(self) -> tuple[str, ...]:
@@ -151,7 +158,17 @@ def identify(nominal: RobotParams, runs: RecordedRun | Sequence[RecordedRun],
                                   f'move (peak |qd| {peak.max():.3g} m/s < {MIN_SPEED} m/s)')
     base = base_parameters(samples.Phi)
     M, c = minimum_change(nominal, base)
-    result, residual, gravity = _fit_samples(samples, base, M, c, nominal, fit_gravity)
+    screw = nominal.transmissions is not None
+    if screw and fit_gravity:
+        raise IdentificationError('input', f'{"; ".join(sources)}: --fit-gravity on a robot '
+                                  'with a transmission is not supported (the loss-weighted '
+                                  'gravity columns are not built): fit without it')
+    rotor: RotorFit | None = None
+    if screw:
+        through = fit_through_screw(nominal, runs, pieces, cutoff, order, base, M, c)
+        result, rotor, gravity = through.fit, through.rotor, None
+    else:
+        result, residual, gravity = _fit_samples(samples, base, M, c, nominal, fit_gravity)
     if not result.condition <= MAX_CONDITION:
         raise IdentificationError('excitation', f'{"; ".join(sources)}: too little excitation: '
                                   f'the condition number of the base regressor is '
@@ -162,36 +179,55 @@ def identify(nominal: RobotParams, runs: RecordedRun | Sequence[RecordedRun],
     if gravity is not None:
         gx, gy, gz = (float(v) for v in gravity.gravity)
         params = dataclasses.replace(params, gravity=(gx, gy, gz))
+    if rotor is not None:
+        params = with_rotor_inertias(params, written_inertias(rotor))
     pi_file = barycentric(params)
     theta = base.B @ pi_file
     bias_cutoff, shift = math.nan, math.nan
     if bias_check:
         bias_cutoff = min(2.0 * cutoff, 0.45 * samples.rate)
-        other = combine([prepare(nominal, run, bias_cutoff, order, p)
-                         for run, p in zip(runs, pieces)], sources)
-        refit, _, moved = _fit_samples(other, base, M, c, nominal, fit_gravity)
         resolution = np.maximum(result.std, BIAS_RESOLUTION * _sizes(result, base, nominal))
-        shifts = np.abs(refit.theta - result.theta) / resolution
-        if gravity is not None and moved is not None:
-            shifts = np.append(shifts, np.abs(moved.angles - gravity.angles)
-                               / np.maximum(gravity.std, 1e-12))
+        if rotor is not None:
+            again = fit_through_screw(nominal, runs, pieces, bias_cutoff, order, base, M, c)
+            shifts = np.abs(again.fit.theta - result.theta) / resolution
+            fitted = list(np.flatnonzero(rotor.separable))
+            shifts = np.append(shifts, np.abs(again.rotor.inertia - rotor.inertia)[fitted]
+                               / np.maximum(rotor.std[fitted], 1e-300))
+        else:
+            other = combine([prepare(nominal, run, bias_cutoff, order, p)
+                             for run, p in zip(runs, pieces)], sources)
+            refit, _, moved = _fit_samples(other, base, M, c, nominal, fit_gravity)
+            shifts = np.abs(refit.theta - result.theta) / resolution
+            if gravity is not None and moved is not None:
+                shifts = np.append(shifts, np.abs(moved.angles - gravity.angles)
+                                   / np.maximum(gravity.std, 1e-12))
         shift = float(np.max(shifts))
-    predicted = at_gravity(samples, params.gravity, nominal.gravity) @ pi_file
-    predicted_nominal = samples.Phi @ barycentric(nominal)
+    if rotor is not None:      # each file's forces with its own e: k T as joint_states has it
+        samples = prepared(params, runs, pieces, cutoff, order, nominal)
+        predicted = predicted_efforts(params, samples)
+        predicted_nominal = predicted_efforts(nominal, prepared(nominal, runs, pieces, cutoff,
+                                                                order))
+        residual = samples.effort - predicted
+    else:
+        predicted = at_gravity(samples, params.gravity, nominal.gravity) @ pi_file
+        predicted_nominal = samples.Phi @ barycentric(nominal)
     theta_nominal = base.B @ barycentric(nominal)
     floor, velocity, through_friction = recorded_noise(runs, params)
-    misfit = misfit_tests(residual, floor, filter_statistics_of(samples),
-                          len(result.theta) + (2 if gravity is not None else 0),
+    fitted_count = len(result.theta) + (2 if gravity is not None else 0) + (
+        0 if rotor is None else sum(rotor.separable))
+    misfit = misfit_tests(residual, floor, filter_statistics_of(samples), fitted_count,
                           extra_variance=samples.noise_gain * through_friction)
     notes = [note for run in runs for note in reading_notes(run)]
     warnings = notes + _warnings(result, base, theta_nominal, constraints, shift, bias_cutoff,
                                  cutoff) + [m.warning() for m in misfit if m.failed]
+    if rotor is not None:
+        warnings += rotor_warnings(rotor)
     identification = Identification(
         params, nominal, base, theta_nominal, theta, result, samples,
         _rms(samples.effort - predicted_nominal), _rms(samples.effort - predicted),
         predicted_nominal, predicted, constraints, bias_cutoff, shift,
         _reproduction(params, M @ theta + c, samples), tuple(warnings), '; '.join(sources),
-        floor, misfit, gravity, sources, velocity_noise=velocity)
+        floor, misfit, gravity, sources, velocity_noise=velocity, rotor=rotor)
     if not held_out:
         return identification
     from isoglide_ros.identification.validation import validate   # (it uses this module)

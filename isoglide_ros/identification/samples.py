@@ -32,8 +32,10 @@ import scipy.signal
 
 from isoglide_ros.errors import IdentificationError, WorkspaceError
 from isoglide_ros.identification.noise import FilterStatistics, filter_statistics
-from isoglide_ros.identification.regressor import gravity_columns, lagrange_columns
+from isoglide_ros.identification.regressor import (
+    barycentric, gravity_columns, lagrange_columns)
 from isoglide_ros.model.params import RobotParams
+from isoglide_ros.model.transmission import loss_factors
 from isoglide_ros.model.types import FloatArray
 
 CUTOFF = 10.0            # Hz: the default cut-off of the filter (-6 dB after two passes)
@@ -84,6 +86,10 @@ class Samples(NamedTuple):
         gravity: (N, 3, 28, 3) the filtered gravity part of Phi per unit gravity along X0,
             Y0, Z0 (regressor.gravity_columns), or None (not computed).
         run: (N,) index of the run each sample comes from, or None (one run).
+        loss: (N, 3) the screw's loss factor e that weights Phi (prepare's `screw`), or None
+            (direct drives: Phi unweighted).
+        model_force: (N, 3) the rigid-body force F of the `screw` robot whose sign chose e
+            [N] (filtered), or None.
     """
 
     t: FloatArray
@@ -102,6 +108,21 @@ class Samples(NamedTuple):
     dof_fraction: float = 1.0
     gravity: FloatArray | None = None
     run: np.ndarray | None = None
+    loss: FloatArray | None = None
+    model_force: FloatArray | None = None
+
+
+class ScrewModel(NamedTuple):
+    """What decides a transmission robot's loss factor e in prepare: `params` (its
+    transmission), `pi` (28,) the rigid-body parameters whose force F gives e its sign."""
+
+    params: RobotParams
+    pi: FloatArray
+
+    @classmethod
+    def of(cls, params: RobotParams) -> 'ScrewModel':
+        """The ScrewModel of a robot's own parameters."""
+        return cls(params, barycentric(params))
 
 
 class Segment(NamedTuple):
@@ -208,7 +229,8 @@ def reading_notes(run: RecordedRun) -> list[str]:
 
 def prepare(nominal: RobotParams, run: RecordedRun, cutoff: float = CUTOFF,
             order: int = FILTER_ORDER,
-            pieces: tuple[list[Segment], float, bool] | None = None) -> Samples:
+            pieces: tuple[list[Segment], float, bool] | None = None,
+            screw: 'ScrewModel | None' = None) -> Samples:
     """The filtered equations of a run (see the module docstring and Samples).
 
     Args:
@@ -218,6 +240,11 @@ def prepare(nominal: RobotParams, run: RecordedRun, cutoff: float = CUTOFF,
             sampling rate.
         order: the Butterworth order of one pass.
         pieces: what segments(nominal, run) returns, if already computed.
+        screw: for a robot with a transmission, the ScrewModel whose rigid-body force F
+            decides the loss factor e = loss_factors(params, L[qd], F) per sample; Phi is
+            then L[e (D[P] + R)]: e multiplies the unfiltered equation, inside the filter,
+            so an e that changes (driving to braking) is filtered as the effort is. With e
+            constant it is e times the unweighted Phi (D and L commute).
 
     Returns:
         Samples.
@@ -249,8 +276,15 @@ def prepare(nominal: RobotParams, run: RecordedRun, cutoff: float = CUTOFF,
         Phi = _derivative(momentum.reshape(n, -1), step).reshape(momentum.shape)
         Phi += low_pass(piece.rest)
         kept = slice(margin, n - margin)
+        if screw is not None:
+            model_force = Phi @ screw.pi
+            factor = loss_factors(screw.params, qd, model_force)
+            raw = _derivative(piece.momentum.reshape(n, -1), step).reshape(Phi.shape)
+            Phi = low_pass(factor[..., None] * (raw + piece.rest))
         columns = [piece.t[kept], piece.q[kept], qd[kept], _derivative(qd, step)[kept],
                    low_pass(piece.effort)[kept], Phi[kept]]
+        if screw is not None:
+            columns += [factor[kept], model_force[kept]]
         if gravity and piece.gravity is not None:
             columns.append(low_pass(piece.gravity)[kept])
         out.append(columns)
@@ -259,11 +293,13 @@ def prepare(nominal: RobotParams, run: RecordedRun, cutoff: float = CUTOFF,
         raise IdentificationError('samples', f'{run.source}: {total} samples left after '
                                   f'trimming {trim:.3g} s of filter start-up at each end of '
                                   f'{len(parts)} segment(s), at least {MIN_SAMPLES} needed')
-    t, q, qd, qdd, effort, Phi, *G = (np.concatenate(a) for a in zip(*out))
+    t, q, qd, qdd, effort, Phi, *extra = (np.concatenate(a) for a in zip(*out))
+    loss: FloatArray | None = extra.pop(0) if screw is not None else None
+    force: FloatArray | None = extra.pop(0) if screw is not None else None
     statistics = filter_statistics(sos, rate)
     return Samples(t, q, qd, qdd, effort, Phi, rate, float(cutoff), int(order),
                    statistics.gain, trim, len(out), resampled, statistics.dof_fraction,
-                   G[0] if G else None)
+                   extra[0] if extra else None, loss=loss, model_force=force)
 
 
 def combine(samples: Sequence[Samples], sources: Sequence[str]) -> Samples:
@@ -285,12 +321,13 @@ def combine(samples: Sequence[Samples], sources: Sequence[str]) -> Samples:
         return first._replace(run=run)
     t, q, qd, qdd, effort, Phi = (np.concatenate([getattr(s, name) for s in samples])
                                   for name in ('t', 'q', 'qd', 'qdd', 'effort', 'Phi'))
-    gravity = (np.concatenate([s.gravity for s in samples if s.gravity is not None])
-               if first.gravity is not None else None)
+    gravity, loss, force = (np.concatenate([getattr(s, name) for s in samples])
+                            if getattr(first, name) is not None else None
+                            for name in ('gravity', 'loss', 'model_force'))
     return first._replace(t=t, q=q, qd=qd, qdd=qdd, effort=effort, Phi=Phi,
                           segments=sum(s.segments for s in samples),
                           resampled=any(s.resampled for s in samples), gravity=gravity,
-                          run=run)
+                          run=run, loss=loss, model_force=force)
 
 
 def at_gravity(samples: Samples, gravity: Sequence[float], nominal: Sequence[float]
@@ -322,6 +359,6 @@ def filter_statistics_of(samples: Samples) -> FilterStatistics:
 
 
 __all__ = ['CUTOFF', 'FILTER_ORDER', 'GAP_FACTOR', 'JITTER', 'MIN_SAMPLES', 'RATE_TOLERANCE',
-           'TRIM_CYCLES', 'RecordedRun', 'Samples', 'Segment', 'at_gravity', 'combine',
-           'filter_statistics_of', 'prepare', 'reading_notes', 'recorded_pieces', 'segments',
-           'unpowered']
+           'TRIM_CYCLES', 'RecordedRun', 'Samples', 'ScrewModel', 'Segment', 'at_gravity',
+           'combine', 'filter_statistics_of', 'prepare', 'reading_notes', 'recorded_pieces',
+           'segments', 'unpowered']

@@ -8,7 +8,8 @@ noise floor (noise.noise_floor, from its raw efforts), plus what the identified 
 uncertainty adds (mean of phi Cov phi^T over the run, phi the rows of the base regressor),
 and the misfit test (noise.misfit_tests, no parameter taken from these data) says whether
 the identified file explains the run to that floor (with the velocity noise's share through
-the friction law, as for the fitted runs).
+the friction law, as for the fitted runs). A robot with a transmission is compared in k T,
+each file with its own loss factor e and rotor inertia (identification.transmission).
 """
 
 from typing import NamedTuple
@@ -21,6 +22,8 @@ from isoglide_ros.identification.fit import (
 from isoglide_ros.identification.noise import Misfit, NoiseFloor, misfit_tests
 from isoglide_ros.identification.physical_parameters import minimum_change
 from isoglide_ros.identification.regressor import barycentric
+from isoglide_ros.identification.transmission import (
+    predicted_efforts, prepared, rotor_columns)
 from isoglide_ros.model.types import FloatArray
 
 
@@ -62,13 +65,26 @@ def validate(result: Identification, run: RecordedRun) -> Validation:
     nominal, params = result.nominal, result.params
     tilted = tuple(params.gravity) != tuple(nominal.gravity)
     s = result.samples
-    samples = prepare(nominal, run, s.cutoff, s.order, segments(nominal, run, tilted))
-    Phi = at_gravity(samples, params.gravity, nominal.gravity)
-    identified = Phi @ barycentric(params)
-    predicted_nominal = samples.Phi @ barycentric(nominal)
+    pieces = segments(nominal, run, tilted)
+    if result.rotor is None:
+        samples = prepare(nominal, run, s.cutoff, s.order, pieces)
+        Phi = at_gravity(samples, params.gravity, nominal.gravity)
+        identified: FloatArray = Phi @ barycentric(params)
+        predicted_nominal: FloatArray = samples.Phi @ barycentric(nominal)
+    else:       # each file's k T with its own loss factor e (identification.transmission)
+        samples = prepared(params, [run], [pieces], s.cutoff, s.order, nominal)
+        Phi = samples.Phi
+        identified = predicted_efforts(params, samples)
+        predicted_nominal = predicted_efforts(nominal, prepared(nominal, [run], [pieces],
+                                                                s.cutoff, s.order))
     M, _ = minimum_change(nominal, result.base)
     rows = Phi @ M                                    # d forces / d theta, (N, 3, r)
-    spread = np.einsum('njk,kl,njl->j', rows, result.fit.covariance, rows) / len(rows)
+    covariance = result.fit.covariance
+    if result.rotor is not None:                      # and d forces / d J of the fitted J
+        fitted = list(np.flatnonzero(result.rotor.separable))
+        rows = np.concatenate([rows, rotor_columns(nominal, samples.qdd)[..., fitted]], -1)
+        covariance = result.rotor.covariance
+    spread = np.einsum('njk,kl,njl->j', rows, covariance, rows) / len(rows)
     floor, _, through_friction = recorded_noise([run], params)
     error = samples.effort - identified
     misfit = misfit_tests(error, floor, filter_statistics_of(samples), 0,

@@ -143,6 +143,23 @@ def state_forces_of_torques(drives: Sequence[Transmission], qd: Sequence[float],
     return out
 
 
+def loss_factors(params: 'RobotParams', qd: ArrayLike, force: ArrayLike) -> FloatArray:
+    """The loss factor e [-] per axis of drive forces `force` [N] at velocities qd [m/s],
+    shapes (3,) or (N, 3): k T = J k^2 qdd + e F (module docstring), e of the sign of F
+    (F = 0 counts as positive). For direct drives 1.
+
+    It is k T / F of a unit force of F's sign (motor_torques, so one formula for e): what
+    the identification weights the rigid-body columns of a screw-driven axis by.
+    """
+    f = np.asarray(force, dtype=float)
+    if params.transmissions is None:
+        return np.ones_like(f)
+    sign = np.where(f < 0, -1.0, 1.0)
+    out: FloatArray = sign * joint_efforts(params, motor_torques(params, qd, np.zeros_like(f),
+                                                                 sign))
+    return out
+
+
 def motor_state(params: 'RobotParams', q: ArrayLike, qd: ArrayLike
                 ) -> tuple[FloatArray, FloatArray]:
     """(theta, omega): the motor angles k q [rad] and speeds k qd [rad/s]; for direct
@@ -231,5 +248,5 @@ def torque_text(drives: Sequence[Transmission], torque: Sequence[float], j: int)
 
 
 __all__ = ['INT16', 'INT32', 'Transmission', 'cia402_offsets', 'joint_efforts',
-           'motor_state', 'motor_torques', 'state_forces_of_torques', 'state_offsets',
-           'state_torques', 'torque_text', 'transmissions']
+           'loss_factors', 'motor_state', 'motor_torques', 'state_forces_of_torques',
+           'state_offsets', 'state_torques', 'torque_text', 'transmissions']
