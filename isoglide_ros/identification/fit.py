@@ -221,7 +221,7 @@ def identify(nominal: RobotParams, runs: RecordedRun | Sequence[RecordedRun],
     warnings = notes + _warnings(result, base, theta_nominal, constraints, shift, bias_cutoff,
                                  cutoff) + [m.warning() for m in misfit if m.failed]
     if rotor is not None:
-        warnings += rotor_warnings(rotor)
+        warnings += rotor_warnings(rotor, WARN_RELATIVE_STD)
     identification = Identification(
         params, nominal, base, theta_nominal, theta, result, samples,
         _rms(samples.effort - predicted_nominal), _rms(samples.effort - predicted),

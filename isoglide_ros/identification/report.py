@@ -11,6 +11,7 @@ from isoglide_ros.constants import AXES
 from isoglide_ros.identification.fit import WARN_BIAS_SIGMA, Identification, relative_std
 from isoglide_ros.identification.noise import MISFIT_LEVEL
 from isoglide_ros.identification.regressor import PARAMETER_NAMES, unit
+from isoglide_ros.identification.transmission import REFITS
 
 PLOT_POINTS = 3000   # samples per curve at most (the figure stays light)
 
@@ -55,6 +56,8 @@ def report_text(result: Identification, nominal_path: str | os.PathLike[str] = '
         lines.append(f'{i + 1:>3} {result.theta_nominal[i]:12.5g} {result.theta[i]:12.5g} '
                      f'{fit.std[i]:10.3g} {rel[i]:8.2g}  '
                      f'{unit(PARAMETER_NAMES[base.independent[i]]):<7} {name}')
+    if result.rotor is not None:
+        lines += ['', *_rotor_lines(result)]
     if result.gravity is not None:
         lines += ['', f'gravity tilt (--fit-gravity): {result.gravity.describe()}']
     lines += ['', *_residual_lines(result), *_validation_lines(result), '',
@@ -72,6 +75,37 @@ def report_text(result: Identification, nominal_path: str | os.PathLike[str] = '
 
 def _row(label: str, values: Iterable[float], width: int = 30, digits: str = '10.4g') -> str:
     return f'{label:<{width}}' + ''.join(f'{v:{digits}}' for v in values)
+
+
+def _rotor_lines(result: Identification) -> list[str]:
+    """The rotor inertias of a transmission robot beside the file's, and what they do to
+    the slider-mass base parameters."""
+    rotor = result.rotor
+    assert rotor is not None
+    file_mass, mass, mass_std = rotor.masses
+    lines = ['transmission: the efforts are k T = J k^2 qdd + e F (doc/drives.md), e the '
+             "screw's loss factor from the file's efficiencies, its sign from the model's force",
+             f'  (the nominal file\'s, then {REFITS} refits; the last changed it on '
+             f'{rotor.sign_changes} samples x axes)',
+             f'{"rotor inertia":<13}{"J [kg*m^2, at the motor]":^32}  '
+             f'{"J k^2 [kg, as slider mass]":^30}'.rstrip(),
+             f'{"":13}{"file":>10}{"identified":>12}{"std":>10}  {"file":>8}{"identified":>12}'
+             f'{"std":>10}']
+    for j, axis in enumerate(AXES):
+        head = f'  axis {axis}     {rotor.nominal[j]:10.4g}'
+        if rotor.separable[j]:
+            lines.append(f'{head}{rotor.inertia[j]:12.4g}{rotor.std[j]:10.2g}  '
+                         f'{file_mass[j]:8.4g}{mass[j]:12.4g}{mass_std[j]:10.2g}')
+        else:
+            lines.append(f'{head}{"not separable":>22}  {file_mass[j]:8.4g}'
+                         "     (the file's J kept)")
+    lines.append("  J k^2 adds to the qdd column of the axis' slider-mass base parameter "
+                 '(A0j, the one with arm_j.slider_mass):')
+    lines.append('  with e constant (a perfect screw) the two are one base parameter, whose value '
+                 'then holds any error of the file\'s J k^2;')
+    lines.append('  J separates from it through e changing between driving (1/efficiency) and '
+                 'braking (back_efficiency), or through gravity on its axis')
+    return lines
 
 
 def _runs_lines(result: Identification) -> list[str]:

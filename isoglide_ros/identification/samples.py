@@ -242,9 +242,9 @@ def prepare(nominal: RobotParams, run: RecordedRun, cutoff: float = CUTOFF,
         pieces: what segments(nominal, run) returns, if already computed.
         screw: for a robot with a transmission, the ScrewModel whose rigid-body force F
             decides the loss factor e = loss_factors(params, L[qd], F) per sample; Phi is
-            then L[e (D[P] + R)]: e multiplies the unfiltered equation, inside the filter,
-            so an e that changes (driving to braking) is filtered as the effort is. With e
-            constant it is e times the unweighted Phi (D and L commute).
+            then L[e (D[P] + R)] (D: d/dt): e multiplies the unfiltered equation, inside
+            the filter, so an e that changes (driving to braking) is filtered as the effort
+            is. Computed as e_mid Phi + L[(e - e_mid) (D[P] + R)], since D and L commute.
 
     Returns:
         Samples.
@@ -279,8 +279,14 @@ def prepare(nominal: RobotParams, run: RecordedRun, cutoff: float = CUTOFF,
         if screw is not None:
             model_force = Phi @ screw.pi
             factor = loss_factors(screw.params, qd, model_force)
+            # e = e_mid + (e - e_mid): the constant part on the filtered Lagrange form, only
+            # the changing part through the unfiltered derivative; with e constant, Phi is
+            # exactly e_mid times the unweighted one (the rotor's and the slider mass'
+            # columns then coincide to rounding: transmission.separable_axes)
+            middle = loss_factors(screw.params, np.zeros(3), np.ones(3))   # e at rest
             raw = _derivative(piece.momentum.reshape(n, -1), step).reshape(Phi.shape)
-            Phi = low_pass(factor[..., None] * (raw + piece.rest))
+            Phi = middle[:, None] * Phi + low_pass((factor - middle)[..., None]
+                                                   * (raw + piece.rest))
         columns = [piece.t[kept], piece.q[kept], qd[kept], _derivative(qd, step)[kept],
                    low_pass(piece.effort)[kept], Phi[kept]]
         if screw is not None:

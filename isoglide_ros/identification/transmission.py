@@ -141,12 +141,24 @@ def written_inertias(rotor: RotorFit) -> FloatArray:
     return out
 
 
-def rotor_warnings(rotor: RotorFit) -> list[str]:
-    """What the identification must say about the rotor inertias: a fitted J <= 0."""
-    return [f'axis {axis}: the fitted rotor inertia {rotor.inertia[j]:.3g} kg*m^2 is not '
-            f'> 0: the file keeps {rotor.nominal[j]:.3g} kg*m^2, and its forces differ from '
-            'the fit (excite the axis with more acceleration and braking)'
-            for j, axis in enumerate(AXES) if rotor.separable[j] and not rotor.inertia[j] > 0]
+def rotor_warnings(rotor: RotorFit, relative_std: float) -> list[str]:
+    """What the identification must say about the rotor inertias: a fitted J <= 0, a J
+    known worse than `relative_std` of the file's."""
+    out = []
+    for j, axis in enumerate(AXES):
+        if not rotor.separable[j]:
+            continue
+        if not rotor.inertia[j] > 0:
+            out.append(f'axis {axis}: the fitted rotor inertia {rotor.inertia[j]:.3g} kg*m^2 '
+                       f'is not > 0: the file keeps {rotor.nominal[j]:.3g} kg*m^2, and its '
+                       'forces differ from the fit (excite the axis with more acceleration '
+                       'and braking)')
+        size = max(abs(rotor.inertia[j]), rotor.nominal[j])
+        if rotor.std[j] > relative_std * size:
+            out.append(f'poorly identified: axis {axis} rotor inertia (relative std '
+                       f'{rotor.std[j] / size:.2g}): the screw\'s losses barely change '
+                       'between driving and braking, or the axis brakes too little')
+    return out
 
 
 def certainty(samples: Samples, params: RobotParams, scale: FloatArray) -> FloatArray:
