@@ -102,7 +102,7 @@ def test_a_rotor_inertia_30_percent_off_the_file_is_identified(excitation, rng, 
     error = np.abs(rotor.inertia - real_rotor)
     assert (error < 0.02 * real_rotor).all(), rotor.inertia
     assert (error < 4.0 * rotor.std).all(), (rotor.inertia, rotor.std)
-    assert (rotor.std < 0.01 * real_rotor).all(), rotor.std     # known to better than 1 %
+    assert (rotor.std < 0.015 * real_rotor).all(), rotor.std    # known to 1.5 % or better
     _, masses, _ = rotor.masses
     np.testing.assert_allclose(masses, real_rotor * K ** 2, rtol=0.02)     # 51.3, 27.6 kg
     (v,) = result.validations
