@@ -8,8 +8,9 @@
 Reads the joint states of one run or several fitted together (rosbag2 directories, MCAP or
 sqlite3, as ``ros2 bag record`` or this package's ``record`` writes them, a recording cut
 short by a crash included; or CSV files), identifies the base parameters of the robot's
-masses, centres of mass, inertias and friction (isoglide_ros.identification.fit), with
---fit-gravity the mounting's tilt too, and writes a complete parameter file that every node
+masses, centres of mass, inertias and friction (isoglide_ros.identification.fit), on a
+robot with ball screws the rotor inertias too (the efforts as k T), with --fit-gravity the
+mounting's tilt too, and writes a complete parameter file that every node
 and RobotParams.from_yaml load, with a PNG of measured vs predicted forces. --validate
 checks both files on runs the fit did not see. The report goes to the terminal: per axis
 the noise floor of the efforts and the misfit test of the residual against it
@@ -191,6 +192,11 @@ def _comment(result: Identification, params_path: str, cutoff: float) -> str:
             + ', '.join(f'{v:.3g}' for v in result.rms_identified))
     if result.gravity is not None:
         text += f'\ngravity tilt {result.gravity.describe()}'
+    if result.rotor is not None:
+        text += '\nrotor inertia [kg*m^2] (a, b, c): ' + ', '.join(
+            f'{j:.4g} +- {s:.2g}' if separable else f'{j:.4g} (the nominal file\'s: not '
+            'separable)' for j, s, separable in zip(result.rotor.inertia, result.rotor.std,
+                                                    result.rotor.separable))
     for v in result.validations:
         text += (f'\nheld out {v.source}: RMS force error [N] nominal '
                  + ', '.join(f'{x:.3g}' for x in v.rms_nominal) + '; identified '
