@@ -35,7 +35,7 @@ from isoglide_ros.identification.samples import (
     at_gravity, combine, filter_statistics_of, prepare, reading_notes, recorded_pieces,
     segments, unpowered)
 from isoglide_ros.identification.transmission import (
-    RotorFit, fit_through_screw, predicted_efforts, prepared, rotor_warnings,
+    RotorFit, fit_through_screw, predicted_efforts, prepared, rotor_warnings, screw_noise,
     with_rotor_inertias, written_inertias)
 from isoglide_ros.model.dynamics import drive_forces
 from isoglide_ros.model.params import RobotParams
@@ -213,6 +213,8 @@ def identify(nominal: RobotParams, runs: RecordedRun | Sequence[RecordedRun],
         predicted_nominal = samples.Phi @ barycentric(nominal)
     theta_nominal = base.B @ barycentric(nominal)
     floor, velocity, through_friction = recorded_noise(runs, params)
+    if rotor is not None:      # velocity noise through e's blend too
+        through_friction = through_friction + screw_noise(params, samples, velocity.sigma)
     fitted_count = len(result.theta) + (2 if gravity is not None else 0) + (
         0 if rotor is None else sum(rotor.separable))
     misfit = misfit_tests(residual, floor, filter_statistics_of(samples), fitted_count,

@@ -241,7 +241,7 @@ def prepare(nominal: RobotParams, run: RecordedRun, cutoff: float = CUTOFF,
         order: the Butterworth order of one pass.
         pieces: what segments(nominal, run) returns, if already computed.
         screw: for a robot with a transmission, the ScrewModel whose rigid-body force F
-            decides the loss factor e = loss_factors(params, L[qd], F) per sample; Phi is
+            decides the loss factor e = loss_factors(params, qd, F) per sample; Phi is
             then L[e (D[P] + R)] (D: d/dt): e multiplies the unfiltered equation, inside
             the filter, so an e that changes (driving to braking) is filtered as the effort
             is. Computed as e_mid Phi + L[(e - e_mid) (D[P] + R)], since D and L commute.
@@ -278,7 +278,10 @@ def prepare(nominal: RobotParams, run: RecordedRun, cutoff: float = CUTOFF,
         kept = slice(margin, n - margin)
         if screw is not None:
             model_force = Phi @ screw.pi
-            factor = loss_factors(screw.params, qd, model_force)
+            # e of the measured qd, not L[qd]: the screw switches with the slider's own
+            # velocity, which the filter blurs at a reversal (on the vertical axis
+            # 1e-5 m/s of it is 0.4 N of e_half |F| tanh(qd / band) under 250 N)
+            factor = loss_factors(screw.params, piece.qd, model_force)
             # e = e_mid + (e - e_mid): the constant part on the filtered Lagrange form, only
             # the changing part through the unfiltered derivative; with e constant, Phi is
             # exactly e_mid times the unweighted one (the rotor's and the slider mass'

@@ -31,6 +31,7 @@ from isoglide_ros.identification.regressor import BaseParameters, barycentric
 from isoglide_ros.identification.samples import (
     RecordedRun, Samples, ScrewModel, Segment, combine, prepare)
 from isoglide_ros.model.params import RobotParams
+from isoglide_ros.model.transmission import loss_factors
 from isoglide_ros.model.types import FloatArray
 
 # Refits after the nominal file's: the first corrects e where the nominal force had the
@@ -179,6 +180,25 @@ def certainty(samples: Samples, params: RobotParams, scale: FloatArray) -> Float
     return out
 
 
+def screw_noise(params: RobotParams, samples: Samples, sigma: FloatArray) -> FloatArray:
+    """(3,) the variance [N^2] per sample that velocity noise `sigma` (3,) [m/s] adds to the
+    model's efforts through e's blend across rest, e_half |F| tanh(qd / band), F the
+    samples' model force (linearized as noise.friction_noise does for Coulomb friction):
+    the misfit test's share of it, beside the friction law's."""
+    assert samples.model_force is not None, 'samples prepared without a screw'
+    band = band_of(params)
+    half = (loss_factors(params, band, np.ones(3))                  # e_half of each axis
+            - loss_factors(params, np.zeros(3), np.ones(3))) / np.tanh(1.0)
+    slope = half * np.abs(samples.model_force) / band * (1.0 - np.tanh(samples.qd / band) ** 2)
+    out: FloatArray = np.mean(slope ** 2, axis=0) * np.nan_to_num(np.asarray(sigma)) ** 2
+    return out
+
+
+def band_of(params: RobotParams) -> FloatArray:
+    """(3,) the friction velocity bands [m/s] (e's blend too)."""
+    return np.asarray(params.friction_constants[2], dtype=float)
+
+
 def separable_axes(Yb: FloatArray, rotor: FloatArray) -> tuple[bool, ...]:
     """Per axis whether its rotor column (rotor[..., j], (N, 3)) leaves the span of the
     base columns Yb (N, 3, r) by more than SEPARATION (sin of the angle, unit-norm
@@ -245,6 +265,8 @@ def fit_through_screw(nominal: RobotParams, runs: list[RecordedRun],
 
 
 __all__ = ['REFITS', 'REST_BANDS', 'SEPARATION', 'WEIGHT_FLOOR', 'RotorFit', 'ScrewFit',
+           'band_of',
            'certainty', 'fit_through_screw', 'gear_constants', 'predicted_efforts', 'prepared',
-           'rotor_columns', 'rotor_inertias', 'rotor_warnings', 'separable_axes',
+           'rotor_columns', 'rotor_inertias', 'rotor_warnings', 'screw_noise',
+           'separable_axes',
            'with_rotor_inertias', 'written_inertias']

@@ -23,7 +23,7 @@ from isoglide_ros.identification.noise import Misfit, NoiseFloor, misfit_tests
 from isoglide_ros.identification.physical_parameters import minimum_change
 from isoglide_ros.identification.regressor import barycentric
 from isoglide_ros.identification.transmission import (
-    predicted_efforts, prepared, rotor_columns)
+    predicted_efforts, prepared, rotor_columns, screw_noise)
 from isoglide_ros.model.types import FloatArray
 
 
@@ -85,7 +85,9 @@ def validate(result: Identification, run: RecordedRun) -> Validation:
         rows = np.concatenate([rows, rotor_columns(nominal, samples.qdd)[..., fitted]], -1)
         covariance = result.rotor.covariance
     spread = np.einsum('njk,kl,njl->j', rows, covariance, rows) / len(rows)
-    floor, _, through_friction = recorded_noise([run], params)
+    floor, velocity, through_friction = recorded_noise([run], params)
+    if result.rotor is not None:
+        through_friction = through_friction + screw_noise(params, samples, velocity.sigma)
     error = samples.effort - identified
     misfit = misfit_tests(error, floor, filter_statistics_of(samples), 0,
                           extra_variance=spread + samples.noise_gain * through_friction)

@@ -32,7 +32,8 @@ from isoglide_ros.io.csv_runs import write_csv
 from isoglide_ros.io.run_data import RunData
 from isoglide_ros.model.paper import P1, P2
 from isoglide_ros.model.params import RobotParams
-from isoglide_ros.sim.simulator import off_nominal_robot
+from isoglide_ros.planning.trajectory import plan_quintic
+from isoglide_ros.sim.simulator import SensorNoise, off_nominal_robot, track
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'isoglide_t3_ballscrew.yaml'
 FILE = RobotParams.from_yaml(CONFIG)
@@ -119,6 +120,34 @@ def test_a_rotor_inertia_30_percent_off_the_file_is_identified(excitation, rng, 
                                rotor.inertia, rtol=1e-12)
     report = report_text(result)
     assert 'J k^2 adds to the qdd column' in report and 'not separable' not in report
+
+
+def test_the_simulators_joint_states_of_a_ball_screw_robot(excitation, rng):
+    """The closed-loop simulator (sim.simulator.track: PD + the nominal file's feedforward,
+    the drive acting through the screw, joint_states its k T) measured with 1 N of effort
+    noise and 1e-4 m/s of velocity noise (100 times the friction band): the rotor inertia
+    30 % above the file is found within 2 % and 4 std, no misfit on the fitted run, and the
+    held-out move's error is the noise floor."""
+    true = with_screws(off_nominal_robot(FILE, rng), 0.9, 0.8, J_TRUE)
+    noise = SensorNoise(effort=NOISE, velocity=1e-4)
+
+    def simulated(move, source):
+        t, q, qd, effort = track(true, FILE, move)
+        q, qd, effort = noise.measure(rng, q, qd, effort)
+        return RunData(t, q, qd, effort, FILE.joint_names, source)
+    held = simulated(plan_quintic(P1, np.zeros(3), np.zeros(3), P2, 2.5), 'held out')
+    result = identify(FILE, simulated(excitation, 'fitted'), bias_check=False,
+                      held_out=[held])
+    rotor = result.rotor
+    assert rotor is not None and rotor.separable == (True, True, True)
+    error = np.abs(rotor.inertia - J_TRUE)
+    assert (error < 0.02 * J_TRUE).all() and (error < 4.0 * rotor.std).all(), (
+        rotor.inertia, rotor.std)
+    assert not result.misfits, result.misfits
+    (v,) = result.validations
+    floor = np.array([m.floor for m in v.misfit])
+    assert (v.rms_identified < 1.3 * floor).all(), (v.rms_identified, floor)
+    assert (v.rms_nominal > 10.0 * floor).all(), (v.rms_nominal, floor)
 
 
 def test_a_perfect_screw_leaves_the_rotor_in_the_slider_mass(excitation, rng):
