@@ -36,9 +36,9 @@ from isoglide_ros.model.types import FloatArray
 
 # Refits after the nominal file's: the first corrects e where the nominal force had the
 # wrong sign (its error, J k^2 qdd for a J 30 % off, crosses zero elsewhere than the true
-# force); the second starts from a force within the noise of the true one, where a wrong
-# sign changes e F by at most 2 e_half |F - F_hat|, and moves the parameters by far less
-# than their std (the tests: ~0.05 std).
+# force: ~900 samples x axes, moving parameters by 2-4 std on the tests' runs); the second
+# starts from a force within the noise of the true one, where a wrong sign changes e F by
+# at most 2 e_half |F - F_hat|: it moves them by < 0.05 std, a third by < 1e-4 std.
 REFITS = 2
 REST_BANDS = 3.0        # |qd| within a few friction bands: e is blended, the least certain
 WEIGHT_FLOOR = 0.05     # no sample gets less weight: the fit keeps its degrees of freedom
