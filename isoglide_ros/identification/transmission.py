@@ -13,9 +13,9 @@ samples.prepare's `screw`), and one column k_j^2 L[qdd_j] per axis for its rotor
 The sign comes from the nominal file first, then from the refitted robot: REFITS refits.
 
 What J does to the slider-mass base parameter A0j: J_j k_j^2 L[qdd_j] is, but for e_j, the
-qdd_j column of A0j, so J k^2 adds to A0j's inertia. With e_j constant (a perfect screw,
-or efficiency = 1 / back_efficiency) the two are one base parameter on the axes where
-gravity does not act (separable_axes finds it on the data): the file's J is kept and A0j
+qdd_j column of A0j, so J k^2 adds to A0j's inertia. With e_j constant (a perfect screw:
+both efficiencies 1) the two are one base parameter on the axes where gravity does not act
+along the slider (separable_axes finds it on the data): the file's J is kept and A0j
 absorbs any error of J k^2. Otherwise they separate through e changing between driving and
 braking phases, and J is fitted with its standard deviation.
 """
@@ -265,8 +265,6 @@ def fit_through_screw(nominal: RobotParams, runs: list[RecordedRun],
 
 
 __all__ = ['REFITS', 'REST_BANDS', 'SEPARATION', 'WEIGHT_FLOOR', 'RotorFit', 'ScrewFit',
-           'band_of',
-           'certainty', 'fit_through_screw', 'gear_constants', 'predicted_efforts', 'prepared',
-           'rotor_columns', 'rotor_inertias', 'rotor_warnings', 'screw_noise',
-           'separable_axes',
-           'with_rotor_inertias', 'written_inertias']
+           'band_of', 'certainty', 'fit_through_screw', 'gear_constants', 'predicted_efforts',
+           'prepared', 'rotor_columns', 'rotor_inertias', 'rotor_warnings', 'screw_noise',
+           'separable_axes', 'with_rotor_inertias', 'written_inertias']
