@@ -75,7 +75,8 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
                         'and the largest force error')
     parser.add_argument('--fit-gravity', action='store_true',
                         help='fit the gravity direction too (a base that is not level): '
-                        'two small angles, the rotated gravity vector goes into the file')
+                        'two small angles, the rotated gravity vector goes into the file '
+                        '(not with a transmission in the file)')
     parser.add_argument('--fail-on-misfit', action='store_true',
                         help=f'exit with status {EXIT_MISFIT} when the model does not explain '
                         'an axis of a fitted or held-out run (an F test of the residual in the '

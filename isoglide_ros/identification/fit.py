@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from isoglide_ros.errors import IdentificationError
+from isoglide_ros.errors import IdentificationError, ParameterError
 from isoglide_ros.identification.gravity import GravityFit, fit_with_gravity
 from isoglide_ros.identification.least_squares import Fit, fit
 from isoglide_ros.identification.noise import (
@@ -143,10 +143,15 @@ def identify(nominal: RobotParams, runs: RecordedRun | Sequence[RecordedRun],
         Identification.
 
     Raises:
+        ParameterError: fit_gravity with a transmission in the nominal file.
         IdentificationError: 'samples' (too few), 'data' (a state out of the workspace),
             'excitation' (the robot does not move, or the condition number of the base
             regressor is beyond MAX_CONDITION).
     """
+    if fit_gravity and nominal.transmissions is not None:   # refused before the work
+        raise ParameterError('the nominal file has a transmission: --fit-gravity on such a '
+                             'robot is not supported (the loss-weighted gravity columns are '
+                             'not built): fit without it')
     runs = as_runs(runs)
     sources = tuple(run.source for run in runs)
     pieces = [segments(nominal, run, fit_gravity) for run in runs]
@@ -159,10 +164,6 @@ def identify(nominal: RobotParams, runs: RecordedRun | Sequence[RecordedRun],
     base = base_parameters(samples.Phi)
     M, c = minimum_change(nominal, base)
     screw = nominal.transmissions is not None
-    if screw and fit_gravity:
-        raise IdentificationError('input', f'{"; ".join(sources)}: --fit-gravity on a robot '
-                                  'with a transmission is not supported (the loss-weighted '
-                                  'gravity columns are not built): fit without it')
     rotor: RotorFit | None = None
     if screw:
         through = fit_through_screw(nominal, runs, pieces, cutoff, order, base, M, c)

@@ -182,6 +182,8 @@ def plot_forces(path: str | os.PathLike[str], result: Identification, title: str
     fig, axes = plt.subplots(3, 2 + len(held), figsize=(14 + 4 * len(held), 9),
                              sharex='col', constrained_layout=True, squeeze=False,
                              gridspec_kw={'width_ratios': [2, 1] + [1] * len(held)})
+    # with a transmission joint_states carries k T (SimpleTransmission), not F
+    screw = result.nominal.transmissions is not None
     for k, axis in enumerate(AXES):
         measured = s.effort[rows, k]
         nominal = result.predicted_nominal[rows, k]
@@ -192,7 +194,7 @@ def plot_forces(path: str | os.PathLike[str], result: Identification, title: str
                 label=f'nominal file (RMS error {result.rms_nominal[k]:.3g} N)')
         ax.plot(t, identified, color='C0', lw=0.9,
                 label=f'identified file (RMS error {result.rms_identified[k]:.3g} N)')
-        ax.set(ylabel=f'F_A{axis} [N]')
+        ax.set(ylabel=f'k T on axis {axis} [N]' if screw else f'F_A{axis} [N]')
         ax.legend(fontsize=8, loc='upper right')
         ax = axes[k, 1]
         ax.plot(t, measured - nominal, color='C3', lw=0.8, label='measured - nominal')

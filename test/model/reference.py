@@ -548,3 +548,18 @@ test_move.__test__ = False  # not a pytest test
 def wrap(angle):
     """Angle difference brought into [-pi, pi)."""
     return (np.asarray(angle) + math.pi) % (2 * math.pi) - math.pi
+
+
+class Quintic:
+    """A rest-to-rest quintic from `start` to `goal` in `duration` s, written out (the
+    identification tests' held-out move)."""
+
+    def __init__(self, start, goal, duration):
+        self.start, self.goal, self.duration = np.asarray(start), np.asarray(goal), duration
+
+    def at(self, t):
+        s = (np.asarray(t, float) / self.duration)[:, None]
+        d = self.goal - self.start
+        return (self.start + d * (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5),
+                d * (30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4) / self.duration,
+                d * (60 * s - 180 * s ** 2 + 120 * s ** 3) / self.duration ** 2)

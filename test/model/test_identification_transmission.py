@@ -44,20 +44,6 @@ RATE = 500.0                    # Hz
 NOISE = 1.0                     # N, effort noise
 
 
-class Quintic:
-    """A rest-to-rest quintic from `start` to `goal` in `duration` s (the held-out move)."""
-
-    def __init__(self, start, goal, duration):
-        self.start, self.goal, self.duration = np.asarray(start), np.asarray(goal), duration
-
-    def at(self, t):
-        s = (np.asarray(t, float) / self.duration)[:, None]
-        d = self.goal - self.start
-        return (self.start + d * (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5),
-                d * (30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4) / self.duration,
-                d * (60 * s - 180 * s ** 2 + 120 * s ** 3) / self.duration ** 2)
-
-
 @pytest.fixture(scope='module')
 def excitation():
     """An 8 s Fourier excitation of the ball-screw robot (it accelerates and brakes each
@@ -94,7 +80,7 @@ def test_a_rotor_inertia_30_percent_off_the_file_is_identified(excitation, rng, 
     within 2 % and within 4 std, and on a held-out move the identified file's force error
     is the noise floor, where the nominal file's is ten times larger or more."""
     true = off_nominal_robot(FILE, rng)
-    held = run_of(true, Quintic(P1, P2, 2.5), rng, 'held out', rotor=real_rotor)
+    held = run_of(true, ref_model.Quintic(P1, P2, 2.5), rng, 'held out', rotor=real_rotor)
     result = identify(FILE, run_of(true, excitation, rng, 'fitted', rotor=real_rotor),
                       bias_check=False, held_out=[held])
     rotor = result.rotor
@@ -197,8 +183,10 @@ def test_identify_command_on_a_ball_screw_file(excitation, rng, tmp_path, capsys
     fitted = tmp_path / 'fitted.csv'
     write_csv(fitted, run_of(true, excitation, rng, 'fitted'))
     output = tmp_path / 'identified.yaml'
+    plot = tmp_path / 'identified.png'
     assert identify_cli.main(['--csv', str(fitted), '--params-file', str(CONFIG), '--output',
-                              str(output), '--plot', '', '--no-bias-check']) == 0
+                              str(output), '--plot', str(plot), '--no-bias-check']) == 0
+    assert plot.stat().st_size > 10_000
     out = capsys.readouterr().out
     assert 'rotor inertia' in out and 'J k^2 [kg, as slider mass]' in out
     for axis in 'abc':
@@ -208,3 +196,9 @@ def test_identify_command_on_a_ball_screw_file(excitation, rng, tmp_path, capsys
     written = yaml.safe_load(output.read_text())['/**']['ros__parameters']
     assert written['arm_a']['transmission']['rotor_inertia'] == pytest.approx(J_TRUE,
                                                                              rel=0.02)
+    # --fit-gravity on it: refused as the nominal file's (status 1), before any fitting
+    assert identify_cli.main(['--csv', str(fitted), '--params-file', str(CONFIG), '--output',
+                              str(tmp_path / 'tilted.yaml'), '--plot', '',
+                              '--fit-gravity']) == 1
+    assert 'has a transmission: --fit-gravity' in capsys.readouterr().err
+    assert not (tmp_path / 'tilted.yaml').exists()

@@ -46,21 +46,7 @@ def short_excitation():
     return design_excitation(NOMINAL, P1, period=6.0, periods=1, iterations=5)[0]
 
 
-class Quintic:
-    """A rest-to-rest quintic from `start` to `goal` in `duration` s (the held-out move)."""
-
-    def __init__(self, start, goal, duration):
-        self.start, self.goal, self.duration = np.asarray(start), np.asarray(goal), duration
-
-    def at(self, t):
-        s = (np.asarray(t, float) / self.duration)[:, None]
-        d = self.goal - self.start
-        return (self.start + d * (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5),
-                d * (30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4) / self.duration,
-                d * (60 * s - 180 * s ** 2 + 120 * s ** 3) / self.duration ** 2)
-
-
-HELD_OUT = Quintic(P1, P2, 2.5)
+HELD_OUT = ref_model.Quintic(P1, P2, 2.5)
 
 
 def real_robot(rng, gravity=None):
