@@ -105,7 +105,7 @@ class RecordNode(Node):
         super().__init__(NAME, **kwargs)
         self.writer = BagWriter(output, storage)
         self._waiting = {}
-        self._subscriptions = []
+        self._recorded = []   # not _subscriptions: rclpy's Node keeps its own list so
         for topic, msgtype in topics:
             topic = self.resolve_topic_name(topic)
             if msgtype:
@@ -149,7 +149,7 @@ class RecordNode(Node):
         def write(data, topic=topic):
             self.writer.write(topic, self.get_clock().now().nanoseconds, data)
 
-        self._subscriptions.append(create_draining_subscription(
+        self._recorded.append(create_draining_subscription(
             self, cls, topic, write, qos, raw=True))
         self.get_logger().info(f'subscribed to {topic} ({msgtype})')
 
@@ -227,9 +227,7 @@ def main(argv=None):
             super().__init__(args.output, args.topics, args.storage, args.duration)
             nodes.append(self)
 
-    try:
-        run(Recorder, argv)
-    finally:
+    def close_bags():
         signal.alarm(0)   # run() bounds its own teardown; closing the bag is not part of it
         for node in nodes:
             counts = node.close()
@@ -237,6 +235,12 @@ def main(argv=None):
                   f'({", ".join(f"{t}: {n}" for t, n in counts.items()) or "no topics"})',
                   file=sys.stderr)
         signal.alarm(int(STOP_TIMEOUT))
+
+    try:
+        run(Recorder, argv, then=close_bags)
+    finally:   # a start-up failure (SystemExit), or an error raised while it ran
+        if any(not node.writer.closed for node in nodes):
+            close_bags()
 
 
 if __name__ == '__main__':

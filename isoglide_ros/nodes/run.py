@@ -4,9 +4,11 @@ A node that cannot start (a parameter file missing or malformed, a parameter ref
 says why in one line and exits 1. SIGINT and SIGTERM, however many arrive (a terminal's
 Ctrl-C reaches the whole process group, and ``ros2 launch`` sends its own on top), stop
 the node with exit status 0; a managed node is deactivated first (the trajectory node brakes
-a running move to rest), within STOP_TIMEOUT.
+a running move to rest), within STOP_TIMEOUT; then everything is destroyed in a set order
+and the process leaves without the interpreter's finalization (`_leave`: why).
 """
 
+import faulthandler
 import gc
 import os
 import signal
@@ -50,6 +52,7 @@ def _stop_on_signals() -> list[int]:
     def handler(signum: int, frame: Any) -> None:
         if not stop:
             signal.alarm(int(STOP_TIMEOUT))
+            faulthandler.dump_traceback_later(STOP_TIMEOUT - 1.0)   # what held it, if it hangs
         stop.append(signum)
 
     signal.signal(signal.SIGINT, handler)
@@ -82,9 +85,12 @@ def params_file_problem(args: list[str]) -> str | None:
     return None
 
 
-def run(node_class: Callable[[], Any], args: list[str] | None = None) -> None:
-    """Spin one node until Ctrl-C, SIGTERM or shutdown; a node that cannot start exits with
-    status 1 and one line that says why."""
+def run(node_class: Callable[[], Any], args: list[str] | None = None,
+        then: Callable[[], None] | None = None) -> None:
+    """Spin one node until Ctrl-C, SIGTERM or shutdown, tear it down, call `then` (what the
+    process does last: the recorder closes its bag) and leave with status 0 without the
+    interpreter's finalization (see _leave); a node that cannot start exits with status 1
+    and one line that says why."""
     name = getattr(node_class, '__name__', 'node')
     problem = params_file_problem(list(sys.argv if args is None else args))
     if problem:
@@ -95,6 +101,9 @@ def run(node_class: Callable[[], Any], args: list[str] | None = None) -> None:
     except _rclpy.RCLError as error:   # an argument rcl refuses
         print(f'[FATAL] [{name}]: {str(error).split(", at ")[0]}', file=sys.stderr)
         sys.exit(1)
+    # a crash in rclpy's C++ (the experimental EventsExecutor has known segfaults at
+    # teardown, ros2/rclpy#1644) leaves every thread's Python stack on stderr, in the log
+    faulthandler.enable()
     stop = _stop_on_signals()
     node = None
     executor = None
@@ -120,6 +129,9 @@ def run(node_class: Callable[[], Any], args: list[str] | None = None) -> None:
         # the context shut down by another hand while a callback ran
     finally:
         _stop(executor, node)
+    if then is not None:
+        then()
+    _leave()
 
 
 def _ignore_signals() -> None:
@@ -130,20 +142,33 @@ def _ignore_signals() -> None:
 
 
 def _stop(executor: Any, node: Any) -> None:
-    """Tear down after a stop. The EventsExecutor keeps the node's handle in use, and
-    destroy_node() would then spin forever without releasing the GIL: with it, the node is
-    left to the process exit. SIGALRM bounds whatever teardown remains to STOP_TIMEOUT."""
+    """Tear down after a stop, everything destroyed here, in this order: the context, the
+    executor (the node removed first), the node, the context's handle (its DDS participant:
+    the other nodes see this one leave at once). SIGALRM bounds it to STOP_TIMEOUT."""
     signal.alarm(int(STOP_TIMEOUT))
+    # a teardown stuck in C++ (the GIL held: no Python handler runs) dumps every thread's
+    # stack before SIGALRM ends it
+    faulthandler.dump_traceback_later(STOP_TIMEOUT - 1.0)
     _ignore_signals()
     # the context first, as rclpy's own signal handler did: an EventsExecutor torn down
     # while its context lives hung past the alarm about once in a full test run
     rclpy.try_shutdown()
     _ignore_signals()   # rclpy's shutdown puts back the handlers it found at init
-    events = executor is not None and not isinstance(executor, SingleThreadedExecutor)
     if executor is not None:
         if node is not None:
             executor.remove_node(node)
         executor.shutdown()
-    if node is not None and not events:
+    if node is not None:
         node.destroy_node()
     rclpy.try_shutdown()
+    rclpy.get_default_context().destroy()
+
+
+def _leave() -> None:
+    """Exit 0 at once, what is buffered written first. The interpreter's finalization would
+    destroy rclpy's and Fast DDS's remaining objects in no set order: a trajectory node
+    died there of SIGSEGV (past faulthandler, which finalization turns off) or hung until
+    SIGALRM in about one stop of a hundred (the demo's three nodes stopped together)."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
