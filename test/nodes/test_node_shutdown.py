@@ -52,6 +52,30 @@ def test_many_sigints_stop_a_node_with_status_0_and_no_error(node_graph, name):
 
 
 @pytest.mark.parametrize('name', NODES)
+def test_a_stopped_node_leaves_the_graph_at_once(node_graph, ros_context, name):
+    """A node destroys its DDS participant before its process leaves (nodes/run.py skips
+    the interpreter's finalization): the others see its publishers go within a second, not
+    after Fast DDS's 20 s lease, as with a bare os._exit."""
+    from rclpy.node import Node
+
+    namespace = f'/leave_{os.getpid()}'
+    topic = {'trajectory_node': 'joint_setpoints', 'dynamics_node': 'joint_feedforward',
+             'simulator_node': 'joint_states'}[name]
+    watcher = Node('watcher', namespace=namespace, context=ros_context)
+    try:
+        node_graph.start(name, namespace=namespace)
+        node_graph.wait(lambda: watcher.count_publishers(topic), 20.0, f'{name} on {topic}')
+        assert node_graph.stop([name], timeout=STOP_WITHIN)[name] == 0
+        stopped = time.monotonic()
+        while watcher.count_publishers(topic) and time.monotonic() - stopped < 10.0:
+            time.sleep(0.02)
+        gone = time.monotonic() - stopped
+        assert watcher.count_publishers(topic) == 0 and gone < 1.0, f'{gone:.2f} s'
+    finally:
+        watcher.destroy_node()
+
+
+@pytest.mark.parametrize('name', NODES)
 @pytest.mark.parametrize('content, message', [
     (None, r'--params-file \S+missing\.yaml: No such file or directory'),
     ('/**:\n  ros__parameters:\n    platform: {mass: 8.0\n', r'not YAML \(line 4\)'),
