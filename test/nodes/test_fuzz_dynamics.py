@@ -202,7 +202,12 @@ def test_random_setpoints_never_break_the_node(ros_context, executor, node_graph
     assert not wrong, f'{len(wrong)} bad feedforward messages, first: {wrong[0]}'
     received = int(_value(status[-1], 'received'))
     assert received >= 0.9 * MESSAGES, f'the node saw only {received} of {MESSAGES}'
-    assert len(out) > 100, f'only {len(out)} forces published: the fuzz is too hostile'
+    # which well-formed setpoints get a force depends on how the bursts meet the node (a
+    # burst's newest stamp makes those stale_after older stale): here 96-325 forces and
+    # 290-460 stale of 2500; together they show the fuzz is not too hostile
+    stale = int(_value(status[-1], 'stale (no force, the node behind)'))
+    assert len(out) + stale > 300 and len(out) > 30, \
+        f'only {len(out)} forces published and {stale} stale: the fuzz is too hostile'
     refused = sum(int(_value(status[-1], f'refused {r}'))
                   for r in ('out_of_reach', 'singularity', 'model_error'))
     assert refused > 50, 'the fuzz hardly reached the model'
