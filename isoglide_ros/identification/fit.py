@@ -36,9 +36,9 @@ from isoglide_ros.identification.samples import (
     segments, unpowered)
 from isoglide_ros.identification.transmission import (
     RotorFit, fit_through_screw, predicted_efforts, prepared, rotor_warnings, screw_noise,
-    with_rotor_inertias, written_inertias)
+    written_inertias)
 from isoglide_ros.model.dynamics import drive_forces
-from isoglide_ros.model.params import RobotParams
+from isoglide_ros.model.params import RobotParams, with_arms
 from isoglide_ros.model.types import FloatArray
 
 if TYPE_CHECKING:
@@ -181,7 +181,8 @@ def identify(nominal: RobotParams, runs: RecordedRun | Sequence[RecordedRun],
         gx, gy, gz = (float(v) for v in gravity.gravity)
         params = dataclasses.replace(params, gravity=(gx, gy, gz))
     if rotor is not None:
-        params = with_rotor_inertias(params, written_inertias(rotor))
+        params = with_arms(params, transmission=[{'rotor_inertia': float(j)}
+                                                 for j in written_inertias(rotor)])
     pi_file = barycentric(params)
     theta = base.B @ pi_file
     bias_cutoff, shift = math.nan, math.nan

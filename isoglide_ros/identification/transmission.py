@@ -20,7 +20,6 @@ absorbs any error of J k^2. Otherwise they separate through e changing between d
 braking phases, and J is fitted with its standard deviation.
 """
 
-import dataclasses
 from typing import NamedTuple
 
 import numpy as np
@@ -127,13 +126,6 @@ def prepared(params: RobotParams, runs: list[RecordedRun],
                    [run.source for run in runs])
 
 
-def with_rotor_inertias(params: RobotParams, inertia: FloatArray) -> RobotParams:
-    """`params` with rotor inertias `inertia` (3,) [kg*m^2]."""
-    arms = [dataclasses.replace(arm, transmission=dataclasses.replace(
-        arm.transmission, rotor_inertia=float(j))) for arm, j in zip(params.arms, inertia)]
-    return dataclasses.replace(params, arm_a=arms[0], arm_b=arms[1], arm_c=arms[2])
-
-
 def written_inertias(rotor: RotorFit) -> FloatArray:
     """(3,) the rotor inertias for the identified file: the fitted J where it is separable
     and > 0 (the schema's rule), else the file's (rotor_warnings says so)."""
@@ -172,9 +164,8 @@ def certainty(samples: Samples, params: RobotParams, scale: FloatArray) -> Float
     (the fit's noise estimate stays a per-sample noise).
     """
     assert samples.model_force is not None, 'samples prepared without a screw'
-    _, _, band = (np.asarray(c) for c in params.friction_constants)
     w = (np.tanh(np.abs(samples.model_force) / np.maximum(scale, 1e-9)) ** 2
-         * np.tanh(np.abs(samples.qd) / (REST_BANDS * band)) ** 2)
+         * np.tanh(np.abs(samples.qd) / (REST_BANDS * band_of(params))) ** 2)
     w = np.maximum(w, WEIGHT_FLOOR)
     out: FloatArray = w / np.sqrt(np.mean(w ** 2, axis=0))
     return out
@@ -267,4 +258,4 @@ def fit_through_screw(nominal: RobotParams, runs: list[RecordedRun],
 __all__ = ['REFITS', 'REST_BANDS', 'SEPARATION', 'WEIGHT_FLOOR', 'RotorFit', 'ScrewFit',
            'band_of', 'certainty', 'fit_through_screw', 'gear_constants', 'predicted_efforts',
            'prepared', 'rotor_columns', 'rotor_inertias', 'rotor_warnings', 'screw_noise',
-           'separable_axes', 'with_rotor_inertias', 'written_inertias']
+           'separable_axes', 'written_inertias']

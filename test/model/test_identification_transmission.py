@@ -12,7 +12,6 @@ F the drive force of the independent reference model (reference.py) plus frictio
 white effort noise of 1 N (as test_misfit), sampled at 500 Hz.
 """
 
-import dataclasses
 import math
 from pathlib import Path
 
@@ -31,7 +30,7 @@ from isoglide_ros.identification.report import report_text
 from isoglide_ros.io.csv_runs import write_csv
 from isoglide_ros.io.run_data import RunData
 from isoglide_ros.model.paper import P1, P2
-from isoglide_ros.model.params import RobotParams
+from isoglide_ros.model.params import RobotParams, with_arms
 from isoglide_ros.planning.trajectory import plan_quintic
 from isoglide_ros.sim.simulator import SensorNoise, off_nominal_robot, track
 
@@ -52,10 +51,9 @@ def excitation():
 
 
 def with_screws(params, efficiency, back_efficiency, rotor_inertia):
-    arms = [dataclasses.replace(arm, transmission=dataclasses.replace(
-        arm.transmission, efficiency=efficiency, back_efficiency=back_efficiency,
-        rotor_inertia=rotor_inertia)) for arm in params.arms]
-    return dataclasses.replace(params, arm_a=arms[0], arm_b=arms[1], arm_c=arms[2])
+    return with_arms(params, transmission={'efficiency': efficiency,
+                                           'back_efficiency': back_efficiency,
+                                           'rotor_inertia': rotor_inertia})
 
 
 def run_of(robot, move, rng, source, efficiency=0.9, back_efficiency=0.8, rotor=J_TRUE):
