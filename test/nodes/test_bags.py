@@ -233,40 +233,33 @@ path, storage = sys.argv[1], sys.argv[2]
 cdr = JointStateWriter(('q_a', 'q_b', 'q_c'))
 with BagWriter(path, storage) as bag:
     bag.add_topic('/joint_states', JOINT_STATE)
-    k = 0
-    while True:
+    for k in range(1300):
         stamp = 1_750_000_000_000_000_000 + 2_000_000 * k
         bag.write('/joint_states', stamp, cdr.write(*divmod(stamp, 10 ** 9), (k, k, k),
                                                    (0.0, 0.0, 0.0), (1.0, 2.0, 3.0)))
-        k += 1
-        if k % 250 == 0:
+        if k + 1 in (250, 500, 750, 1000):
             bag.flush()
-            print('flushed', k, flush=True)
-        if k > 1000:
-            time.sleep(0.001)        # (messages after the last flush: lost by the kill)
+    print('flushed 1000, 300 more written', flush=True)
+    time.sleep(600)                  # (the 300 after the last flush: lost by the kill)
 '''
 
 
 def killed_recording(tmp_path, storage):
-    """A bag whose writer was killed by SIGKILL after 1000 flushed messages and more
+    """A bag whose writer was killed by SIGKILL after 1000 flushed messages and 300 more
     written: (the bag, the messages flushed when it died)."""
     import signal
     import subprocess
-    import time
     path = tmp_path / 'bag'
     process = subprocess.Popen([sys.executable, '-c', WRITER, str(path), storage],
                                stdout=subprocess.PIPE, text=True, start_new_session=True)
-    flushed = 0
-    deadline = time.monotonic() + 60
-    while flushed < 1000 and time.monotonic() < deadline:
-        flushed = int(process.stdout.readline().split()[1])
-    time.sleep(0.3)                                  # more messages, unflushed
-    os.killpg(process.pid, signal.SIGKILL)
-    process.wait()
-    flushed = max([flushed] + [int(line.split()[1]) for line in process.stdout])
-    assert process.returncode == -signal.SIGKILL and flushed >= 1000
+    try:
+        line = process.stdout.readline()         # the kill waits for the last flush
+    finally:
+        os.killpg(process.pid, signal.SIGKILL)
+        process.wait()
+    assert line.startswith('flushed 1000') and process.returncode == -signal.SIGKILL
     assert not (path / 'metadata.yaml').exists()
-    return path, flushed
+    return path, 1000
 
 
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
