@@ -12,7 +12,7 @@ import time
 import pytest
 
 from node_helpers import REPO
-from isoglide_ros.tools.process_graph import NodeExited, group_alive, parameter_args
+from isoglide_ros.tools.process_graph import GraphTimeout, NodeExited, group_alive, parameter_args
 
 TIMEOUT = 30.0   # s: the helper's wait for a graph to come up
 
@@ -72,12 +72,25 @@ def test_ctrl_c_to_the_driver_leaves_no_process_of_the_graph(node_graph, signals
     for _ in range(signals):
         os.kill(driver.pid, signal.SIGINT)         # the driver only, as a terminal's Ctrl-C
         time.sleep(0.0)   # back to back, as pkill reaches `timeout` and its child
-    code = driver.wait(timeout=20.0)
-    assert code != 0 and 'KeyboardInterrupt' in driver.output(), driver.output()
-    for name, pgid in pgids.items():
-        with pytest.raises(ProcessLookupError):
-            os.killpg(pgid, 0)
-    assert not groups_left(set(pgids.values()))
+    try:
+        try:
+            code = driver.wait(timeout=20.0)
+        except GraphTimeout:
+            os.kill(driver.pid, signal.SIGUSR1)        # its stacks, to see where it hangs
+            time.sleep(1.0)
+            raise AssertionError(f'{groups_left(set(pgids.values()))} left; driver:\n'
+                                 f'{driver.output()}') from None
+        assert code != 0 and 'KeyboardInterrupt' in driver.output(), driver.output()
+        for name, pgid in pgids.items():
+            with pytest.raises(ProcessLookupError):
+                os.killpg(pgid, 0)
+        assert not groups_left(set(pgids.values()))
+    finally:   # the nodes have sessions of their own: a failed run must not leave them
+        for pgid in pgids.values():   # loading the machine for the tests after it
+            try:
+                os.killpg(pgid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
 
 
 def test_a_stop_is_bounded_and_takes_what_a_process_left_in_its_group(node_graph):

@@ -62,7 +62,12 @@ class Rig:
             'publish_feedforward': True, **(trajectory or {})})
 
     def spin(self, seconds):
-        spin_until(self.executor, lambda: False, seconds)
+        """Spin until the simulator's joint_states stamped `seconds` from now have come in:
+        what was published meanwhile has then been taken too, however late a loaded
+        machine delivers it (a wall-clock spin once ended 0.9 s of 3 s behind the stream)."""
+        until = time.time_ns() + round(seconds * NS_PER_S)   # the nodes' clock: system time
+        self.wait(lambda: self.states and stamp_ns(self.states[-1].header.stamp) >= until,
+                  f'the joint_states of the next {seconds:g} s', timeout=seconds + 20.0)
 
     def wait(self, predicate, what, timeout=20.0):
         self.graph.wait(predicate, timeout, what, step=lambda: self.executor.spin_once(0.01))
@@ -129,9 +134,9 @@ def test_starts_where_the_robot_stands_and_moves_only_on_a_goal(rig):
     first = np.array(r.full[0].points[0].positions)
     assert np.abs(first - Q0).max() <= RESOLUTION / 2   # the measured q: the encoders' grid
     assert np.abs(first - P1).max() > 0.05
-    r.spin(3.0)                                         # nothing moves without a goal
+    r.wait(lambda: stamp_ns(r.full[-1].header.stamp) - stamp_ns(r.full[0].header.stamp)
+           >= 3 * NS_PER_S, 'three seconds of setpoints')   # nothing moves without a goal
     stamps, q, qd, _ = r.setpoints()
-    assert stamps[-1] - stamps[0] >= 2.9 * NS_PER_S
     assert (q == first).all() and not qd.any()
     assert r.state() == 'holding'
     since = len(r.full)
