@@ -35,8 +35,8 @@ from isoglide_ros.identification.samples import (
     at_gravity, combine, filter_statistics_of, prepare, reading_notes, recorded_pieces,
     segments, unpowered)
 from isoglide_ros.identification.transmission import (
-    RotorFit, fit_through_screw, predicted_efforts, prepared, rotor_warnings, screw_noise,
-    written_inertias)
+    RotorFit, file_parameters, fit_through_screw, predicted_efforts, prepared, rotor_warnings,
+    screw_noise)
 from isoglide_ros.model.dynamics import drive_forces
 from isoglide_ros.model.params import RobotParams, with_arms
 from isoglide_ros.model.types import FloatArray
@@ -175,14 +175,17 @@ def identify(nominal: RobotParams, runs: RecordedRun | Sequence[RecordedRun],
                                   f'the condition number of the base regressor is '
                                   f'{result.condition:.3g} (> {MAX_CONDITION:g}); record a '
                                   f'run of the excitation trajectory')
-    pi, constraints = physical_parameters(nominal, base, result.theta, result.covariance)
+    if rotor is not None:
+        pi, constraints, inertia = file_parameters(nominal, base, result, rotor)
+    else:
+        pi, constraints = physical_parameters(nominal, base, result.theta, result.covariance)
     params = params_from_barycentric(nominal, pi)
     if gravity is not None:
         gx, gy, gz = (float(v) for v in gravity.gravity)
         params = dataclasses.replace(params, gravity=(gx, gy, gz))
     if rotor is not None:
         params = with_arms(params, transmission=[{'rotor_inertia': float(j)}
-                                                 for j in written_inertias(rotor)])
+                                                 for j in inertia])
     pi_file = barycentric(params)
     theta = base.B @ pi_file
     bias_cutoff, shift = math.nan, math.nan
@@ -231,7 +234,8 @@ def identify(nominal: RobotParams, runs: RecordedRun | Sequence[RecordedRun],
         _rms(samples.effort - predicted_nominal), _rms(samples.effort - predicted),
         predicted_nominal, predicted, constraints, bias_cutoff, shift,
         _reproduction(params, M @ theta + c, samples), tuple(warnings), '; '.join(sources),
-        floor, misfit, gravity, sources, velocity_noise=velocity, rotor=rotor)
+        floor, misfit, gravity, sources, velocity_noise=velocity,
+        rotor=None if rotor is None else rotor._replace(inertia=inertia))
     if not held_out:
         return identification
     from isoglide_ros.identification.validation import validate   # (it uses this module)

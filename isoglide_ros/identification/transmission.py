@@ -20,17 +20,18 @@ absorbs any error of J k^2. Otherwise they separate through e changing between d
 braking phases, and J is fitted with its standard deviation.
 """
 
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
 
 from isoglide_ros.constants import AXES
 from isoglide_ros.identification.least_squares import Fit, fit
+from isoglide_ros.identification.physical_parameters import physical_parameters
 from isoglide_ros.identification.regressor import BaseParameters, barycentric
 from isoglide_ros.identification.samples import (
     RecordedRun, Samples, ScrewModel, Segment, combine, prepare)
 from isoglide_ros.model.params import RobotParams
-from isoglide_ros.model.transmission import loss_factors
 from isoglide_ros.model.types import FloatArray
 
 # Refits after the nominal file's: the first corrects e where the nominal force had the
@@ -49,7 +50,9 @@ class RotorFit(NamedTuple):
 
     Attributes:
         nominal: (3,) the file's rotor inertia J per axis [kg*m^2, at the motor].
-        inertia: (3,) the identified J (the file's on axes not separable).
+        inertia: (3,) the identified J: fit_through_screw's fit; in an Identification the
+            J its file has (file_parameters: moved with the base parameters the file
+            gets, the nominal file's where not separable).
         std: (3,) its standard deviation (0 on axes not separable).
         separable: per axis whether the data tell J from the slider-mass base parameter.
         k: (3,) motor angle per slider travel [rad/m]: J k^2 is the slider-side mass [kg].
@@ -126,12 +129,51 @@ def prepared(params: RobotParams, runs: list[RecordedRun],
                    [run.source for run in runs])
 
 
-def written_inertias(rotor: RotorFit) -> FloatArray:
-    """(3,) the rotor inertias for the identified file: the fitted J where it is separable
-    and > 0 (the schema's rule), else the file's (rotor_warnings says so)."""
-    fitted = np.array(rotor.separable) & (rotor.inertia > 0)
-    out: FloatArray = np.where(fitted, rotor.inertia, rotor.nominal)
-    return out
+def conditioned(mean: FloatArray, covariance: FloatArray, fixed: Sequence[int],
+                values: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """(mean, covariance) of the other entries of a least-squares fit's estimate given the
+    entries `fixed` held at `values`: the fit of the others with those held (the Gaussian
+    conditional, through the precision matrix)."""
+    fixed = list(fixed)
+    others = [i for i in range(len(mean)) if i not in fixed]
+    precision = np.linalg.inv(covariance)
+    inner = precision[np.ix_(others, others)]
+    shift = np.linalg.solve(inner, precision[np.ix_(others, fixed)]
+                            @ (np.asarray(values) - mean[fixed]))
+    return mean[others] - shift, np.linalg.inv(inner)
+
+
+def file_parameters(nominal: RobotParams, base: BaseParameters, fitted: Fit,
+                    rotor: RotorFit) -> tuple[FloatArray, str, FloatArray]:
+    """(pi (28,), physical_parameters' note, J (3,)) for the identified file of a
+    transmission robot, each consistent with the joint fit of (theta, J):
+
+    - a fitted J <= 0 (the schema wants > 0) is written as the file's, and the base
+      parameters are those fitted with it held there;
+    - the base parameters go through physical_parameters (with their covariance given
+      those J's: J and the slider-mass parameter are correlated, up to 0.99999 near a
+      perfect screw);
+    - the other separable J's are those fitted with the base parameters held where the
+      file has them: a constraint that moves a slider mass moves its J with it (written
+      unchanged, the file's forces were 29 N RMS off the fit's on a 0.999 / 0.998 screw).
+
+    J is the file's on axes not separable (or, rarely, where the last step leaves it <= 0).
+    """
+    r = len(fitted.theta)
+    separable = [int(j) for j in np.flatnonzero(rotor.separable)]
+    mean = np.concatenate([fitted.theta, rotor.inertia[separable]])
+    covariance = rotor.covariance
+    bad = [i for i, j in enumerate(separable) if not rotor.inertia[j] > 0]
+    if bad:
+        mean, covariance = conditioned(mean, covariance, [r + i for i in bad],
+                                       rotor.nominal[[separable[i] for i in bad]])
+        separable = [j for i, j in enumerate(separable) if i not in bad]
+    pi, note = physical_parameters(nominal, base, mean[:r], covariance[:r, :r])
+    inertia = rotor.nominal.copy()
+    if separable:
+        inertia[separable] = conditioned(mean, covariance, range(r), base.B @ pi)[0]
+    inertia = np.where(inertia > 0, inertia, rotor.nominal)
+    return pi, note, inertia
 
 
 def rotor_warnings(rotor: RotorFit, relative_std: float) -> list[str]:
@@ -178,8 +220,8 @@ def screw_noise(params: RobotParams, samples: Samples, sigma: FloatArray) -> Flo
     the misfit test's share of it, beside the friction law's."""
     assert samples.model_force is not None, 'samples prepared without a screw'
     band = band_of(params)
-    half = (loss_factors(params, band, np.ones(3))                  # e_half of each axis
-            - loss_factors(params, np.zeros(3), np.ones(3))) / np.tanh(1.0)
+    assert params.transmissions is not None
+    half = np.array([d.half for d in params.transmissions])
     slope = half * np.abs(samples.model_force) / band * (1.0 - np.tanh(samples.qd / band) ** 2)
     out: FloatArray = np.mean(slope ** 2, axis=0) * np.nan_to_num(np.asarray(sigma)) ** 2
     return out
@@ -258,4 +300,4 @@ def fit_through_screw(nominal: RobotParams, runs: list[RecordedRun],
 __all__ = ['REFITS', 'REST_BANDS', 'SEPARATION', 'WEIGHT_FLOOR', 'RotorFit', 'ScrewFit',
            'band_of', 'certainty', 'fit_through_screw', 'gear_constants', 'predicted_efforts',
            'prepared', 'rotor_columns', 'rotor_inertias', 'rotor_warnings', 'screw_noise',
-           'separable_axes', 'written_inertias']
+           'separable_axes', 'conditioned', 'file_parameters']

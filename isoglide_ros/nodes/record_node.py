@@ -105,7 +105,9 @@ class RecordNode(Node):
         super().__init__(NAME, **kwargs)
         self.writer = BagWriter(output, storage)
         self._waiting = {}
-        self._recorded = []   # not _subscriptions: rclpy's Node keeps its own list so
+        # not self._subscriptions: that is rclpy's own list of the node's subscriptions,
+        # which destroy_node walks
+        self._recorded = []
         for topic, msgtype in topics:
             topic = self.resolve_topic_name(topic)
             if msgtype:

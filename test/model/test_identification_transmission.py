@@ -109,7 +109,7 @@ def test_a_rotor_inertia_30_percent_off_the_file_is_identified(excitation, rng, 
 def test_the_simulators_joint_states_of_a_ball_screw_robot(excitation, rng):
     """The closed-loop simulator (sim.simulator.track: PD + the nominal file's feedforward,
     the drive acting through the screw, joint_states its k T) measured with 1 N of effort
-    noise and 1e-4 m/s of velocity noise (100 times the friction band): the rotor inertia
+    noise and 1e-4 m/s of velocity noise (a tenth of the friction band): the rotor inertia
     30 % above the file is found within 2 % and 4 std, no misfit on the fitted run, and the
     held-out move's error is the noise floor."""
     true = with_screws(off_nominal_robot(FILE, rng), 0.9, 0.8, J_TRUE)
@@ -157,6 +157,29 @@ def test_a_perfect_screw_leaves_the_rotor_in_the_slider_mass(excitation, rng):
             j, identified, expected, result.fit.std[i])
     report = report_text(result)
     assert report.count('not separable') == 2
+
+
+def test_a_constrained_fit_on_a_near_perfect_screw_moves_the_rotor_with_the_slider_mass(
+        excitation):
+    """Efficiencies 0.999 / 0.998: J and the slider-mass base parameter are one to 0.99999
+    (correlation), and this robot's unconstrained fit breaks the schema (a link mass < 0),
+    so the base parameters are fitted under the constraints. The file's J must follow the
+    slider mass they move (written unchanged, the file was 29 N RMS off on axis a): the
+    file's forces, on the fitted run and on a held-out move, are at the noise floor."""
+    rng = np.random.default_rng(5)   # a robot whose unconstrained fit breaks the schema
+    nominal = with_screws(FILE, 0.999, 0.998, J_FILE)
+    true = off_nominal_robot(nominal, rng)
+    held = run_of(true, ref_model.Quintic(P1, P2, 2.5), rng, 'held out', 0.999, 0.998)
+    result = identify(nominal, run_of(true, excitation, rng, 'fitted', 0.999, 0.998),
+                      bias_check=False, held_out=[held])
+    assert result.constraints.startswith('the unconstrained fit breaks'), result.constraints
+    floor = np.array([m.floor for m in result.misfit])
+    assert (result.rms_identified < 1.3 * floor).all(), (result.rms_identified, floor)
+    (v,) = result.validations
+    floor = np.array([m.floor for m in v.misfit])
+    assert (v.rms_identified < 1.3 * floor).all(), (v.rms_identified, floor)
+    written = [a.transmission.rotor_inertia for a in result.params.arms]
+    np.testing.assert_array_equal(written, result.rotor.inertia)
 
 
 def test_direct_drives_take_the_unweighted_path(excitation, rng):
